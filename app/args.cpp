@@ -1,0 +1,74 @@
+// Command-line parsing for the trajdiff subcommands.
+#include "app/args.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+
+namespace td::app {
+using engine::UsageError;
+
+Args::Args(int argc, char** argv, int first, std::vector<std::string> boolFlags) {
+  boolFlags.push_back("help");
+  boolFlags.push_back("h");
+  for (int i = first; i < argc; ++i) {
+    std::string tok = argv[i];
+    if (tok.rfind("--", 0) == 0 || (tok.size() == 2 && tok[0] == '-' && tok[1] == 'h')) {
+      std::string name = tok.substr(tok[1] == '-' ? 2 : 1);
+      auto eq = name.find('=');
+      if (eq != std::string::npos) {
+        m_values[name.substr(0, eq)].push_back(name.substr(eq + 1));
+      } else if (std::find(boolFlags.begin(), boolFlags.end(), name) != boolFlags.end()) {
+        m_values[name].push_back("1");
+      } else {
+        if (i + 1 >= argc) throw UsageError("--" + name + " needs a value");
+        m_values[name].push_back(argv[++i]);
+      }
+    } else {
+      m_positional.push_back(tok);
+    }
+  }
+}
+
+std::string Args::get(const std::string& name, const std::string& def) const {
+  auto it = m_values.find(name);
+  return it == m_values.end() ? def : it->second.back();
+}
+
+std::string Args::require(const std::string& name) const {
+  auto it = m_values.find(name);
+  if (it == m_values.end()) throw UsageError("missing required --" + name);
+  return it->second.back();
+}
+
+std::vector<std::string> Args::getAll(const std::string& name) const {
+  auto it = m_values.find(name);
+  return it == m_values.end() ? std::vector<std::string>{} : it->second;
+}
+
+int Args::getInt(const std::string& name, int def) const {
+  if (!has(name)) return def;
+  const std::string v = get(name);
+  char* end = nullptr;
+  long r = std::strtol(v.c_str(), &end, 10);
+  if (end == v.c_str() || *end) throw UsageError("--" + name + " expects an integer, got '" + v + "'");
+  return static_cast<int>(r);
+}
+
+double Args::getDouble(const std::string& name, double def) const {
+  if (!has(name)) return def;
+  const std::string v = get(name);
+  char* end = nullptr;
+  double r = std::strtod(v.c_str(), &end);
+  if (end == v.c_str() || *end) throw UsageError("--" + name + " expects a number, got '" + v + "'");
+  return r;
+}
+
+void Args::allowOnly(const std::vector<std::string>& known) const {
+  for (const auto& kv : m_values) {
+    if (kv.first == "help" || kv.first == "h") continue;
+    if (std::find(known.begin(), known.end(), kv.first) == known.end())
+      throw UsageError("unknown option --" + kv.first);
+  }
+}
+
+}  // namespace td::app

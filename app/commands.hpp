@@ -1,0 +1,10 @@
+// The trajdiff subcommands: one entry function per app/cmd_*.cpp, listed in kCommands (main.cpp).
+#pragma once
+
+namespace td::app {
+
+// Each returns the process exit code: 0 ok, 1 runtime error, 2 bad usage.
+// argv[0] is the subcommand name; flags follow.
+int cmdInfo(int argc, char** argv);
+
+}  // namespace td::app

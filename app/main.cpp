@@ -1,0 +1,54 @@
+// trajdiff: the one binary; dispatches to subcommands and maps exceptions to exit codes 1 / 2.
+#include <cstring>
+#include <exception>
+#include <iostream>
+#include <string>
+
+#include "app/commands.hpp"
+#include "engine/core/error.hpp"
+
+namespace {
+struct Command {
+  const char* name;
+  int (*fn)(int, char**);
+  const char* summary;
+};
+
+// Add a subcommand here and declare it in app/commands.hpp.
+const Command kCommands[] = {
+    {"info", td::app::cmdInfo, "model configuration and parameter counts"},
+};
+
+void usage(std::ostream& os) {
+  os << "usage: trajdiff <command> [options]   (trajdiff <command> --help for details)\n\ncommands:\n";
+  for (const auto& c : kCommands) os << "  " << c.name << std::string(10 - std::strlen(c.name), ' ') << c.summary << "\n";
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(std::cerr);
+    return 2;
+  }
+  const std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    usage(std::cout);
+    return 0;
+  }
+  for (const auto& c : kCommands) {
+    if (name == c.name) {
+      try {
+        return c.fn(argc - 1, argv + 1);
+      } catch (const td::engine::UsageError& e) {
+        std::cerr << "trajdiff " << name << ": " << e.what() << " (see trajdiff " << name << " --help)\n";
+        return 2;
+      } catch (const std::exception& e) {
+        std::cerr << "trajdiff " << name << ": error: " << e.what() << "\n";
+        return 1;
+      }
+    }
+  }
+  std::cerr << "trajdiff: unknown command '" << name << "'\n";
+  usage(std::cerr);
+  return 2;
+}

@@ -1,0 +1,15 @@
+# The engine: everything that is not pixels. One static library per subfolder, td::engine links them all.
+set(TD_ENGINE_PARTS core data world eval model diffusion train runtime)
+foreach(part ${TD_ENGINE_PARTS})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()
+
+add_library(td_engine INTERFACE)
+foreach(part ${TD_ENGINE_PARTS})
+  if(TARGET td_engine_${part})
+    target_link_libraries(td_engine INTERFACE td_engine_${part})
+  endif()
+endforeach()
+add_library(td::engine ALIAS td_engine)

@@ -1,0 +1,10 @@
+# Tests mirror the source tree; each folder with a CMakeLists.txt registers its own tests.
+function(td_add_test_dirs base)
+  file(GLOB children RELATIVE ${base} ${base}/*)
+  foreach(child ${children})
+    if(IS_DIRECTORY ${base}/${child} AND EXISTS ${base}/${child}/CMakeLists.txt)
+      add_subdirectory(${base}/${child})
+    endif()
+  endforeach()
+endfunction()
+td_add_test_dirs(${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,0 +1,2 @@
+td_add_test(NAME test_engine_core SOURCES test_se2.cpp test_rng.cpp test_atomic_file.cpp
+            LIBS td::engine_core LABELS engine)
