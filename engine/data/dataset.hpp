@@ -1,0 +1,61 @@
+// The dataset folder format (docs/data-format.md): dataset.json, per-log JSON, split files; the
+// validating readers/writers and the EVALUATION-side scene access (annotations included).
+#pragma once
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "engine/data/scene.hpp"
+
+namespace td::engine::data {
+
+constexpr int kDatasetVersion = 1;
+extern const std::array<const char*, 3> kSplitNames;  // train, val, test
+
+// dataset.json
+struct DatasetInfo {
+  int version = kDatasetVersion;
+  uint64_t seed = 0;
+  std::string preset;           // sensor preset name (engine/data/sensor_preset.hpp)
+  nlohmann::json settings;      // generator settings (free-form, informative)
+  std::vector<std::string> logs;                         // log names, in generation order
+  std::map<std::string, std::vector<std::string>> splits;  // split name -> log names
+  nlohmann::json scenarioMix;   // per split: log scenario counts and scene tag counts
+};
+
+DatasetInfo readDatasetInfo(const std::string& datasetDir);  // throws InputError (file + field)
+void writeDatasetInfo(const std::string& datasetDir, const DatasetInfo& info);
+
+// Log JSON <-> Log. logFromJson validates every field and names file + field path on error.
+nlohmann::json logToJson(const Log& log);
+Log logFromJson(const nlohmann::json& j, const std::string& file);
+std::string logJsonPath(const std::string& datasetDir, const std::string& logName);  // DIR/<log>/log.json
+void writeLog(const std::string& datasetDir, const Log& log);
+std::shared_ptr<const Log> readLog(const std::string& datasetDir, const std::string& logName);
+
+// splits/<split>.txt: one scene token per line.
+std::string splitFilePath(const std::string& datasetDir, const std::string& split);
+void writeSplitFile(const std::string& datasetDir, const std::string& split,
+                    const std::vector<std::string>& tokens);
+std::vector<std::string> readSplitFile(const std::string& datasetDir, const std::string& split);
+
+// Evaluation / display access: full scenes with annotations. NOT for the training path
+// (that is engine/data/features.hpp's TrainingSet).
+class EvalSet {
+ public:
+  // split: "train", "val", "test" or "all".
+  static EvalSet open(const std::string& datasetDir, const std::string& split);
+  size_t size() const { return m_scenes.size(); }
+  const Scene& scene(size_t i) const { return m_scenes.at(i); }
+  const DatasetInfo& info() const { return m_info; }
+  // Index of a token, or -1.
+  long find(const std::string& token) const;
+
+ private:
+  DatasetInfo m_info;
+  std::vector<Scene> m_scenes;
+};
+
+}  // namespace td::engine::data
