@@ -1,0 +1,14 @@
+# engine/eval: NAVSIM v1.1 PDM score (simulator, metrics, PDM-Closed). Eigen only, no LibTorch.
+add_library(td_engine_eval STATIC
+  comfort.cpp
+  geometry.cpp
+  pdm_closed.cpp
+  pdm_scene.cpp
+  pdm_score.cpp
+  scorer.cpp
+  simulator.cpp
+  trajectory.cpp
+)
+td_target_defaults(td_engine_eval)
+target_link_libraries(td_engine_eval PUBLIC td_engine_core Eigen3::Eigen)
+add_library(td::engine_eval ALIAS td_engine_eval)

@@ -1,0 +1,50 @@
+// Savitzky-Golay filtering (scipy.signal.savgol_filter, mode="interp") and NAVSIM's comfort check
+// (PDM/scoring/pdm_comfort_metrics.py).
+#pragma once
+#include <Eigen/Core>
+#include <array>
+#include <vector>
+
+#include "engine/eval/ego_state.hpp"
+
+namespace td::engine::eval {
+
+// The filter as a linear map on a fixed-length signal: output = weights * input. Interior samples
+// use the convolution window (for an even window the fit is evaluated half a sample after the
+// centre, as scipy's pos = window/2 - 0.5 does); the first and last window/2 samples come from a
+// polynomial fitted to the first/last window samples (mode "interp").
+class SavitzkyGolay {
+ public:
+  SavitzkyGolay(int length, int window, int polyOrder, int deriv = 0, double delta = 1.0);
+  Eigen::VectorXd apply(const Eigen::VectorXd& x) const { return m_weights * x; }
+  const Eigen::MatrixXd& weights() const { return m_weights; }
+
+ private:
+  Eigen::MatrixXd m_weights;
+};
+
+// Least-squares weights that evaluate the deriv-th derivative (divided by delta^deriv) of a degree
+// `polyOrder` polynomial fitted to samples at positions 0..window-1, at position `at`.
+Eigen::VectorXd savgolWeights(int window, int polyOrder, int deriv, double delta, double at);
+
+// NAVSIM comfort bounds (reference §1 Comfort table).
+constexpr double kMinLonAccel = -4.05, kMaxLonAccel = 2.40;
+constexpr double kMaxAbsLatAccel = 4.89;
+constexpr double kMaxAbsMagJerk = 8.37;
+constexpr double kMaxAbsLonJerk = 4.13;
+constexpr double kMaxAbsYawRate = 0.95;
+constexpr double kMaxAbsYawAccel = 1.93;
+
+enum ComfortCheck { kLonAccel, kLatAccel, kMagJerk, kLonJerk, kYawAccel, kYawRate, kNumComfortChecks };
+const char* comfortCheckName(int check);
+
+struct ComfortSignals {
+  Eigen::VectorXd lonAccel, latAccel, magJerk, lonJerk, yawRate, yawAccel;
+};
+
+// The filtered signals over the 41 states (all rounded to 8 decimals like NAVSIM).
+ComfortSignals comfortSignals(const std::vector<EgoState>& states, double dt = kSimDt);
+// Which checks pass (strict bounds min < v < max at every step).
+std::array<bool, kNumComfortChecks> comfortChecks(const std::vector<EgoState>& states, double dt = kSimDt);
+
+}  // namespace td::engine::eval

@@ -1,0 +1,175 @@
+// Polygon, segment and polyline geometry for the PDM scorer.
+#include "engine/eval/geometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace td::engine::eval {
+
+Aabb Aabb::of(const Polygon& poly) {
+  Aabb b{1e300, 1e300, -1e300, -1e300};
+  for (const Vec2& p : poly) {
+    b.minX = std::min(b.minX, p.x());
+    b.minY = std::min(b.minY, p.y());
+    b.maxX = std::max(b.maxX, p.x());
+    b.maxY = std::max(b.maxY, p.y());
+  }
+  return b;
+}
+
+bool pointInPolygon(const Polygon& poly, const Vec2& p) {
+  bool inside = false;
+  const size_t n = poly.size();
+  for (size_t i = 0, j = n - 1; i < n; j = i++) {
+    const Vec2& a = poly[i];
+    const Vec2& b = poly[j];
+    if ((a.y() > p.y()) != (b.y() > p.y())) {
+      const double xCross = a.x() + (p.y() - a.y()) * (b.x() - a.x()) / (b.y() - a.y());
+      if (p.x() < xCross) inside = !inside;
+    }
+  }
+  return inside;
+}
+
+namespace {
+int orientation(const Vec2& a, const Vec2& b, const Vec2& c) {
+  const double v = cross2(b - a, c - a);
+  // Relative tolerance so that collinear touching is recognised despite rounding.
+  const double scale = (b - a).norm() * (c - a).norm();
+  if (std::abs(v) <= 1e-12 * scale) return 0;
+  return v > 0 ? 1 : -1;
+}
+bool onSegment(const Vec2& a, const Vec2& b, const Vec2& p) {
+  return p.x() >= std::min(a.x(), b.x()) - 1e-12 && p.x() <= std::max(a.x(), b.x()) + 1e-12 &&
+         p.y() >= std::min(a.y(), b.y()) - 1e-12 && p.y() <= std::max(a.y(), b.y()) + 1e-12;
+}
+}  // namespace
+
+bool segmentsIntersect(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d) {
+  const int o1 = orientation(a, b, c), o2 = orientation(a, b, d);
+  const int o3 = orientation(c, d, a), o4 = orientation(c, d, b);
+  if (o1 != o2 && o3 != o4) return true;
+  if (o1 == 0 && onSegment(a, b, c)) return true;
+  if (o2 == 0 && onSegment(a, b, d)) return true;
+  if (o3 == 0 && onSegment(c, d, a)) return true;
+  if (o4 == 0 && onSegment(c, d, b)) return true;
+  return false;
+}
+
+bool segmentIntersectsPolygon(const Vec2& a, const Vec2& b, const Polygon& poly) {
+  const size_t n = poly.size();
+  for (size_t i = 0, j = n - 1; i < n; j = i++) {
+    if (segmentsIntersect(a, b, poly[j], poly[i])) return true;
+  }
+  return pointInPolygon(poly, a);
+}
+
+bool polygonsIntersect(const Polygon& p, const Polygon& q) {
+  if (p.empty() || q.empty()) return false;
+  const size_t n = p.size(), m = q.size();
+  for (size_t i = 0, j = n - 1; i < n; j = i++) {
+    for (size_t k = 0, l = m - 1; k < m; l = k++) {
+      if (segmentsIntersect(p[j], p[i], q[l], q[k])) return true;
+    }
+  }
+  // No boundary crossing: either disjoint or one inside the other.
+  return pointInPolygon(q, p[0]) || pointInPolygon(p, q[0]);
+}
+
+double signedArea(const Polygon& poly) {
+  double a = 0.0;
+  const size_t n = poly.size();
+  for (size_t i = 0, j = n - 1; i < n; j = i++) a += cross2(poly[j], poly[i]);
+  return 0.5 * a;
+}
+
+Vec2 centroid(const Polygon& poly) {
+  const double a = signedArea(poly);
+  if (std::abs(a) < 1e-15) {
+    Vec2 m = Vec2::Zero();
+    for (const Vec2& p : poly) m += p;
+    return m / static_cast<double>(poly.size());
+  }
+  Vec2 c = Vec2::Zero();
+  const size_t n = poly.size();
+  for (size_t i = 0, j = n - 1; i < n; j = i++) c += (poly[j] + poly[i]) * cross2(poly[j], poly[i]);
+  return c / (6.0 * a);
+}
+
+Polygon boxCorners(double cx, double cy, double heading, double length, double width) {
+  const double c = std::cos(heading), s = std::sin(heading);
+  const double hl = 0.5 * length, hw = 0.5 * width;
+  auto at = [&](double lon, double lat) { return Vec2(cx + c * lon - s * lat, cy + s * lon + c * lat); };
+  return {at(hl, hw), at(-hl, hw), at(-hl, -hw), at(hl, -hw)};
+}
+
+Polyline::Polyline(std::vector<Vec2> points) {
+  for (const Vec2& p : points) {
+    if (m_points.empty() || (p - m_points.back()).norm() > 1e-9) m_points.push_back(p);
+  }
+  m_s.resize(m_points.size());
+  double s = 0.0;
+  for (size_t i = 0; i < m_points.size(); ++i) {
+    if (i > 0) s += (m_points[i] - m_points[i - 1]).norm();
+    m_s[i] = s;
+  }
+}
+
+double Polyline::project(const Vec2& p) const {
+  double best = 1e300, bestS = 0.0;
+  for (size_t i = 0; i + 1 < m_points.size(); ++i) {
+    const Vec2 d = m_points[i + 1] - m_points[i];
+    const double len2 = d.squaredNorm();
+    const double t = std::clamp((p - m_points[i]).dot(d) / len2, 0.0, 1.0);
+    const double dist2 = (m_points[i] + t * d - p).squaredNorm();
+    if (dist2 < best) {
+      best = dist2;
+      bestS = m_s[i] + t * std::sqrt(len2);
+    }
+  }
+  return bestS;
+}
+
+Pose2 Polyline::interpolate(double s) const {
+  if (m_points.size() < 2) return m_points.empty() ? Pose2() : Pose2(m_points[0].x(), m_points[0].y(), 0.0);
+  s = std::clamp(s, 0.0, length());
+  size_t i = static_cast<size_t>(std::upper_bound(m_s.begin(), m_s.end(), s) - m_s.begin());
+  i = std::clamp<size_t>(i, 1, m_points.size() - 1) - 1;
+  const Vec2 d = m_points[i + 1] - m_points[i];
+  const double segLen = m_s[i + 1] - m_s[i];
+  const double t = segLen > 0.0 ? (s - m_s[i]) / segLen : 0.0;
+  const Vec2 p = m_points[i] + t * d;
+  return {p.x(), p.y(), std::atan2(d.y(), d.x())};
+}
+
+Polyline Polyline::offset(double offset) const {
+  if (m_points.size() < 2 || offset == 0.0) return *this;
+  std::vector<Vec2> out;
+  out.reserve(m_points.size());
+  const size_t n = m_points.size();
+  for (size_t i = 0; i < n; ++i) {
+    const Vec2 dPrev = (i > 0 ? m_points[i] - m_points[i - 1] : m_points[1] - m_points[0]).normalized();
+    const Vec2 dNext = (i + 1 < n ? m_points[i + 1] - m_points[i] : m_points[n - 1] - m_points[n - 2]).normalized();
+    const Vec2 nPrev(-dPrev.y(), dPrev.x()), nNext(-dNext.y(), dNext.x());
+    Vec2 nAvg = nPrev + nNext;
+    const double len = nAvg.norm();
+    // Mitre: scale so the offset line stays `offset` away from both neighbouring segments.
+    Vec2 shift = len > 1e-9 ? Vec2(nAvg / len * (offset / std::max(0.2, nAvg.dot(nPrev) / len))) : Vec2(nPrev * offset);
+    out.push_back(m_points[i] + shift);
+  }
+  return Polyline(std::move(out));
+}
+
+Polyline Polyline::sub(double s0, double s1) const {
+  s0 = std::clamp(s0, 0.0, length());
+  s1 = std::clamp(s1, s0, length());
+  std::vector<Vec2> pts;
+  pts.push_back(interpolate(s0).position());
+  for (size_t i = 0; i < m_points.size(); ++i) {
+    if (m_s[i] > s0 && m_s[i] < s1) pts.push_back(m_points[i]);
+  }
+  pts.push_back(interpolate(s1).position());
+  return Polyline(std::move(pts));
+}
+
+}  // namespace td::engine::eval

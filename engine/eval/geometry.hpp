@@ -1,0 +1,74 @@
+// 2-D geometry for the PDM scorer: simple polygons, oriented boxes, segment tests, polylines (on Eigen).
+#pragma once
+#include <Eigen/Core>
+#include <vector>
+
+#include "engine/core/se2.hpp"
+
+namespace td::engine::eval {
+
+using Vec2 = Eigen::Vector2d;
+// A simple polygon (convex or not), vertices in order, without repeating the first vertex.
+using Polygon = std::vector<Vec2>;
+
+// Axis-aligned bounding box, used to skip exact tests between far-apart shapes.
+struct Aabb {
+  double minX = 0.0, minY = 0.0, maxX = 0.0, maxY = 0.0;
+  static Aabb of(const Polygon& poly);
+  bool overlaps(const Aabb& o) const {
+    return minX <= o.maxX && o.minX <= maxX && minY <= o.maxY && o.minY <= maxY;
+  }
+  bool contains(const Vec2& p) const {
+    return p.x() >= minX && p.x() <= maxX && p.y() >= minY && p.y() <= maxY;
+  }
+};
+
+inline double cross2(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+// Even-odd ray casting; a point exactly on the boundary may land either way (measure zero,
+// shapely's `contains` excludes it, `intersects` includes it).
+bool pointInPolygon(const Polygon& poly, const Vec2& p);
+
+// Closed segments [a,b] and [c,d] share at least one point (touching counts, like shapely intersects).
+bool segmentsIntersect(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d);
+
+// Segment [a,b] meets the polygon's boundary or interior.
+bool segmentIntersectsPolygon(const Vec2& a, const Vec2& b, const Polygon& poly);
+
+// The two polygons share at least one point (shapely `intersects`): an edge crossing, or one
+// polygon lying inside the other.
+bool polygonsIntersect(const Polygon& p, const Polygon& q);
+
+// Signed area (positive when counter-clockwise) and area centroid.
+double signedArea(const Polygon& poly);
+Vec2 centroid(const Polygon& poly);
+
+// Corners of an oriented rectangle around its centre, in NAVSIM's order FL, RL, RR, FR
+// (pdm_array_representation.state_array_to_coords_array): corners[0]-corners[3] is the front edge.
+Polygon boxCorners(double cx, double cy, double heading, double length, double width);
+
+// A polyline with arc length, for the route centreline and the PDM-Closed paths.
+class Polyline {
+ public:
+  Polyline() = default;
+  explicit Polyline(std::vector<Vec2> points);  // consecutive duplicates are dropped
+
+  bool valid() const { return m_points.size() >= 2; }
+  double length() const { return m_s.empty() ? 0.0 : m_s.back(); }
+  const std::vector<Vec2>& points() const { return m_points; }
+
+  // Arc length of the point on the line nearest to p (shapely LineString.project).
+  double project(const Vec2& p) const;
+  // Point and segment heading at arc length s, clamped to [0, length] (shapely interpolate).
+  Pose2 interpolate(double s) const;
+  // A copy shifted sideways by `offset` metres (left positive), vertex normals averaged (mitre).
+  Polyline offset(double offset) const;
+  // The part between arc lengths s0 and s1 (clamped).
+  Polyline sub(double s0, double s1) const;
+
+ private:
+  std::vector<Vec2> m_points;
+  std::vector<double> m_s;
+};
+
+}  // namespace td::engine::eval

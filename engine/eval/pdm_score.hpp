@@ -1,0 +1,50 @@
+// Entry point of the evaluator: per-scene metric cache (observation, map index, PDM-Closed reference)
+// and scoring of one 8-pose trajectory into every NAVSIM v1.1 sub-score (navsim/evaluate/pdm_score.py).
+#pragma once
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/eval/pdm_closed.hpp"
+#include "engine/eval/pdm_scene.hpp"
+#include "engine/eval/scorer.hpp"
+
+namespace td::engine::eval {
+
+// Everything that depends on the scene only, built once (metric_cache_processor.py).
+struct MetricCache {
+  std::string token;
+  EgoInitialState ego;
+  EgoState initialState;
+  PdmObservation observation;  // 51 steps, GT boxes at 10 Hz
+  Polyline centreline;
+  DrivableIndex map;
+  PdmClosedResult pdmClosed;         // the planner's best proposal
+  std::vector<EgoState> pdmStates;   // its trajectory re-simulated as in pdm_score (proposal 0)
+  ProposalMetrics pdmMetrics;        // scored against the GT observation
+  ScorerConfig config;
+};
+
+// Validates the scene (InputError naming the token) and builds the cache, running PDM-Closed.
+MetricCache buildMetricCache(const PdmScene& scene, const ScorerConfig& config = {});
+
+struct PdmResult {
+  std::string token;
+  double noAtFaultCollision = 0.0, drivableAreaCompliance = 0.0, drivingDirectionCompliance = 0.0;
+  double timeToCollision = 0.0, egoProgress = 0.0, comfort = 0.0, score = 0.0;
+  double rawProgress = 0.0;     // m, this trajectory (before NC*DAC)
+  double pdmRawProgress = 0.0;  // m, PDM-Closed times its NC*DAC (the EP reference)
+  std::array<bool, kNumComfortChecks> comfortChecks{};
+  std::optional<CollisionEvent> atFaultCollision;
+  std::optional<CollisionEvent> ttcInfraction;
+  std::vector<EgoState> states;  // 41 simulated states
+};
+
+// Scores 8 ego-frame poses (x, y, heading at 0.5 ... 4.0 s). `source` names the input in errors.
+PdmResult scoreTrajectory(const MetricCache& cache, const std::vector<Pose2>& poses,
+                          const std::string& source = "trajectory");
+
+// Mean of the per-scene scores (run_pdm_score.py: pdm_score_df['score'].mean()).
+double meanScore(const std::vector<PdmResult>& results);
+
+}  // namespace td::engine::eval

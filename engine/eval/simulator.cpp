@@ -1,0 +1,181 @@
+// LQR tracker + kinematic bicycle, following nuPlan/NAVSIM batch_lqr.py and batch_kinematic_bicycle.py.
+#include "engine/eval/simulator.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "engine/core/error.hpp"
+
+namespace td::engine::eval {
+
+ReferenceProfiles fitReferenceProfiles(const std::vector<Pose2>& poses, const LqrParams& p) {
+  const int n = static_cast<int>(poses.size());
+  if (n < 4) throw Error("fitReferenceProfiles: need at least 4 poses");
+  const int m = n - 1;  // displacements
+  const double dt = p.dt;
+  // Least squares for x = [v0, a_0 .. a_{m-2}]: displacement_i = dt * (cos h_i, sin h_i) * v_i with
+  // v_i = v0 + dt * sum_{j<i} a_j, plus jerk_penalty * ||a_{j+1} - a_j||^2
+  // (_fit_initial_velocity_and_acceleration_profile). Row i of A is u_i = dt*[1, dt (j<=i), 0 ...]
+  // times the unit heading, so A^T A and A^T y have closed forms.
+  Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(m, m);
+  Eigen::VectorXd aty = Eigen::VectorXd::Zero(m);
+  std::vector<double> proj(m);  // displacement projected on the heading
+  for (int i = 0; i < m; ++i) {
+    const double h = poses[i].heading;
+    proj[i] = std::cos(h) * (poses[i + 1].x - poses[i].x) + std::sin(h) * (poses[i + 1].y - poses[i].y);
+  }
+  const double dt2 = dt * dt, dt3 = dt2 * dt, dt4 = dt2 * dt2;
+  ata(0, 0) = m * dt2;
+  for (int k = 1; k < m; ++k) {
+    ata(0, k) = ata(k, 0) = dt3 * (m - k);
+    for (int j = 1; j < m; ++j) ata(j, k) = dt4 * (m - std::max(j, k));
+  }
+  {
+    double suffix = 0.0;
+    for (int i = m - 1; i >= 1; --i) {
+      suffix += proj[i];
+      aty(i) = dt2 * suffix;
+    }
+    aty(0) = dt * (suffix + proj[0]);
+  }
+  // R = [0 | banded difference (m-2) x (m-1)]: R^T R is the second-difference-free Laplacian on a.
+  for (int r = 0; r < m - 2; ++r) {
+    const int a = r + 1, b = r + 2;  // columns of a_r and a_{r+1}
+    ata(a, a) += p.jerkPenalty;
+    ata(b, b) += p.jerkPenalty;
+    ata(a, b) -= p.jerkPenalty;
+    ata(b, a) -= p.jerkPenalty;
+  }
+  const Eigen::VectorXd x = ata.ldlt().solve(aty);
+  ReferenceProfiles out;
+  out.velocity.resize(m);
+  out.acceleration.assign(x.data() + 1, x.data() + m);
+  out.velocity[0] = x(0);
+  for (int i = 1; i < m; ++i) out.velocity[i] = out.velocity[i - 1] + out.acceleration[i - 1] * dt;
+
+  // Curvature: heading_disp_i = v_i dt * (k0 + dt * sum_{j<i} kr_j) with penalty
+  // diag(initial 1e-10, curvature_rate 1e-2) (_fit_initial_curvature_and_curvature_rate_profile).
+  std::vector<double> y(m), v2(m), vy(m);
+  for (int i = 0; i < m; ++i) {
+    y[i] = wrapAngle(poses[i + 1].heading - poses[i].heading);
+    v2[i] = out.velocity[i] * out.velocity[i];
+    vy[i] = out.velocity[i] * y[i];
+  }
+  std::vector<double> sv2(m + 1, 0.0), svy(m + 1, 0.0);  // suffix sums
+  for (int i = m - 1; i >= 0; --i) {
+    sv2[i] = sv2[i + 1] + v2[i];
+    svy[i] = svy[i + 1] + vy[i];
+  }
+  Eigen::MatrixXd ctc(m, m);
+  Eigen::VectorXd cty(m);
+  ctc(0, 0) = dt2 * sv2[0] + p.initialCurvaturePenalty;
+  cty(0) = dt * svy[0];
+  for (int k = 1; k < m; ++k) {
+    ctc(0, k) = ctc(k, 0) = dt3 * sv2[k];
+    cty(k) = dt2 * svy[k];
+    for (int j = 1; j < m; ++j) ctc(j, k) = dt4 * sv2[std::max(j, k)];
+    ctc(k, k) += p.curvatureRatePenalty;
+  }
+  const Eigen::VectorXd c = ctc.ldlt().solve(cty);
+  out.curvatureRate.assign(c.data() + 1, c.data() + m);
+  out.curvature.resize(m);
+  out.curvature[0] = c(0);
+  for (int i = 1; i < m; ++i) out.curvature[i] = out.curvature[i - 1] + out.curvatureRate[i - 1] * dt;
+  return out;
+}
+
+LqrTracker::LqrTracker(const std::vector<Pose2>& reference, const LqrParams& p)
+    : m_ref(reference), m_profiles(fitReferenceProfiles(reference, p)), m_p(p) {}
+
+void LqrTracker::track(int index, const EgoState& s, double& accelCmd, double& steeringRateCmd) const {
+  const int horizon = m_p.trackingHorizon;
+  const double dt = m_p.dt;
+  const Pose2& ref = m_ref[index];
+  // _compute_initial_velocity_and_lateral_state
+  const double ex = s.x - ref.x, ey = s.y - ref.y;
+  const double latErr = -ex * std::sin(ref.heading) + ey * std::cos(ref.heading);
+  const double headErr = wrapAngle(s.heading - ref.heading);
+  const double v0 = s.vx;
+  // _compute_reference_velocity_and_curvature_profile: look 10 steps ahead, pad with the last value.
+  const int numPoses = static_cast<int>(m_profiles.velocity.size());
+  const int refIdx = std::min(index + horizon, numPoses - 1);
+  const double vRef = m_profiles.velocity[refIdx];
+  double curv[32];
+  const int refLen = refIdx - index;
+  for (int j = 0; j < horizon; ++j) curv[j] = j < refLen ? m_profiles.curvature[index + j] : m_profiles.curvature[refIdx];
+
+  // 1. Stopping P-controller when both reference and current speed are low.
+  if (vRef <= m_p.stoppingVelocity && v0 <= m_p.stoppingVelocity) {
+    accelCmd = -m_p.stoppingGain * (v0 - vRef);
+    steeringRateCmd = 0.0;
+    return;
+  }
+  // 2. Longitudinal one-step LQR: v_N = v0 + (N dt) a.
+  const double B = horizon * dt;
+  accelCmd = -(B * m_p.qLongitudinal * (v0 - vRef)) / (B * m_p.qLongitudinal * B + m_p.rLongitudinal);
+
+  // 3. Lateral: propagate (lateral error, heading error, steering) over the horizon with the
+  // velocity profile v0 + j dt a, then a one-step LQR on the steering rate.
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d Bl = Eigen::Vector3d::Zero();
+  Eigen::Vector3d g = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d in(0.0, 0.0, dt);
+  for (int j = 0; j < horizon; ++j) {
+    const double v = v0 + j * dt * accelCmd;
+    Eigen::Matrix3d step = Eigen::Matrix3d::Identity();
+    step(0, 1) = v * dt;
+    step(1, 2) = v * dt / kEgoWheelBase;
+    Eigen::Vector3d affine(0.0, -v * curv[j] * dt, 0.0);
+    A = step * A;
+    Bl = step * Bl + in;
+    g = step * g + affine;
+  }
+  Eigen::Vector3d e = A * Eigen::Vector3d(latErr, headErr, s.steeringAngle) + g;
+  e(1) = std::atan2(std::sin(e(1)), std::cos(e(1)));
+  e(2) = std::atan2(std::sin(e(2)), std::cos(e(2)));
+  const Eigen::Vector3d q(m_p.qLateral[0], m_p.qLateral[1], m_p.qLateral[2]);
+  const Eigen::Vector3d btq = Bl.cwiseProduct(q);
+  steeringRateCmd = -btq.dot(e) / (btq.dot(Bl) + m_p.rLateral);
+}
+
+EgoState propagateBicycle(const EgoState& s, double accelCmd, double steeringRateCmd, double dt) {
+  constexpr double kAccelTimeConstant = 0.2, kSteeringTimeConstant = 0.05, kMaxSteering = kPi / 3.0;
+  // _update_commands: first-order lag on acceleration and steering angle.
+  const double accel = s.ax + dt / (dt + kAccelTimeConstant) * (accelCmd - s.ax);
+  const double idealSteering = s.steeringAngle + dt * steeringRateCmd;
+  const double steering = s.steeringAngle + dt / (dt + kSteeringTimeConstant) * (idealSteering - s.steeringAngle);
+  const double steeringRate = (steering - s.steeringAngle) / dt;
+  // Forward Euler; the heading rate uses the steering angle before this step (get_state_dot reads
+  // the propagating state, whose steering angle is not yet updated).
+  EgoState o = s;
+  o.x = s.x + s.vx * std::cos(s.heading) * dt;
+  o.y = s.y + s.vx * std::sin(s.heading) * dt;
+  o.heading = wrapAngle(s.heading + s.vx * std::tan(s.steeringAngle) / kEgoWheelBase * dt);
+  o.vx = s.vx + accel * dt;
+  o.vy = 0.0;
+  o.steeringAngle = std::clamp(s.steeringAngle + steeringRate * dt, -kMaxSteering, kMaxSteering);
+  o.angularVelocity = o.vx * std::tan(o.steeringAngle) / kEgoWheelBase;
+  o.ax = accel;
+  o.ay = 0.0;
+  o.angularAcceleration = (o.angularVelocity - s.angularVelocity) / dt;
+  o.steeringRate = steeringRate;
+  return o;
+}
+
+std::vector<EgoState> simulate(const std::vector<Pose2>& reference, const EgoState& initial, const LqrParams& p) {
+  if (reference.size() != static_cast<size_t>(kNumStates))
+    throw Error("simulate: expected " + std::to_string(kNumStates) + " reference poses, got " +
+                std::to_string(reference.size()));
+  const LqrTracker tracker(reference, p);
+  std::vector<EgoState> out(kNumStates);
+  out[0] = initial;
+  for (int t = 1; t < kNumStates; ++t) {
+    double a = 0.0, sr = 0.0;
+    tracker.track(t - 1, out[t - 1], a, sr);
+    out[t] = propagateBicycle(out[t - 1], a, sr, p.dt);
+  }
+  return out;
+}
+
+}  // namespace td::engine::eval
