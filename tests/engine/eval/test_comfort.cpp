@@ -1,0 +1,68 @@
+// Savitzky-Golay filter against closed-form coefficients, and the comfort bounds.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "engine/eval/comfort.hpp"
+
+using namespace td::engine::eval;
+
+TEST(EvalSavgol, Window5Poly2MatchesClosedFormSmoothing) {
+  // Classic quadratic smoothing weights (-3, 12, 17, 12, -3) / 35.
+  const Eigen::VectorXd w = savgolWeights(5, 2, 0, 1.0, 2.0);
+  const double expected[] = {-3.0, 12.0, 17.0, 12.0, -3.0};
+  for (int i = 0; i < 5; ++i) EXPECT_NEAR(w(i), expected[i] / 35.0, 1e-12);
+}
+
+TEST(EvalSavgol, Window5Poly2FirstDerivativeIsCentralSlope) {
+  // First derivative: (-2, -1, 0, 1, 2) / (10 delta).
+  const Eigen::VectorXd w = savgolWeights(5, 2, 1, 0.1, 2.0);
+  for (int i = 0; i < 5; ++i) EXPECT_NEAR(w(i), (i - 2) / 10.0 / 0.1, 1e-10);
+}
+
+TEST(EvalSavgol, Window5Poly3SecondDerivative) {
+  // Quadratic/cubic second derivative weights: (2, -1, -2, -1, 2) / (7 delta^2).
+  const Eigen::VectorXd w = savgolWeights(5, 3, 2, 0.1, 2.0);
+  const double expected[] = {2.0, -1.0, -2.0, -1.0, 2.0};
+  for (int i = 0; i < 5; ++i) EXPECT_NEAR(w(i), expected[i] / 7.0 / 0.01, 1e-8);
+}
+
+TEST(EvalSavgol, InterpModeReproducesQuadraticsEverywhere) {
+  // A degree-2 signal is reproduced exactly, edges included (mode "interp" fits the edge windows).
+  const int n = 41;
+  Eigen::VectorXd x(n);
+  for (int i = 0; i < n; ++i) x(i) = 0.5 * i * i - 3.0 * i + 2.0;
+  const SavitzkyGolay smooth(n, 5, 2);
+  const SavitzkyGolay deriv(n, 5, 2, 1, 0.1);
+  const Eigen::VectorXd y = smooth.apply(x), d = deriv.apply(x);
+  for (int i = 0; i < n; ++i) {
+    EXPECT_NEAR(y(i), x(i), 1e-9);
+    EXPECT_NEAR(d(i), (1.0 * i - 3.0) / 0.1, 1e-8);  // d/dt with t = 0.1 i
+  }
+}
+
+TEST(EvalSavgol, EvenWindowEvaluatesHalfASampleLate) {
+  // scipy's pos = 3.5 for window 8: the interior output i is the fit over i-3..i+4 at i + 0.5, so on
+  // t^2 it gives (i + 0.5)^2; the first and last 4 samples are exact (edge fits).
+  const int n = 20;
+  Eigen::VectorXd x(n);
+  for (int i = 0; i < n; ++i) x(i) = 1.0 * i * i;
+  const Eigen::VectorXd y = SavitzkyGolay(n, 8, 2).apply(x);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(y(i), x(i), 1e-9);
+  for (int i = 4; i < 16; ++i) EXPECT_NEAR(y(i), (i + 0.5) * (i + 0.5), 1e-9);
+  for (int i = 16; i < 20; ++i) EXPECT_NEAR(y(i), x(i), 1e-9);
+}
+
+TEST(EvalComfort, SmoothCruiseIsComfortableAndHardBrakeIsNot) {
+  std::vector<EgoState> s(kNumStates);
+  for (int i = 0; i < kNumStates; ++i) {
+    s[i].x = 10.0 * i * 0.1;
+    s[i].vx = 10.0;
+  }
+  auto ok = comfortChecks(s);
+  for (bool b : ok) EXPECT_TRUE(b);
+  for (auto& e : s) e.ax = -5.0;  // below the -4.05 m/s^2 bound
+  ok = comfortChecks(s);
+  EXPECT_FALSE(ok[kLonAccel]);
+  EXPECT_TRUE(ok[kLonJerk]);  // constant acceleration has no jerk
+}
