@@ -1,0 +1,9 @@
+# engine/world: synthetic road world, agents, expert driver, LiDAR, log generation (no LibTorch, no GL).
+add_library(td_engine_world STATIC
+  geometry.cpp
+  road_network.cpp
+  simulator.cpp
+)
+td_target_defaults(td_engine_world)
+target_link_libraries(td_engine_world PUBLIC td_engine_data td_engine_core)
+add_library(td::engine_world ALIAS td_engine_world)

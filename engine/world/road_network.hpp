@@ -1,0 +1,70 @@
+// Procedural road network of one log: a route road (straights, curves, S-bends, 3/4-way junctions),
+// cross roads at junctions, the lane graph / drivable area annotations and the static scenery.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "engine/core/rng.hpp"
+#include "engine/data/scene.hpp"
+#include "engine/world/geometry.hpp"
+#include "engine/world/snapshot.hpp"
+
+namespace td::engine::world {
+
+// What a log is built around; the mix makes plans that ignore the sensors fail.
+enum class Scenario { kFollow, kStoppedVehicle, kCurve, kSBend, kTurnLeft, kTurnRight, kJunctionStraight,
+                      kPedestrian, kParkedBlockage };
+constexpr int kNumScenarios = 9;
+const char* scenarioName(Scenario s);
+
+// A junction on the route. `heading` is the route's incoming heading; arms are
+// 0 = left (heading + 90 deg), 1 = straight, 2 = right (relative to the incoming road).
+struct Junction {
+  Vec2 center{0, 0};
+  double heading = 0, halfSize = 10;
+  int turn = 0;  // +1 left, 0 straight, -1 right
+  bool arms[3] = {true, true, true};
+  double uEntry = 0, uExit = 0;  // route reference arc length at the junction edges
+  int roadblock = 0;
+  // The cross road: a straight reference from the left arm's far end through the centre to the right
+  // arm's far end; vehicles on it wait at the stop line until the ego has cleared the junction.
+  Polyline cross;
+  double crossArmLength = 80;
+  bool crossArmOpen[2] = {false, false};  // left arm / right arm exists and is not the route's exit
+};
+
+struct RouteSpan {
+  double u0 = 0, u1 = 0;
+  int roadblock = 0;
+  int junction = -1;  // index into junctions, or -1 for a road piece
+};
+
+struct RoadNetwork {
+  Polyline route;  // the route road's reference (centre line between the two directions)
+  int lanes = 1;   // per direction
+  double laneWidth = 3.5;
+  double speedLimit = 13.0;
+  std::vector<RouteSpan> spans;
+  std::vector<Junction> junctions;
+  data::MapAnnotations map;
+  WorldSnapshot scenery;  // static geometry (ground, markings, curbs, buildings, trees, poles)
+
+  double halfWidth() const { return lanes * laneWidth; }
+  // Lateral offset of lane k (0 = innermost) for the forward (dir = +1) or oncoming (dir = -1) side.
+  double laneOffset(int k, int dir) const { return -dir * (k + 0.5) * laneWidth; }
+  bool drivable(const Vec2& p) const;
+  const RouteSpan& spanAt(double u) const;
+  // Route roadblocks from the one containing u onwards (NAVSIM roadblock_ids).
+  std::vector<int> routeRoadblocksFrom(double u) const;
+  // Lane ids of the forward lane k in the roadblock at u (for the route annotation).
+};
+
+struct RoadParams {
+  Scenario scenario = Scenario::kFollow;
+  double minLength = 450;  // route reference length to generate at least
+};
+
+// Deterministic for a given Rng state.
+RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng);
+
+}  // namespace td::engine::world

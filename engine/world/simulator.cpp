@@ -1,0 +1,596 @@
+// IDM traffic + expert ego simulation (10 Hz) recorded at 2 Hz. Every road user that moves does so
+// along a reference polyline (route road or a junction's cross road) at a lateral offset; leaders are
+// found by projecting every other object (now and constant-velocity predicted) onto that reference.
+#include "engine/world/simulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "engine/core/rng.hpp"
+
+namespace td::engine::world {
+namespace {
+
+using data::AgentType;
+
+struct Vehicle {
+  std::string track;
+  const Polyline* ref = nullptr;
+  int dir = 1;
+  double d = 0, u = 0, v = 0, a = 0, vDesired = 10;
+  double length = 4.6, width = 1.9, height = 1.6;
+  Rgb color;
+  bool parked = false;     // parked or broken down: never moves
+  int waitJunction = -1;   // waits at the stop line until the ego has cleared this junction
+  double stopU = 0;
+  bool alive = true;
+  Pose2 pose() const {
+    const Vec2 p = ref->offsetPoint(u, d);
+    return Pose2(p.x(), p.y(), wrapAngle(ref->heading(u) + (dir < 0 ? kPi : 0.0)));
+  }
+};
+
+struct Pedestrian {
+  std::string track;
+  Vec2 pos{0, 0}, target{0, 0}, afterTarget{0, 0};
+  double speed = 1.3;
+  double triggerU = -1;  // starts crossing when the ego's route position passes this (<0: walks now)
+  double crossU = 0;
+  int phase = 0;  // 0 waiting, 1 walking to target, 2 walking to afterTarget, 3 standing
+  Vec2 vel{0, 0};
+  double heading = 0;
+};
+
+struct StaticObject {
+  std::string track;
+  AgentType type = AgentType::kTrafficCone;
+  Pose2 pose;
+  double length = 0.4, width = 0.4, height = 0.7;
+};
+
+// An obstacle as seen by a follower: its box and velocity.
+struct Obstacle {
+  Pose2 pose;
+  double length, width;
+  Vec2 vel;
+  bool isStatic;    // parked vehicle / cone / barrier: the ego may change lane around it
+  bool pedestrian;
+  const void* self;
+};
+
+struct Ego {
+  int lane = 0;
+  double u = 15, v = 8, a = 0;
+  double d0 = 0, d1 = 0, lcU0 = -1, lcU1 = -1;  // lane change: offset d0 -> d1 over [lcU0, lcU1]
+  double offset(double uu) const {
+    if (lcU1 < 0 || uu >= lcU1) return d1;
+    if (uu <= lcU0) return d0;
+    const double t = (uu - lcU0) / (lcU1 - lcU0);
+    return d0 + (d1 - d0) * t * t * t * (10 - 15 * t + 6 * t * t);  // smootherstep: continuous curvature
+  }
+};
+
+struct IdmParams {
+  double aMax, b, T, s0, aMin;
+};
+
+double idm(double v, double v0, double gap, double vLead, const IdmParams& p) {
+  double acc = p.aMax * (1.0 - std::pow(std::max(v, 0.0) / std::max(v0, 0.1), 4));
+  if (gap < 1e8) {
+    const double sStar = p.s0 + std::max(0.0, v * p.T + v * (v - vLead) / (2 * std::sqrt(p.aMax * p.b)));
+    acc -= p.aMax * std::pow(sStar / std::max(gap, 0.05), 2);
+  }
+  return std::clamp(acc, p.aMin, p.aMax);
+}
+
+// Longitudinal / lateral half extents of a box seen from direction `h`.
+void extents(const Obstacle& o, double h, double& lon, double& lat) {
+  const double phi = o.pose.heading - h;
+  lon = std::abs(o.length / 2 * std::cos(phi)) + std::abs(o.width / 2 * std::sin(phi));
+  lat = std::abs(o.length / 2 * std::sin(phi)) + std::abs(o.width / 2 * std::cos(phi));
+}
+
+struct Leader {
+  double gap = 1e9, vLead = 0;
+  const Obstacle* obs = nullptr;
+};
+
+// The closest obstacle whose (current or predicted) footprint enters the follower's corridor.
+// offsetAt(u) gives the follower's lateral offset on `ref`; front/halfWidth its own extents.
+template <class OffsetFn>
+Leader findLeader(const Polyline& ref, int dir, double u, OffsetFn offsetAt, double front, double halfWidth,
+                  double horizon, const std::vector<Obstacle>& obstacles, const void* self) {
+  Leader best;
+  const double hDir = dir < 0 ? kPi : 0.0;
+  const double uLo = dir > 0 ? u - 2 : u - horizon, uHi = dir > 0 ? u + horizon : u + 2;
+  const Vec2 here = ref.offsetPoint(u, offsetAt(u));
+  for (const auto& o : obstacles) {
+    if (o.self == self) continue;
+    if ((o.pose.position() - here).squaredNorm() > (horizon + 10) * (horizon + 10)) continue;
+    const bool moving = o.vel.squaredNorm() > 0.04;
+    for (double tau : {0.0, 1.0, 2.0, 3.0}) {
+      if (tau > 0 && !moving) break;
+      const Vec2 p = o.pose.position() + tau * o.vel;
+      const auto pr = ref.project(p, uLo, uHi);
+      const double ahead = (pr.first - u) * dir;
+      if (ahead < 0 || ahead > horizon) continue;
+      double lon, lat;
+      extents(o, ref.heading(pr.first) + hDir, lon, lat);
+      const double latOff = std::abs(pr.second - offsetAt(pr.first));
+      if (latOff > halfWidth + lat + 0.35) continue;
+      const double gap = ahead - front - lon;
+      if (gap < -front - lon) continue;  // behind us already
+      const Vec2 t(std::cos(ref.heading(pr.first) + hDir), std::sin(ref.heading(pr.first) + hDir));
+      const double vAlong = tau > 0 ? 0.0 : std::max(0.0, o.vel.dot(t));
+      if (gap < best.gap) best = {gap, vAlong, &o};
+      break;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+data::DrivingCommand commandFromLateral(double lat) {
+  if (lat >= 2.0) return data::DrivingCommand::kLeft;
+  if (lat <= -2.0) return data::DrivingCommand::kRight;
+  return data::DrivingCommand::kForward;
+}
+
+Scenario drawScenario(Rng& rng) {
+  // Weights: the perception-critical cases (stop, turn, pedestrian, blockage) dominate.
+  static const double kWeights[kNumScenarios] = {0.12, 0.14, 0.11, 0.08, 0.11, 0.11, 0.08, 0.13, 0.12};
+  double r = rng.uniform(), acc = 0;
+  for (int i = 0; i < kNumScenarios; ++i) {
+    acc += kWeights[i];
+    if (r < acc) return static_cast<Scenario>(i);
+  }
+  return Scenario::kFollow;
+}
+
+WorldSnapshot SimulatedLog::snapshot(size_t frame) const {
+  WorldSnapshot s = net.scenery;
+  const auto& d = dynamics.at(frame);
+  s.boxes.insert(s.boxes.end(), d.boxes.begin(), d.boxes.end());
+  s.spheres.insert(s.spheres.end(), d.spheres.begin(), d.spheres.end());
+  return s;
+}
+
+SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t seed, const std::string& name) {
+  Rng rng(seed);
+  SimulatedLog out;
+  RoadParams rp;
+  rp.scenario = scenario;
+  rp.minLength = 15 + 16.0 * params.duration + 120;
+  out.net = generateRoadNetwork(rp, rng);
+  RoadNetwork& net = out.net;
+  const Polyline& route = net.route;
+  const double hw = net.halfWidth(), w = net.laneWidth;
+
+  std::vector<Vehicle> vehicles;
+  std::vector<Pedestrian> peds;
+  std::vector<StaticObject> statics;
+  int nextTrack = 0;
+  auto trackId = [&](const char* kind) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%s_%s_%03d", name.c_str(), kind, nextTrack++);
+    return std::string(buf);
+  };
+  const std::vector<Rgb> carColors = {{200, 30, 30}, {30, 60, 160}, {230, 230, 230}, {30, 30, 30}, {130, 130, 135},
+                                      {200, 170, 40}, {40, 120, 60}, {170, 90, 30}, {90, 150, 200}};
+  auto newCar = [&](const Polyline* ref, int dir, int lane, double u, double v) {
+    Vehicle c;
+    c.track = trackId("veh");
+    c.ref = ref, c.dir = dir, c.d = -dir * (lane + 0.5) * w, c.u = u;
+    const bool truck = rng.bernoulli(0.12);
+    c.length = truck ? rng.uniform(7, 10) : rng.uniform(4.2, 5.0);
+    c.width = truck ? 2.5 : rng.uniform(1.8, 2.0);
+    c.height = truck ? rng.uniform(3.0, 3.6) : rng.uniform(1.45, 1.8);
+    c.color = carColors[static_cast<size_t>(rng.uniformInt(0, static_cast<int64_t>(carColors.size()) - 1))];
+    c.vDesired = rng.uniform(0.7, 1.05) * net.speedLimit;
+    c.v = v;
+    return c;
+  };
+  // Occupied intervals per (ref, dir, lane) to keep spawns apart.
+  auto farFromOthers = [&](const Pose2& p, double margin) {
+    for (const auto& v : vehicles)
+      if ((v.pose().position() - p.position()).norm() < margin) return false;
+    return true;
+  };
+
+  // ---- the ego and the scenario's key actors ---------------------------------------------------------
+  Ego ego;
+  ego.lane = static_cast<int>(rng.uniformInt(0, net.lanes - 1));
+  ego.v = rng.uniform(6.0, 10.0);
+  const double egoU0 = 15.0;
+  ego.u = egoU0;
+  const Pose2 egoStart(route.offsetPoint(egoU0, net.laneOffset(ego.lane, 1)).x(),
+                       route.offsetPoint(egoU0, net.laneOffset(ego.lane, 1)).y(), route.heading(egoU0));
+  (void)egoStart;
+
+  if (scenario == Scenario::kFollow) {
+    auto lead = newCar(&route, 1, ego.lane, egoU0 + rng.uniform(18, 30), ego.v);
+    lead.vDesired = rng.uniform(4.0, 7.5);
+    vehicles.push_back(lead);
+  } else if (scenario == Scenario::kStoppedVehicle) {
+    const int lane = net.lanes == 1 ? 0 : static_cast<int>(rng.uniformInt(0, net.lanes - 1));
+    if (rng.bernoulli(0.7)) ego.lane = lane;
+    auto car = newCar(&route, 1, lane, egoU0 + rng.uniform(45, 75), 0.0);
+    car.parked = true;
+    vehicles.push_back(car);
+    for (int i = 1; i <= 2; ++i) {
+      StaticObject cone;
+      cone.track = trackId("cone");
+      const double u = car.u - car.length / 2 - 4.0 * i;
+      const Vec2 p = route.offsetPoint(u, car.d + rng.uniform(-0.3, 0.3));
+      cone.pose = Pose2(p.x(), p.y(), route.heading(u));
+      statics.push_back(cone);
+    }
+  } else if (scenario == Scenario::kParkedBlockage) {
+    ego.lane = net.lanes - 1;
+    double u = egoU0 + rng.uniform(45, 70);
+    const int n = static_cast<int>(rng.uniformInt(1, 3));
+    for (int i = 0; i < n; ++i) {
+      auto car = newCar(&route, 1, net.lanes - 1, u, 0.0);
+      car.parked = true;
+      car.d = -(hw - car.width / 2 - 0.15);  // against the curb, sticking ~1.2 m into the lane
+      vehicles.push_back(car);
+      u += car.length + rng.uniform(1.0, 3.0);
+    }
+    StaticObject barrier;
+    barrier.track = trackId("barrier");
+    barrier.type = AgentType::kBarrier;
+    const double ub = egoU0 + 40;
+    const Vec2 p = route.offsetPoint(ub, -(hw - 0.5));
+    barrier.pose = Pose2(p.x(), p.y(), route.heading(ub) + kPi / 2);
+    barrier.length = 1.5, barrier.width = 0.4, barrier.height = 1.0;
+    (void)barrier;  // a barrier at the curb would block the whole lane on narrow roads: cones instead
+    for (int i = 0; i < 3; ++i) {
+      StaticObject cone;
+      cone.track = trackId("cone");
+      const double uc = egoU0 + 40 + 3.0 * i;
+      const Vec2 q = route.offsetPoint(uc, -(hw - 0.4 - 0.3 * i));
+      cone.pose = Pose2(q.x(), q.y(), route.heading(uc));
+      statics.push_back(cone);
+    }
+  } else if (scenario == Scenario::kPedestrian) {
+    Pedestrian p;
+    p.track = trackId("ped");
+    p.crossU = egoU0 + rng.uniform(50, 75);
+    const double side = rng.bernoulli(0.5) ? -1.0 : 1.0;
+    p.pos = route.offsetPoint(p.crossU, side * (hw + 1.2));
+    p.target = route.offsetPoint(p.crossU, -side * (hw + 1.2));
+    p.afterTarget = route.offsetPoint(p.crossU + 30, -side * (hw + 1.5));
+    p.speed = rng.uniform(1.1, 1.6);
+    p.triggerU = p.crossU - rng.uniform(28, 42);
+    p.heading = route.heading(p.crossU) - side * kPi / 2;
+    peds.push_back(p);
+    // Zebra stripes.
+    for (double lat = -hw + 0.5; lat < hw - 0.4; lat += 1.0) {
+      const Pose2 c(route.offsetPoint(p.crossU, lat).x(), route.offsetPoint(p.crossU, lat).y(), route.heading(p.crossU));
+      net.scenery.ground.push_back({{c.apply({-1.5, -0.25}), c.apply({1.5, -0.25}), c.apply({1.5, 0.25}), c.apply({-1.5, 0.25})},
+                                    {235, 235, 235}, 4});
+    }
+  }
+
+  // ---- background traffic ---------------------------------------------------------------------------
+  for (int k = 0; k < net.lanes; ++k) {
+    double u = egoU0 + rng.uniform(25, 60);
+    while (u < route.length() - 40) {
+      if (rng.bernoulli(0.5)) {
+        auto c = newCar(&route, 1, k, u, rng.uniform(6, 10));
+        if (farFromOthers(c.pose(), 14)) vehicles.push_back(c);
+      }
+      u += rng.uniform(35, 90);
+    }
+    if (rng.bernoulli(0.35)) {
+      auto c = newCar(&route, 1, k, egoU0 - rng.uniform(18, 30), ego.v);
+      if (farFromOthers(c.pose(), 14)) vehicles.push_back(c);
+    }
+    u = rng.uniform(10, 50);
+    while (u < route.length() - 10) {
+      if (rng.bernoulli(0.6)) {
+        auto c = newCar(&route, -1, k, u, rng.uniform(7, 11));
+        if (farFromOthers(c.pose(), 14)) vehicles.push_back(c);
+      }
+      u += rng.uniform(30, 80);
+    }
+  }
+  // Stationary vehicles parked at the curb further along (visual structure, sometimes intruding).
+  for (double u = egoU0 + rng.uniform(90, 150); u < route.length() - 60; u += rng.uniform(60, 160)) {
+    const auto& span = net.spanAt(u);
+    bool nearJunction = false;
+    for (const auto& j : net.junctions) nearJunction = nearJunction || (u > j.uEntry - 25 && u < j.uExit + 25);
+    if (span.junction >= 0 || nearJunction) continue;
+    auto car = newCar(&route, 1, net.lanes - 1, u, 0.0);
+    car.parked = true;
+    car.d = -(hw - car.width / 2 - 0.15);
+    if (farFromOthers(car.pose(), 12)) vehicles.push_back(car);
+  }
+  // Cross traffic waiting at junction stop lines.
+  for (size_t ji = 0; ji < net.junctions.size(); ++ji) {
+    const auto& j = net.junctions[ji];
+    const double L = j.crossArmLength, h = j.halfSize;
+    for (int arm = 0; arm < 2; ++arm) {
+      if (!j.crossArmOpen[arm]) continue;
+      const int dir = arm == 0 ? 1 : -1;  // inbound direction on the cross reference
+      for (int k = 0; k < net.lanes; ++k) {
+        if (!rng.bernoulli(0.7)) continue;
+        const double stopU = arm == 0 ? L - 1.0 : L + 2 * h + 1.0;
+        double u = stopU - dir * rng.uniform(3, 15);
+        for (int q = 0; q < 2 && (dir > 0 ? u > 5 : u < 2 * L + 2 * h - 5); ++q) {
+          auto c = newCar(&j.cross, dir, k, u, 0.0);
+          c.waitJunction = static_cast<int>(ji);
+          c.stopU = stopU;
+          vehicles.push_back(c);
+          u -= dir * (c.length + rng.uniform(5, 12));
+        }
+      }
+    }
+  }
+  // Pedestrians strolling on the sidewalks (never entering the road).
+  for (int i = 0; i < 4; ++i) {
+    Pedestrian p;
+    p.track = trackId("ped");
+    const double u = rng.uniform(20, route.length() - 40), side = rng.bernoulli(0.5) ? -1.0 : 1.0;
+    const double lat = side * (hw + rng.uniform(0.8, 2.2));
+    bool nearJunction = false;
+    for (const auto& j : net.junctions) nearJunction = nearJunction || (u > j.uEntry - 40 && u < j.uExit + 40);
+    if (nearJunction) continue;
+    p.pos = route.offsetPoint(u, lat);
+    p.target = route.offsetPoint(u + (rng.bernoulli(0.5) ? 30 : -30), lat);
+    p.afterTarget = p.target;
+    p.speed = rng.uniform(0.8, 1.5);
+    p.phase = 1;
+    peds.push_back(p);
+  }
+
+  // ---- simulation ---------------------------------------------------------------------------------
+  const double dt = 1.0 / params.simRate;
+  const int steps = static_cast<int>(std::round(params.duration * params.simRate));
+  const int keepEvery = static_cast<int>(std::round(params.simRate / params.frameRate));
+  ego.d0 = ego.d1 = net.laneOffset(ego.lane, 1);
+  const IdmParams egoIdm{1.5, 2.0, 1.5, 3.0, -4.0};
+  const IdmParams carIdm{1.8, 2.5, 1.4, 2.5, -8.0};
+  double prevHeading = route.heading(ego.u);
+  double yawRate = 0;
+  auto egoPose = [&]() {
+    const double d = ego.offset(ego.u);
+    const Vec2 p = route.offsetPoint(ego.u, d);
+    const double dd = (ego.offset(ego.u + 0.25) - ego.offset(ego.u - 0.25)) / 0.5;
+    const double k = route.curvature(ego.u);
+    return Pose2(p.x(), p.y(), wrapAngle(route.heading(ego.u) + std::atan2(dd, 1 - k * d)));
+  };
+  auto egoCleared = [&](int ji) { return ego.u > net.junctions[static_cast<size_t>(ji)].uExit + 6.0; };
+
+  uint64_t tokenState = seed * 0x9E3779B97F4A7C15ULL + 0x1234567ULL;
+  out.log.name = name;
+  out.log.mapName = std::string("synthetic_") + scenarioName(scenario);
+  out.log.scenario = scenarioName(scenario);
+  out.log.map = net.map;
+
+  for (int step = 0; step <= steps; ++step) {
+    const Pose2 ep = egoPose();
+    // Obstacles as everyone sees them this step.
+    std::vector<Obstacle> obstacles;
+    Ego* egoSelf = &ego;
+    obstacles.push_back({EgoVehicle::center(ep), EgoVehicle::kLength, EgoVehicle::kWidth,
+                         Vec2(std::cos(ep.heading), std::sin(ep.heading)) * ego.v, false, false, egoSelf});
+    for (const auto& v : vehicles)
+      if (v.alive) {
+        const Pose2 p = v.pose();
+        obstacles.push_back({p, v.length, v.width, Vec2(std::cos(p.heading), std::sin(p.heading)) * v.v, v.parked, false, &v});
+      }
+    for (const auto& p : peds)
+      obstacles.push_back({Pose2(p.pos.x(), p.pos.y(), p.heading), 0.6, 0.6, p.vel, false, true, &p});
+    for (const auto& s : statics) obstacles.push_back({s.pose, s.length, s.width, Vec2(0, 0), true, false, &s});
+
+    // ---- record a frame ----
+    if (step % keepEvery == 0) {
+      data::Frame f;
+      tokenState += 0x9E3779B97F4A7C15ULL;
+      uint64_t z = tokenState;
+      z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+      z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+      z ^= z >> 31;
+      char tok[17];
+      std::snprintf(tok, sizeof tok, "%016llx", static_cast<unsigned long long>(z));
+      f.token = tok;
+      f.timestampUs = static_cast<int64_t>(std::llround(step * dt * 1e6));
+      f.ego.pose = ep;
+      f.ego.vx = ego.v, f.ego.vy = 0, f.ego.ax = ego.a, f.ego.ay = ego.v * yawRate;
+      // NAVSIM command rule on the lane the ego drives in (or changes to).
+      const Vec2 ahead = route.offsetPoint(ego.u + 20.0, ego.d1);
+      f.ego.command = commandFromLateral(ep.applyInverse(ahead).y());
+      f.annotations.routeRoadblocks = net.routeRoadblocksFrom(ego.u);
+      DynamicFrame dyn;
+      for (const auto& o : obstacles) {
+        if (o.self == egoSelf) continue;
+        if ((o.pose.position() - ep.position()).norm() > params.annotationRadius) continue;
+        data::AgentBox a;
+        a.pose = o.pose, a.length = o.length, a.width = o.width, a.vx = o.vel.x(), a.vy = o.vel.y();
+        if (o.pedestrian) {
+          const auto* p = static_cast<const Pedestrian*>(o.self);
+          a.track = p->track, a.type = AgentType::kPedestrian, a.height = 1.75;
+          a.length = 0.6, a.width = 0.6;
+        } else if (o.isStatic && !o.pedestrian) {
+          bool isVeh = false;
+          for (const auto& v : vehicles)
+            if (&v == o.self) isVeh = true;
+          if (isVeh) {
+            const auto* v = static_cast<const Vehicle*>(o.self);
+            a.track = v->track, a.type = AgentType::kVehicle, a.height = v->height;
+          } else {
+            const auto* s = static_cast<const StaticObject*>(o.self);
+            a.track = s->track, a.type = s->type, a.height = s->height;
+          }
+        } else {
+          const auto* v = static_cast<const Vehicle*>(o.self);
+          a.track = v->track, a.type = AgentType::kVehicle, a.height = v->height;
+        }
+        f.annotations.agents.push_back(a);
+      }
+      for (const auto& v : vehicles) {
+        if (!v.alive) continue;
+        const Pose2 p = v.pose();
+        if ((p.position() - ep.position()).norm() > 150) continue;
+        Box body;
+        body.pose = p, body.length = v.length, body.width = v.width, body.height = v.height * 0.6, body.z0 = 0.25;
+        body.color = v.color, body.kind = BoxKind::kVehicle, body.lidarIntensity = 0.7f;
+        Box cabin = body;
+        cabin.length = v.length * 0.55, cabin.width = v.width * 0.92, cabin.z0 = 0.25 + v.height * 0.6;
+        cabin.height = v.height * 0.4 - 0.25, cabin.color = {40, 50, 60}, cabin.lidarIntensity = 0.2f;
+        cabin.pose = p.compose(Pose2(-v.length * 0.08, 0, 0));
+        Box under = body;
+        under.z0 = 0.0, under.height = 0.25, under.length = v.length * 0.9, under.color = {20, 20, 20};
+        dyn.boxes.push_back(body), dyn.boxes.push_back(cabin), dyn.boxes.push_back(under);
+      }
+      for (const auto& p : peds) {
+        Box b;
+        b.pose = Pose2(p.pos.x(), p.pos.y(), p.heading), b.length = 0.35, b.width = 0.5, b.height = 1.5;
+        b.color = {static_cast<uint8_t>(60 + (p.track.size() * 37) % 150), 60, 120};
+        b.kind = BoxKind::kPedestrian, b.lidarIntensity = 0.5f;
+        dyn.boxes.push_back(b);
+        dyn.spheres.push_back({Eigen::Vector3d(p.pos.x(), p.pos.y(), 1.62), 0.13, {220, 180, 150}, 0.4f});
+      }
+      for (const auto& s : statics) {
+        Box b;
+        b.pose = s.pose, b.length = s.length, b.width = s.width, b.height = s.height;
+        b.color = s.type == AgentType::kTrafficCone ? Rgb{255, 110, 0} : Rgb{220, 40, 40};
+        b.kind = s.type == AgentType::kTrafficCone ? BoxKind::kCone : BoxKind::kBarrier;
+        b.lidarIntensity = 0.9f;
+        dyn.boxes.push_back(b);
+      }
+      out.log.frames.push_back(std::move(f));
+      out.dynamics.push_back(std::move(dyn));
+    }
+    if (step == steps) break;
+
+    // ---- expert ego ----
+    const double horizon = std::max(60.0, ego.v * 6.0);
+    auto egoOffset = [&](double uu) { return ego.offset(uu); };
+    Leader lead = findLeader(route, 1, ego.u, egoOffset, EgoVehicle::kFrontLength, EgoVehicle::kWidth / 2, horizon,
+                             obstacles, egoSelf);
+    // Lane change around a static blockage when the neighbouring lane is free (checked box by box
+    // along the planned manoeuvre against every object, now and predicted).
+    const bool inLaneChange = ego.lcU1 > ego.u;
+    if (!inLaneChange && lead.obs && lead.obs->isStatic && lead.gap < 55) {
+      bool nearJunction = false;
+      for (const auto& j : net.junctions) nearJunction = nearJunction || (ego.u > j.uEntry - 45 && ego.u < j.uExit + 5);
+      for (int side : {1, -1}) {
+        const int k = ego.lane + side;
+        if (nearJunction || k < 0 || k >= net.lanes) continue;
+        const double len = std::clamp(2.8 * ego.v, 12.0, 32.0);
+        if (lead.gap < 0.45 * len) continue;
+        Ego trial = ego;
+        trial.d0 = ego.d1, trial.d1 = net.laneOffset(k, 1), trial.lcU0 = ego.u, trial.lcU1 = ego.u + len;
+        bool free = true;
+        for (double du = 0; du <= len + 30 && free; du += 1.0) {
+          const double uu = ego.u + du, d = trial.offset(uu);
+          const Vec2 p = route.offsetPoint(uu, d);
+          const Pose2 c = EgoVehicle::center(Pose2(p.x(), p.y(), route.heading(uu)));
+          const double tArrive = du / std::max(ego.v, 2.0);
+          for (const auto& o : obstacles) {
+            if (o.self == egoSelf) continue;
+            const Vec2 op = o.pose.position() + std::min(tArrive, 4.0) * o.vel;
+            if ((op - c.position()).norm() > 12) continue;
+            const Pose2 opose(op.x(), op.y(), o.pose.heading);
+            if (boxesOverlap(c, EgoVehicle::kLength + 3.0, EgoVehicle::kWidth + 0.6, opose, o.length, o.width)) {
+              free = false;
+              break;
+            }
+          }
+        }
+        // Nobody close behind in the target lane.
+        for (const auto& o : obstacles) {
+          if (!free || o.self == egoSelf || o.isStatic) continue;
+          const auto pr = route.project(o.pose.position(), ego.u - 30, ego.u);
+          if (std::abs(pr.second - trial.d1) < w / 2 && pr.first > ego.u - 30 && pr.first <= ego.u) free = false;
+        }
+        if (free) {
+          ego = trial;
+          ego.lane = k;
+          ++out.laneChanges;
+          lead = findLeader(route, 1, ego.u, egoOffset, EgoVehicle::kFrontLength, EgoVehicle::kWidth / 2, horizon,
+                            obstacles, egoSelf);
+          break;
+        }
+      }
+    }
+    // Curvature-limited desired speed over the lookahead (|a_lat| <= 2 m/s^2, braking 1.5 m/s^2).
+    double v0 = net.speedLimit;
+    for (double ds = 0; ds < 80; ds += 2.0) {
+      // Curvature of the ego's own offset path, kappa / (1 - kappa d) (inner lanes turn tighter).
+      const double kr = route.curvature(ego.u + ds);
+      const double k = std::abs(kr / std::max(0.2, 1 - kr * ego.offset(ego.u + ds)));
+      const double vCurve = k > 1e-4 ? std::sqrt(2.0 / k) : 1e9;
+      v0 = std::min(v0, std::sqrt(vCurve * vCurve + 2 * 1.5 * ds));
+    }
+    double aCmd = idm(ego.v, v0, lead.gap, lead.vLead, egoIdm);
+    // Jerk limits keep the expert inside NAVSIM's comfort bounds (lon jerk < 4.13 m/s^3) unless braking.
+    const double jerkUp = 3.0 * dt, jerkDown = (aCmd < -2.5 ? 12.0 : 4.0) * dt;
+    ego.a = std::clamp(aCmd, ego.a - jerkDown, ego.a + jerkUp);
+    const double vNew = std::max(0.0, ego.v + ego.a * dt);
+    if (vNew == 0.0 && ego.a < 0) ego.a = ego.v > 0 ? -ego.v / dt : 0.0;
+    const double ds = 0.5 * (ego.v + vNew) * dt;
+    ego.v = vNew;
+    {
+      const double d = ego.offset(ego.u), k = route.curvature(ego.u);
+      const double dd = (ego.offset(ego.u + 0.25) - ego.offset(ego.u - 0.25)) / 0.5;
+      ego.u += ds / std::max(0.2, std::hypot(1 - k * d, dd));
+    }
+    const double newHeading = egoPose().heading;
+    yawRate = wrapAngle(newHeading - prevHeading) / dt;
+    prevHeading = newHeading;
+
+    // ---- other vehicles ----
+    for (auto& v : vehicles) {
+      if (!v.alive || v.parked) continue;
+      const double uBefore = v.u;
+      Leader l = findLeader(*v.ref, v.dir, v.u, [&](double) { return v.d; }, v.length / 2, v.width / 2,
+                            std::max(40.0, v.v * 5.0), obstacles, &v);
+      if (v.waitJunction >= 0 && !egoCleared(v.waitJunction)) {
+        const double g = (v.stopU - v.u) * v.dir - v.length / 2;
+        if (g > -1.0 && g < l.gap) l = {std::max(g, 0.05), 0.0, nullptr};
+      }
+      double vd = v.vDesired;
+      for (double ds2 = 0; ds2 < 50; ds2 += 2.5) {
+        const double k = std::abs(v.ref->curvature(v.u + v.dir * ds2));
+        if (k > 1e-4) vd = std::min(vd, std::sqrt(std::sqrt(2.5 / k) * std::sqrt(2.5 / k) + 2 * 2.0 * ds2));
+      }
+      v.a = idm(v.v, vd, l.gap, l.vLead, carIdm);
+      const double vn = std::max(0.0, v.v + v.a * dt);
+      v.u += v.dir * 0.5 * (v.v + vn) * dt;
+      v.v = vn;
+      if (v.u < 0 || v.u > v.ref->length()) v.alive = false;
+      (void)uBefore;
+    }
+    // ---- pedestrians ----
+    for (auto& p : peds) {
+      if (p.phase == 0 && p.triggerU >= 0 && ego.u >= p.triggerU) {
+        // Only step out when the ego can still stop comfortably (distance > v^2 / (2 * 2.5) + 8 m).
+        const double dist = p.crossU - ego.u - EgoVehicle::kFrontLength;
+        if (dist > ego.v * ego.v / 5.0 + 8.0 || dist < -5.0) p.phase = 1;
+      }
+      p.vel = Vec2(0, 0);
+      if (p.phase == 1 || p.phase == 2) {
+        const Vec2 goal = p.phase == 1 ? p.target : p.afterTarget;
+        const Vec2 delta = goal - p.pos;
+        const double dist = delta.norm();
+        if (dist < 0.05) {
+          p.phase = p.phase == 1 ? 2 : 3;
+        } else {
+          const double stepLen = std::min(dist, p.speed * dt);
+          p.vel = delta / dist * p.speed;
+          p.pos += delta / dist * stepLen;
+          p.heading = std::atan2(delta.y(), delta.x());
+        }
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace td::engine::world
