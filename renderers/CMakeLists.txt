@@ -10,6 +10,8 @@ add_library(td_renderers STATIC
   gl/osmesa_context.cpp
   gl/glfw_context.cpp
   gl/shader.cpp
+  sensor/ground_mesh.cpp
+  sensor/sensor_renderer.cpp
 )
 td_target_defaults(td_renderers)
 target_include_directories(td_renderers PUBLIC ${PROJECT_SOURCE_DIR})

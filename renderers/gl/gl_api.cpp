@@ -15,7 +15,8 @@
 namespace td::render::gl {
 namespace {
 std::string g_source;
-}
+ProcLookup g_lookup = nullptr;
+}  // namespace
 
 void loadGl(ProcLookup lookup, const std::string& source) {
   if (!source.empty() && source == g_source) return;
@@ -31,11 +32,25 @@ void loadGl(ProcLookup lookup, const std::string& source) {
 #undef TD_GL_OPTIONAL
   if (!missing.empty()) {
     g_source.clear();
+    g_lookup = nullptr;
     std::string list;
     for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
     throw td::engine::Error("GL loader (" + source + "): missing entry points: " + list);
   }
   g_source = source;
+  g_lookup = lookup;
+}
+
+LoaderRestore::LoaderRestore() : m_lookup(g_lookup), m_source(g_source) {}
+
+LoaderRestore::~LoaderRestore() {
+  if (m_lookup == nullptr || m_source == g_source) return;
+  try {
+    loadGl(m_lookup, m_source);
+  } catch (...) {
+    // It loaded from this very lookup before, so this cannot fail short of memory corruption;
+    // a destructor must not throw.
+  }
 }
 
 void finish() {

@@ -14,6 +14,20 @@ using ProcLookup = void* (*)(const char* name);
 // naming the missing functions when a required one cannot be found.
 void loadGl(ProcLookup lookup, const std::string& source);
 
+// Remembers which library the pointers come from and reloads them from it on destruction, so an
+// off-screen renderer can borrow the loader inside a GLFW app without breaking the window's GL calls.
+class LoaderRestore {
+ public:
+  LoaderRestore();
+  ~LoaderRestore();
+  LoaderRestore(const LoaderRestore&) = delete;
+  LoaderRestore& operator=(const LoaderRestore&) = delete;
+
+ private:
+  ProcLookup m_lookup;
+  std::string m_source;
+};
+
 // glFinish through the loaded pointers, for files that cannot include gl_api.hpp (OSMesa's).
 void finish();
 

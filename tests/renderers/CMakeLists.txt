@@ -12,3 +12,6 @@ if(TD_XVFB_RUN)
            COMMAND ${TD_XVFB_RUN} -a -s "-screen 0 640x480x24" $<TARGET_FILE:test_renderers_glfw>)
   set_tests_properties(test_renderers_glfw PROPERTIES LABELS "renderers;gui" TIMEOUT 120)
 endif()
+
+td_add_test(NAME test_renderers_sensor SOURCES test_sensor_renderer.cpp
+            LIBS td::renderers ${OpenCV_LIBS} LABELS renderers TIMEOUT 120)
