@@ -10,11 +10,13 @@ add_library(td_renderers STATIC
   gl/osmesa_context.cpp
   gl/glfw_context.cpp
   gl/shader.cpp
+  color/png_io.cpp
   sensor/ground_mesh.cpp
   sensor/sensor_renderer.cpp
 )
 td_target_defaults(td_renderers)
 target_include_directories(td_renderers PUBLIC ${PROJECT_SOURCE_DIR})
 # No libGL: every GL call goes through pointers from OSMesaGetProcAddress or glfwGetProcAddress.
-target_link_libraries(td_renderers PUBLIC td::engine_core PRIVATE PkgConfig::OSMESA glfw)
+target_link_libraries(td_renderers PUBLIC td::engine_core PRIVATE PkgConfig::OSMESA glfw
+                      opencv_core opencv_imgproc opencv_imgcodecs)
 add_library(td::renderers ALIAS td_renderers)

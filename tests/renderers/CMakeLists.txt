@@ -15,3 +15,9 @@ endif()
 
 td_add_test(NAME test_renderers_sensor SOURCES test_sensor_renderer.cpp
             LIBS td::renderers ${OpenCV_LIBS} LABELS renderers TIMEOUT 120)
+
+td_add_test(NAME test_renderers_ground_mesh SOURCES test_ground_mesh.cpp
+            LIBS td::renderers LABELS renderers TIMEOUT 60)
+
+td_add_test(NAME test_renderers_golden SOURCES test_sensor_golden.cpp
+            LIBS td::renderers LABELS renderers TIMEOUT 60)
