@@ -42,16 +42,19 @@ SavitzkyGolay::SavitzkyGolay(int length, int window, int polyOrder, int deriv, d
   const double pos = (window % 2 == 1) ? half : half - 0.5;
   const int before = (window - 1) / 2;
   const Eigen::VectorXd interior = savgolWeights(window, polyOrder, deriv, delta, pos);
-  for (int i = half; i < length - half; ++i) m_weights.block(i, i - before, 1, window) = interior.transpose();
+  for (int i = half; i < length - half; ++i)
+    m_weights.block(i, i - before, 1, window) = interior.transpose();
   for (int i = 0; i < half; ++i)
-    m_weights.block(i, 0, 1, window) = savgolWeights(window, polyOrder, deriv, delta, i).transpose();
+    m_weights.block(i, 0, 1, window) =
+        savgolWeights(window, polyOrder, deriv, delta, i).transpose();
   for (int i = length - half; i < length; ++i)
     m_weights.block(i, length - window, 1, window) =
         savgolWeights(window, polyOrder, deriv, delta, i - (length - window)).transpose();
 }
 
 const char* comfortCheckName(int check) {
-  static const char* names[] = {"lon_accel", "lat_accel", "jerk_magnitude", "lon_jerk", "yaw_accel", "yaw_rate"};
+  static const char* names[] = {"lon_accel", "lat_accel", "jerk_magnitude",
+                                "lon_jerk",  "yaw_accel", "yaw_rate"};
   return names[check];
 }
 
@@ -63,7 +66,8 @@ const SavitzkyGolay& cachedFilter(int length, int window, int poly, int deriv, d
   std::lock_guard<std::mutex> lock(mutex);
   const auto key = std::make_tuple(length, window, poly, deriv, delta);
   auto it = cache.find(key);
-  if (it == cache.end()) it = cache.emplace(key, SavitzkyGolay(length, window, poly, deriv, delta)).first;
+  if (it == cache.end())
+    it = cache.emplace(key, SavitzkyGolay(length, window, poly, deriv, delta)).first;
   return it->second;
 }
 
@@ -89,7 +93,8 @@ ComfortSignals comfortSignals(const std::vector<EgoState>& states, double dt) {
     mag(i) = std::hypot(states[i].ax, states[i].ay);
     heading(i) = states[i].heading;
   }
-  for (int i = 1; i < n; ++i) heading(i) = heading(i - 1) + wrapAngle(heading(i) - heading(i - 1));  // unwrap
+  for (int i = 1; i < n; ++i)
+    heading(i) = heading(i - 1) + wrapAngle(heading(i) - heading(i - 1));  // unwrap
   ComfortSignals s;
   // _extract_ego_acceleration with window_length = n_time, poly 2.
   const auto& accelFull = cachedFilter(n, n, 2, 0, 1.0);

@@ -35,7 +35,15 @@ constexpr double kMaxAbsLonJerk = 4.13;
 constexpr double kMaxAbsYawRate = 0.95;
 constexpr double kMaxAbsYawAccel = 1.93;
 
-enum ComfortCheck { kLonAccel, kLatAccel, kMagJerk, kLonJerk, kYawAccel, kYawRate, kNumComfortChecks };
+enum ComfortCheck {
+  kLonAccel,
+  kLatAccel,
+  kMagJerk,
+  kLonJerk,
+  kYawAccel,
+  kYawRate,
+  kNumComfortChecks
+};
 const char* comfortCheckName(int check);
 
 struct ComfortSignals {
@@ -45,6 +53,7 @@ struct ComfortSignals {
 // The filtered signals over the 41 states (all rounded to 8 decimals like NAVSIM).
 ComfortSignals comfortSignals(const std::vector<EgoState>& states, double dt = kSimDt);
 // Which checks pass (strict bounds min < v < max at every step).
-std::array<bool, kNumComfortChecks> comfortChecks(const std::vector<EgoState>& states, double dt = kSimDt);
+std::array<bool, kNumComfortChecks> comfortChecks(const std::vector<EgoState>& states,
+                                                  double dt = kSimDt);
 
 }  // namespace td::engine::eval

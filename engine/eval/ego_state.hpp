@@ -22,7 +22,7 @@ constexpr double kEgoFrontLength = 4.049;
 constexpr double kEgoRearLength = 1.127;
 constexpr double kEgoWheelBase = 3.089;
 constexpr double kEgoHalfLength = (kEgoFrontLength + kEgoRearLength) / 2.0;  // 2.588
-constexpr double kEgoRearAxleToCentre = kEgoHalfLength - kEgoRearLength;      // 1.461
+constexpr double kEgoRearAxleToCentre = kEgoHalfLength - kEgoRearLength;     // 1.461
 
 constexpr int kNumSimSteps = 40;  // proposal_sampling: 40 poses at 0.1 s
 constexpr int kNumStates = kNumSimSteps + 1;
@@ -30,7 +30,8 @@ constexpr double kSimDt = 0.1;
 
 // Box centre of the ego from the rear axle.
 inline Vec2 egoCentre(const EgoState& s) {
-  return {s.x + kEgoRearAxleToCentre * std::cos(s.heading), s.y + kEgoRearAxleToCentre * std::sin(s.heading)};
+  return {s.x + kEgoRearAxleToCentre * std::cos(s.heading),
+          s.y + kEgoRearAxleToCentre * std::sin(s.heading)};
 }
 // Footprint corners FL, RL, RR, FR (state_array_to_coords_array).
 inline Polygon egoFootprint(const EgoState& s) {

@@ -99,7 +99,9 @@ Vec2 centroid(const Polygon& poly) {
 Polygon boxCorners(double cx, double cy, double heading, double length, double width) {
   const double c = std::cos(heading), s = std::sin(heading);
   const double hl = 0.5 * length, hw = 0.5 * width;
-  auto at = [&](double lon, double lat) { return Vec2(cx + c * lon - s * lat, cy + s * lon + c * lat); };
+  auto at = [&](double lon, double lat) {
+    return Vec2(cx + c * lon - s * lat, cy + s * lon + c * lat);
+  };
   return {at(hl, hw), at(-hl, hw), at(-hl, -hw), at(hl, -hw)};
 }
 
@@ -131,7 +133,8 @@ double Polyline::project(const Vec2& p) const {
 }
 
 Pose2 Polyline::interpolate(double s) const {
-  if (m_points.size() < 2) return m_points.empty() ? Pose2() : Pose2(m_points[0].x(), m_points[0].y(), 0.0);
+  if (m_points.size() < 2)
+    return m_points.empty() ? Pose2() : Pose2(m_points[0].x(), m_points[0].y(), 0.0);
   s = std::clamp(s, 0.0, length());
   size_t i = static_cast<size_t>(std::upper_bound(m_s.begin(), m_s.end(), s) - m_s.begin());
   i = std::clamp<size_t>(i, 1, m_points.size() - 1) - 1;
@@ -148,13 +151,17 @@ Polyline Polyline::offset(double offset) const {
   out.reserve(m_points.size());
   const size_t n = m_points.size();
   for (size_t i = 0; i < n; ++i) {
-    const Vec2 dPrev = (i > 0 ? m_points[i] - m_points[i - 1] : m_points[1] - m_points[0]).normalized();
-    const Vec2 dNext = (i + 1 < n ? m_points[i + 1] - m_points[i] : m_points[n - 1] - m_points[n - 2]).normalized();
+    const Vec2 dPrev =
+        (i > 0 ? m_points[i] - m_points[i - 1] : m_points[1] - m_points[0]).normalized();
+    const Vec2 dNext =
+        (i + 1 < n ? m_points[i + 1] - m_points[i] : m_points[n - 1] - m_points[n - 2])
+            .normalized();
     const Vec2 nPrev(-dPrev.y(), dPrev.x()), nNext(-dNext.y(), dNext.x());
     Vec2 nAvg = nPrev + nNext;
     const double len = nAvg.norm();
     // Mitre: scale so the offset line stays `offset` away from both neighbouring segments.
-    Vec2 shift = len > 1e-9 ? Vec2(nAvg / len * (offset / std::max(0.2, nAvg.dot(nPrev) / len))) : Vec2(nPrev * offset);
+    Vec2 shift = len > 1e-9 ? Vec2(nAvg / len * (offset / std::max(0.2, nAvg.dot(nPrev) / len)))
+                            : Vec2(nPrev * offset);
     out.push_back(m_points[i] + shift);
   }
   return Polyline(std::move(out));

@@ -1,4 +1,5 @@
-// 2-D geometry for the PDM scorer: simple polygons, oriented boxes, segment tests, polylines (on Eigen).
+// 2-D geometry for the PDM scorer: simple polygons, oriented boxes, segment tests, polylines (on
+// Eigen).
 #pragma once
 #include <Eigen/Core>
 #include <vector>
@@ -23,13 +24,16 @@ struct Aabb {
   }
 };
 
-inline double cross2(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
+inline double cross2(const Vec2& a, const Vec2& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
 
 // Even-odd ray casting; a point exactly on the boundary may land either way (measure zero,
 // shapely's `contains` excludes it, `intersects` includes it).
 bool pointInPolygon(const Polygon& poly, const Vec2& p);
 
-// Closed segments [a,b] and [c,d] share at least one point (touching counts, like shapely intersects).
+// Closed segments [a,b] and [c,d] share at least one point (touching counts, like shapely
+// intersects).
 bool segmentsIntersect(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d);
 
 // Segment [a,b] meets the polygon's boundary or interior.

@@ -1,4 +1,5 @@
-// PDM-Closed: IDM speed profiles x lateral offsets, simulated and scored; constant-velocity planner.
+// PDM-Closed: IDM speed profiles x lateral offsets, simulated and scored; constant-velocity
+// planner.
 #include "engine/eval/pdm_closed.hpp"
 
 #include <algorithm>
@@ -13,12 +14,13 @@ namespace {
 
 struct Lead {
   bool found = false;
-  double gap = 0.0;       // m from the ego front bumper to the object's nearest point along the path
+  double gap = 0.0;  // m from the ego front bumper to the object's nearest point along the path
   double velocity = 0.0;  // object velocity along the path
 };
 
 // Nearest object whose box meets the corridor (ego width) ahead of the ego along the path.
-Lead findLead(const Polyline& path, double rearProgress, const std::vector<ObservedObject>& objects, double lookahead) {
+Lead findLead(const Polyline& path, double rearProgress, const std::vector<ObservedObject>& objects,
+              double lookahead) {
   Lead lead;
   const double front = rearProgress + kEgoRearAxleToCentre + kEgoHalfLength;
   const double halfWidth = 0.5 * kEgoWidth;
@@ -37,7 +39,8 @@ Lead findLead(const Polyline& path, double rearProgress, const std::vector<Obser
     }
     if (latMin > halfWidth || latMax < -halfWidth) continue;
     if (sMax < front || sMin > front + lookahead) continue;
-    if (sMax >= path.length() - 1e-6 && sMin >= path.length() - 1e-6) continue;  // beyond the path end
+    if (sMax >= path.length() - 1e-6 && sMin >= path.length() - 1e-6)
+      continue;  // beyond the path end
     const double gap = std::max(0.0, sMin - front);
     if (!lead.found || gap < lead.gap) {
       const Pose2 on = path.interpolate(path.project(o.centre));
@@ -51,8 +54,8 @@ Lead findLead(const Polyline& path, double rearProgress, const std::vector<Obser
 
 }  // namespace
 
-PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map, const Polyline& centreline,
-                              const PdmClosedParams& p) {
+PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map,
+                              const Polyline& centreline, const PdmClosedParams& p) {
   const EgoState initial = initialEgoState(scene.ego);
   const Vec2 rear(initial.x, initial.y);
   // Speed limit of the starting lane (nearest on-route lane), else the fallback.
@@ -83,7 +86,8 @@ PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map, c
       double v = std::max(0.0, initial.vx);
       ref[0] = path.interpolate(prog);
       for (int t = 1; t < kNumStates; ++t) {
-        // IDM (Treiber et al.): a = a_max (1 - (v/v0)^4 - (s*/s)^2), s* = s0 + vT + v dv / (2 sqrt(ab)).
+        // IDM (Treiber et al.): a = a_max (1 - (v/v0)^4 - (s*/s)^2), s* = s0 + vT + v dv / (2
+        // sqrt(ab)).
         double accel = p.accelMax * (1.0 - std::pow(v / target, 4.0));
         const Lead lead = findLead(path, prog, forecast.steps[t - 1], p.lookahead);
         if (lead.found) {
@@ -116,16 +120,19 @@ PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map, c
   return r;
 }
 
-std::vector<Pose2> posesFromStates(const EgoInitialState& ego, const std::vector<EgoState>& states) {
+std::vector<Pose2> posesFromStates(const EgoInitialState& ego,
+                                   const std::vector<EgoState>& states) {
   std::vector<Pose2> poses;
-  for (int k = 1; k <= kNumTrajectoryPoses; ++k) poses.push_back(ego.rearAxle.relative(states[5 * k].pose()));
+  for (int k = 1; k <= kNumTrajectoryPoses; ++k)
+    poses.push_back(ego.rearAxle.relative(states[5 * k].pose()));
   return poses;
 }
 
 std::vector<Pose2> constantVelocityPoses(const EgoInitialState& ego) {
   const double speed = std::hypot(ego.vx, ego.vy);
   std::vector<Pose2> poses;
-  for (int k = 1; k <= kNumTrajectoryPoses; ++k) poses.emplace_back(speed * k * kTrajectoryInterval, 0.0, 0.0);
+  for (int k = 1; k <= kNumTrajectoryPoses; ++k)
+    poses.emplace_back(speed * k * kTrajectoryInterval, 0.0, 0.0);
   return poses;
 }
 

@@ -28,11 +28,11 @@ struct PdmClosedResult {
   std::vector<double> proposalScores;
 };
 
-// IDM along the route centreline and its offsets, each proposal simulated with the LQR + bicycle and
-// scored against the constant-velocity forecast of the current objects (PDM-Closed's own scorer, EP
-// threshold 0.1 m as in PDMScorerConfig's default), best one kept.
-PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map, const Polyline& centreline,
-                              const PdmClosedParams& p = {});
+// IDM along the route centreline and its offsets, each proposal simulated with the LQR + bicycle
+// and scored against the constant-velocity forecast of the current objects (PDM-Closed's own
+// scorer, EP threshold 0.1 m as in PDMScorerConfig's default), best one kept.
+PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map,
+                              const Polyline& centreline, const PdmClosedParams& p = {});
 
 // 8 ego-frame poses at 0.5 s taken from 41 global states (indices 5, 10, ..., 40).
 std::vector<Pose2> posesFromStates(const EgoInitialState& ego, const std::vector<EgoState>& states);

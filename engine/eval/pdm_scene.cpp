@@ -8,12 +8,13 @@
 namespace td::engine::eval {
 
 namespace {
-constexpr const char* kTypeNames[] = {"vehicle",        "pedestrian", "bicycle",       "traffic_cone",
-                                      "barrier",        "czone_sign", "generic_object"};
+constexpr const char* kTypeNames[] = {"vehicle", "pedestrian", "bicycle",       "traffic_cone",
+                                      "barrier", "czone_sign", "generic_object"};
 
 bool finite(const BoxState& b) {
   return std::isfinite(b.x) && std::isfinite(b.y) && std::isfinite(b.heading) &&
-         std::isfinite(b.length) && std::isfinite(b.width) && std::isfinite(b.vx) && std::isfinite(b.vy);
+         std::isfinite(b.length) && std::isfinite(b.width) && std::isfinite(b.vx) &&
+         std::isfinite(b.vy);
 }
 
 ObservedObject makeObject(int track, const BoxState& b, bool agent) {
@@ -33,7 +34,9 @@ void fillTrackSpeeds(PdmObservation& obs) {
 }
 }  // namespace
 
-const char* objectTypeName(ObjectType t) { return kTypeNames[static_cast<int>(t)]; }
+const char* objectTypeName(ObjectType t) {
+  return kTypeNames[static_cast<int>(t)];
+}
 
 ObjectType objectTypeFromName(const std::string& name) {
   for (int i = 0; i < 7; ++i) {
@@ -47,8 +50,9 @@ ObjectType objectTypeFromName(const std::string& name) {
 void validateScene(const PdmScene& scene) {
   const std::string& tok = scene.token.empty() ? std::string("<scene without token>") : scene.token;
   const auto& e = scene.ego;
-  if (!std::isfinite(e.rearAxle.x) || !std::isfinite(e.rearAxle.y) || !std::isfinite(e.rearAxle.heading) ||
-      !std::isfinite(e.vx) || !std::isfinite(e.vy) || !std::isfinite(e.ax) || !std::isfinite(e.ay))
+  if (!std::isfinite(e.rearAxle.x) || !std::isfinite(e.rearAxle.y) ||
+      !std::isfinite(e.rearAxle.heading) || !std::isfinite(e.vx) || !std::isfinite(e.vy) ||
+      !std::isfinite(e.ax) || !std::isfinite(e.ay))
     throw InputError(tok, "initial ego state is not finite");
   for (const PdmTrack& t : scene.tracks) {
     int n = 0;
@@ -62,10 +66,12 @@ void validateScene(const PdmScene& scene) {
     if (n == 0) throw InputError(tok, "track '" + t.id + "' has no annotated frame");
   }
   for (const DrivablePolygon& d : scene.map.drivable) {
-    if (d.polygon.size() < 3) throw InputError(tok, "drivable polygon '" + d.id + "' has fewer than 3 vertices");
+    if (d.polygon.size() < 3)
+      throw InputError(tok, "drivable polygon '" + d.id + "' has fewer than 3 vertices");
   }
   for (const PdmLane& l : scene.map.lanes) {
-    if (l.polygon.size() < 3) throw InputError(tok, "lane '" + l.id + "' has fewer than 3 vertices");
+    if (l.polygon.size() < 3)
+      throw InputError(tok, "lane '" + l.id + "' has fewer than 3 vertices");
   }
   if (Polyline(scene.map.routeCentreline).length() < 1e-6)
     throw InputError(tok, "route centreline has fewer than 2 distinct points (EP needs it)");
@@ -91,7 +97,8 @@ PdmObservation interpolateObservation(const std::vector<PdmTrack>& tracks) {
     for (size_t k = 1; k < boxes.size(); ++k)
       boxes[k].heading = boxes[k - 1].heading + wrapAngle(boxes[k].heading - boxes[k - 1].heading);
     if (idx.size() == 1) {
-      for (auto& step : obs.steps) step.push_back(makeObject(static_cast<int>(ti), boxes[0], agent));
+      for (auto& step : obs.steps)
+        step.push_back(makeObject(static_cast<int>(ti), boxes[0], agent));
       continue;
     }
     // Steps are 1/5 of a frame apart: step k sits at frame k/5.
@@ -140,7 +147,8 @@ PdmObservation constantVelocityObservation(const std::vector<PdmTrack>& tracks, 
 }
 
 DrivableIndex::DrivableIndex(const PdmMap& map) : m_lanes(map.lanes) {
-  for (const DrivablePolygon& d : map.drivable) m_drivable.push_back({d.polygon, Aabb::of(d.polygon), d.type});
+  for (const DrivablePolygon& d : map.drivable)
+    m_drivable.push_back({d.polygon, Aabb::of(d.polygon), d.type});
   for (const PdmLane& l : m_lanes) {
     m_laneBoxes.push_back(Aabb::of(l.polygon));
     bool on = false;
@@ -158,7 +166,8 @@ bool DrivableIndex::drivable(const Vec2& p) const {
 
 bool DrivableIndex::inIntersection(const Vec2& p) const {
   for (const Entry& e : m_drivable) {
-    if (e.type == DrivableType::Intersection && e.box.contains(p) && pointInPolygon(e.polygon, p)) return true;
+    if (e.type == DrivableType::Intersection && e.box.contains(p) && pointInPolygon(e.polygon, p))
+      return true;
   }
   return false;
 }

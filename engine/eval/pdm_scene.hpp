@@ -12,7 +12,15 @@
 namespace td::engine::eval {
 
 // NAVSIM's annotation classes (OpenScene gt_names).
-enum class ObjectType { Vehicle, Pedestrian, Bicycle, TrafficCone, Barrier, CzoneSign, GenericObject };
+enum class ObjectType {
+  Vehicle,
+  Pedestrian,
+  Bicycle,
+  TrafficCone,
+  Barrier,
+  CzoneSign,
+  GenericObject
+};
 const char* objectTypeName(ObjectType t);
 // Throws Error naming the unknown class.
 ObjectType objectTypeFromName(const std::string& name);
@@ -106,8 +114,9 @@ struct PdmObservation {
 };
 
 // 2 Hz boxes -> 51 steps at 10 Hz: linear interpolation of x, y, heading (unwrapped), size and
-// velocity between annotated frames; no extrapolation beyond the first/last annotated frame; a track
-// annotated in one frame only is held constant over the whole horizon (reference §1 Observation).
+// velocity between annotated frames; no extrapolation beyond the first/last annotated frame; a
+// track annotated in one frame only is held constant over the whole horizon (reference §1
+// Observation).
 PdmObservation interpolateObservation(const std::vector<PdmTrack>& tracks);
 
 // PDM-Closed's own planning observation: the current frame's boxes moved with constant velocity

@@ -26,7 +26,8 @@ MetricCache buildMetricCache(const PdmScene& scene, const ScorerConfig& config) 
   return c;
 }
 
-PdmResult scoreTrajectory(const MetricCache& cache, const std::vector<Pose2>& poses, const std::string& source) {
+PdmResult scoreTrajectory(const MetricCache& cache, const std::vector<Pose2>& poses,
+                          const std::string& source) {
   const std::vector<Pose2> ref = referencePoses(cache.ego, poses, source);
   PdmResult r;
   r.token = cache.token;
@@ -34,7 +35,8 @@ PdmResult scoreTrajectory(const MetricCache& cache, const std::vector<Pose2>& po
   ScoringContext ctx{&cache.observation, &cache.centreline, &cache.map, cache.config};
   const ProposalMetrics m = scoreProposal(r.states, ctx);
   // Proposals = [PDM-Closed, agent]; only EP couples them (reference §1 Pipeline step 5).
-  const std::vector<double> ep = normalisedProgress({cache.pdmMetrics, m}, cache.config.progressDistanceThreshold);
+  const std::vector<double> ep =
+      normalisedProgress({cache.pdmMetrics, m}, cache.config.progressDistanceThreshold);
   r.noAtFaultCollision = m.noAtFaultCollision;
   r.drivableAreaCompliance = m.drivableAreaCompliance;
   r.drivingDirectionCompliance = m.drivingDirectionCompliance;

@@ -1,5 +1,6 @@
-// Entry point of the evaluator: per-scene metric cache (observation, map index, PDM-Closed reference)
-// and scoring of one 8-pose trajectory into every NAVSIM v1.1 sub-score (navsim/evaluate/pdm_score.py).
+// Entry point of the evaluator: per-scene metric cache (observation, map index, PDM-Closed
+// reference) and scoring of one 8-pose trajectory into every NAVSIM v1.1 sub-score
+// (navsim/evaluate/pdm_score.py).
 #pragma once
 #include <optional>
 #include <string>
@@ -19,9 +20,9 @@ struct MetricCache {
   PdmObservation observation;  // 51 steps, GT boxes at 10 Hz
   Polyline centreline;
   DrivableIndex map;
-  PdmClosedResult pdmClosed;         // the planner's best proposal
-  std::vector<EgoState> pdmStates;   // its trajectory re-simulated as in pdm_score (proposal 0)
-  ProposalMetrics pdmMetrics;        // scored against the GT observation
+  PdmClosedResult pdmClosed;        // the planner's best proposal
+  std::vector<EgoState> pdmStates;  // its trajectory re-simulated as in pdm_score (proposal 0)
+  ProposalMetrics pdmMetrics;       // scored against the GT observation
   ScorerConfig config;
 };
 

@@ -10,11 +10,16 @@ namespace td::engine::eval {
 
 const char* collisionTypeName(CollisionType t) {
   switch (t) {
-    case CollisionType::StoppedEgo: return "stopped_ego";
-    case CollisionType::StoppedTrack: return "stopped_track";
-    case CollisionType::ActiveFront: return "active_front";
-    case CollisionType::ActiveRear: return "active_rear";
-    case CollisionType::ActiveLateral: return "active_lateral";
+    case CollisionType::StoppedEgo:
+      return "stopped_ego";
+    case CollisionType::StoppedTrack:
+      return "stopped_track";
+    case CollisionType::ActiveFront:
+      return "active_front";
+    case CollisionType::ActiveRear:
+      return "active_rear";
+    case CollisionType::ActiveLateral:
+      return "active_lateral";
   }
   return "?";
 }
@@ -26,24 +31,29 @@ double relativeAngle(const EgoState& ego, const Vec2& agent) {
   const Vec2 d = agent - Vec2(ego.x, ego.y);
   const double n = d.norm();
   if (n < 1e-12) return 0.0;
-  const double dot = std::clamp((std::cos(ego.heading) * d.x() + std::sin(ego.heading) * d.y()) / n, -1.0, 1.0);
+  const double dot =
+      std::clamp((std::cos(ego.heading) * d.x() + std::sin(ego.heading) * d.y()) / n, -1.0, 1.0);
   return std::acos(dot);
 }
 constexpr double kAheadAngle = 30.0 * kPi / 180.0;
 constexpr double kBehindAngle = 150.0 * kPi / 180.0;
 constexpr double kCollisionStoppedSpeed = 5e-2;  // get_collision_type default
 
-CollisionType classifyCollision(const EgoState& ego, const Polygon& egoPoly, const ObservedObject& obj,
-                                const ObservedTrack& track) {
+CollisionType classifyCollision(const EgoState& ego, const Polygon& egoPoly,
+                                const ObservedObject& obj, const ObservedTrack& track) {
   if (std::hypot(ego.vx, ego.vy) <= kCollisionStoppedSpeed) return CollisionType::StoppedEgo;
-  if (!isAgentType(track.type) || track.speed <= kCollisionStoppedSpeed) return CollisionType::StoppedTrack;
+  if (!isAgentType(track.type) || track.speed <= kCollisionStoppedSpeed)
+    return CollisionType::StoppedTrack;
   if (relativeAngle(ego, obj.centre) > kBehindAngle) return CollisionType::ActiveRear;
   // Front bumper: exterior coords[0] (FL) to coords[3] (FR).
-  if (segmentIntersectsPolygon(egoPoly[0], egoPoly[3], obj.corners)) return CollisionType::ActiveFront;
+  if (segmentIntersectsPolygon(egoPoly[0], egoPoly[3], obj.corners))
+    return CollisionType::ActiveFront;
   return CollisionType::ActiveLateral;
 }
 
-bool contains(const std::vector<int>& v, int x) { return std::find(v.begin(), v.end(), x) != v.end(); }
+bool contains(const std::vector<int>& v, int x) {
+  return std::find(v.begin(), v.end(), x) != v.end();
+}
 
 }  // namespace
 
@@ -97,7 +107,8 @@ ProposalMetrics scoreProposal(const std::vector<EgoState>& states, const Scoring
         const ObservedTrack& track = obs.tracks[o.track];
         const CollisionType type = classifyCollision(states[t], poly[t], o, track);
         const bool laneOrOffroad = m.areas[t].multipleLanes || m.areas[t].nonDrivable;
-        const bool atFault = type == CollisionType::ActiveFront || type == CollisionType::StoppedTrack ||
+        const bool atFault = type == CollisionType::ActiveFront ||
+                             type == CollisionType::StoppedTrack ||
                              (type == CollisionType::ActiveLateral && laneOrOffroad);
         if (atFault) {
           const double score = isAgentType(track.type) ? 0.0 : 0.5;
@@ -122,18 +133,22 @@ ProposalMetrics scoreProposal(const std::vector<EgoState>& states, const Scoring
   {
     const int horizon = static_cast<int>(std::lround(cfg.drivingDirectionHorizon / kSimDt));
     std::vector<double> prog(n, 0.0);
-    for (int t = 1; t < n; ++t) prog[t] = m.areas[t].oncoming ? (centre[t] - centre[t - 1]).norm() : 0.0;
+    for (int t = 1; t < n; ++t)
+      prog[t] = m.areas[t].oncoming ? (centre[t] - centre[t - 1]).norm() : 0.0;
     double worst = 0.0;
     for (int t = 0; t < n; ++t) {
       double s = 0.0;
       for (int k = std::max(0, t - horizon); k <= t; ++k) s += prog[k];
       worst = std::max(worst, s);
     }
-    m.drivingDirectionCompliance = worst < cfg.drivingDirectionCompliance ? 1.0 : worst < cfg.drivingDirectionViolation ? 0.5 : 0.0;
+    m.drivingDirectionCompliance = worst < cfg.drivingDirectionCompliance  ? 1.0
+                                   : worst < cfg.drivingDirectionViolation ? 0.5
+                                                                           : 0.0;
   }
 
   // EP raw: centre end point minus start point projected on the centreline, clipped at 0.
-  m.rawProgress = std::max(0.0, ctx.centreline->project(centre[n - 1]) - ctx.centreline->project(centre[0]));
+  m.rawProgress =
+      std::max(0.0, ctx.centreline->project(centre[n - 1]) - ctx.centreline->project(centre[0]));
 
   // TTC: the footprint moved along the heading for 0, 0.3, 0.6, 0.9 s, against the objects then.
   {
@@ -148,16 +163,21 @@ ProposalMetrics scoreProposal(const std::vector<EgoState>& states, const Scoring
         Polygon moved = poly[t];
         for (Vec2& c : moved) c += shift;
         Aabb mb = box[t];
-        mb.minX += shift.x(); mb.maxX += shift.x(); mb.minY += shift.y(); mb.maxY += shift.y();
+        mb.minX += shift.x();
+        mb.maxX += shift.x();
+        mb.minY += shift.y();
+        mb.maxY += shift.y();
         for (const ObservedObject& o : obs.steps[t + k]) {
           if (!o.box.overlaps(mb) || contains(ignored, o.track)) continue;
           if (!polygonsIntersect(moved, o.corners)) continue;
           const double angle = relativeAngle(states[t], o.centre);
-          const bool laneOffroadOrJunction = m.areas[t].multipleLanes || m.areas[t].nonDrivable || m.areas[t].inIntersection;
+          const bool laneOffroadOrJunction =
+              m.areas[t].multipleLanes || m.areas[t].nonDrivable || m.areas[t].inIntersection;
           if (angle < kAheadAngle || (laneOffroadOrJunction && !(angle > kBehindAngle))) {
             m.timeToCollision = 0.0;
             const ObservedTrack& track = obs.tracks[o.track];
-            m.ttcInfraction = CollisionEvent{track.id, track.type, CollisionType::ActiveFront, t, t * kSimDt};
+            m.ttcInfraction =
+                CollisionEvent{track.id, track.type, CollisionType::ActiveFront, t, t * kSimDt};
             done = true;  // the score is already 0; later steps cannot change it
             break;
           }
@@ -168,11 +188,14 @@ ProposalMetrics scoreProposal(const std::vector<EgoState>& states, const Scoring
   }
 
   m.comfortChecks = comfortChecks(states);
-  m.comfort = std::all_of(m.comfortChecks.begin(), m.comfortChecks.end(), [](bool b) { return b; }) ? 1.0 : 0.0;
+  m.comfort = std::all_of(m.comfortChecks.begin(), m.comfortChecks.end(), [](bool b) { return b; })
+                  ? 1.0
+                  : 0.0;
   return m;
 }
 
-std::vector<double> normalisedProgress(const std::vector<ProposalMetrics>& proposals, double threshold) {
+std::vector<double> normalisedProgress(const std::vector<ProposalMetrics>& proposals,
+                                       double threshold) {
   std::vector<double> raw(proposals.size());
   double best = 0.0;
   for (size_t i = 0; i < proposals.size(); ++i) {
@@ -181,16 +204,19 @@ std::vector<double> normalisedProgress(const std::vector<ProposalMetrics>& propo
   }
   std::vector<double> ep(proposals.size());
   for (size_t i = 0; i < proposals.size(); ++i) {
-    if (best > threshold) ep[i] = raw[i] / best;
-    else ep[i] = proposals[i].multiplier() == 0.0 ? 0.0 : 1.0;
+    if (best > threshold)
+      ep[i] = raw[i] / best;
+    else
+      ep[i] = proposals[i].multiplier() == 0.0 ? 0.0 : 1.0;
   }
   return ep;
 }
 
 double aggregateScore(const ProposalMetrics& m, double ep, const ScorerConfig& c) {
-  const double weighted = (c.progressWeight * ep + c.ttcWeight * m.timeToCollision + c.comfortWeight * m.comfort +
-                           c.drivingDirectionWeight * m.drivingDirectionCompliance) /
-                          (c.progressWeight + c.ttcWeight + c.comfortWeight + c.drivingDirectionWeight);
+  const double weighted =
+      (c.progressWeight * ep + c.ttcWeight * m.timeToCollision + c.comfortWeight * m.comfort +
+       c.drivingDirectionWeight * m.drivingDirectionCompliance) /
+      (c.progressWeight + c.ttcWeight + c.comfortWeight + c.drivingDirectionWeight);
   return m.multiplier() * weighted;
 }
 

@@ -17,7 +17,8 @@ struct ScorerConfig {
   double progressWeight = 5.0, ttcWeight = 5.0, comfortWeight = 2.0, drivingDirectionWeight = 0.0;
   double stoppedSpeedThreshold = 5e-3;     // TTC
   double progressDistanceThreshold = 5.0;  // EP (v1.1; PDM-Closed's own scorer keeps 0.1)
-  double drivingDirectionHorizon = 1.0, drivingDirectionCompliance = 2.0, drivingDirectionViolation = 6.0;
+  double drivingDirectionHorizon = 1.0, drivingDirectionCompliance = 2.0,
+         drivingDirectionViolation = 6.0;
 };
 
 // nuPlan CollisionType, classified by get_collision_type (pdm_scorer_utils.py).
@@ -28,7 +29,7 @@ struct CollisionEvent {
   std::string trackId;
   ObjectType objectType = ObjectType::Vehicle;
   CollisionType collisionType = CollisionType::ActiveFront;
-  int step = 0;  // 0..40
+  int step = 0;       // 0..40
   double time = 0.0;  // s
 };
 
@@ -63,7 +64,8 @@ ProposalMetrics scoreProposal(const std::vector<EgoState>& states, const Scoring
 
 // Reference §1 EP: raw * NC * DAC, normalised by the maximum over the proposals if that exceeds the
 // threshold; otherwise 1 (0 where NC * DAC = 0).
-std::vector<double> normalisedProgress(const std::vector<ProposalMetrics>& proposals, double threshold);
+std::vector<double> normalisedProgress(const std::vector<ProposalMetrics>& proposals,
+                                       double threshold);
 
 // PDMS = NC * DAC * (5 TTC + 5 EP + 2 C + 0 DDC) / 12.
 double aggregateScore(const ProposalMetrics& m, double ep, const ScorerConfig& c);

@@ -1,4 +1,5 @@
-// LQR tracker + kinematic bicycle, following nuPlan/NAVSIM batch_lqr.py and batch_kinematic_bicycle.py.
+// LQR tracker + kinematic bicycle, following nuPlan/NAVSIM batch_lqr.py and
+// batch_kinematic_bicycle.py.
 #include "engine/eval/simulator.hpp"
 
 #include <Eigen/Dense>
@@ -23,7 +24,8 @@ ReferenceProfiles fitReferenceProfiles(const std::vector<Pose2>& poses, const Lq
   std::vector<double> proj(m);  // displacement projected on the heading
   for (int i = 0; i < m; ++i) {
     const double h = poses[i].heading;
-    proj[i] = std::cos(h) * (poses[i + 1].x - poses[i].x) + std::sin(h) * (poses[i + 1].y - poses[i].y);
+    proj[i] =
+        std::cos(h) * (poses[i + 1].x - poses[i].x) + std::sin(h) * (poses[i + 1].y - poses[i].y);
   }
   const double dt2 = dt * dt, dt3 = dt2 * dt, dt4 = dt2 * dt2;
   ata(0, 0) = m * dt2;
@@ -81,14 +83,16 @@ ReferenceProfiles fitReferenceProfiles(const std::vector<Pose2>& poses, const Lq
   out.curvatureRate.assign(c.data() + 1, c.data() + m);
   out.curvature.resize(m);
   out.curvature[0] = c(0);
-  for (int i = 1; i < m; ++i) out.curvature[i] = out.curvature[i - 1] + out.curvatureRate[i - 1] * dt;
+  for (int i = 1; i < m; ++i)
+    out.curvature[i] = out.curvature[i - 1] + out.curvatureRate[i - 1] * dt;
   return out;
 }
 
 LqrTracker::LqrTracker(const std::vector<Pose2>& reference, const LqrParams& p)
     : m_ref(reference), m_profiles(fitReferenceProfiles(reference, p)), m_p(p) {}
 
-void LqrTracker::track(int index, const EgoState& s, double& accelCmd, double& steeringRateCmd) const {
+void LqrTracker::track(int index, const EgoState& s, double& accelCmd,
+                       double& steeringRateCmd) const {
   const int horizon = m_p.trackingHorizon;
   const double dt = m_p.dt;
   const Pose2& ref = m_ref[index];
@@ -97,13 +101,15 @@ void LqrTracker::track(int index, const EgoState& s, double& accelCmd, double& s
   const double latErr = -ex * std::sin(ref.heading) + ey * std::cos(ref.heading);
   const double headErr = wrapAngle(s.heading - ref.heading);
   const double v0 = s.vx;
-  // _compute_reference_velocity_and_curvature_profile: look 10 steps ahead, pad with the last value.
+  // _compute_reference_velocity_and_curvature_profile: look 10 steps ahead, pad with the last
+  // value.
   const int numPoses = static_cast<int>(m_profiles.velocity.size());
   const int refIdx = std::min(index + horizon, numPoses - 1);
   const double vRef = m_profiles.velocity[refIdx];
   double curv[32];
   const int refLen = refIdx - index;
-  for (int j = 0; j < horizon; ++j) curv[j] = j < refLen ? m_profiles.curvature[index + j] : m_profiles.curvature[refIdx];
+  for (int j = 0; j < horizon; ++j)
+    curv[j] = j < refLen ? m_profiles.curvature[index + j] : m_profiles.curvature[refIdx];
 
   // 1. Stopping P-controller when both reference and current speed are low.
   if (vRef <= m_p.stoppingVelocity && v0 <= m_p.stoppingVelocity) {
@@ -113,7 +119,8 @@ void LqrTracker::track(int index, const EgoState& s, double& accelCmd, double& s
   }
   // 2. Longitudinal one-step LQR: v_N = v0 + (N dt) a.
   const double B = horizon * dt;
-  accelCmd = -(B * m_p.qLongitudinal * (v0 - vRef)) / (B * m_p.qLongitudinal * B + m_p.rLongitudinal);
+  accelCmd =
+      -(B * m_p.qLongitudinal * (v0 - vRef)) / (B * m_p.qLongitudinal * B + m_p.rLongitudinal);
 
   // 3. Lateral: propagate (lateral error, heading error, steering) over the horizon with the
   // velocity profile v0 + j dt a, then a one-step LQR on the steering rate.
@@ -144,7 +151,8 @@ EgoState propagateBicycle(const EgoState& s, double accelCmd, double steeringRat
   // _update_commands: first-order lag on acceleration and steering angle.
   const double accel = s.ax + dt / (dt + kAccelTimeConstant) * (accelCmd - s.ax);
   const double idealSteering = s.steeringAngle + dt * steeringRateCmd;
-  const double steering = s.steeringAngle + dt / (dt + kSteeringTimeConstant) * (idealSteering - s.steeringAngle);
+  const double steering =
+      s.steeringAngle + dt / (dt + kSteeringTimeConstant) * (idealSteering - s.steeringAngle);
   const double steeringRate = (steering - s.steeringAngle) / dt;
   // Forward Euler; the heading rate uses the steering angle before this step (get_state_dot reads
   // the propagating state, whose steering angle is not yet updated).
@@ -163,7 +171,8 @@ EgoState propagateBicycle(const EgoState& s, double accelCmd, double steeringRat
   return o;
 }
 
-std::vector<EgoState> simulate(const std::vector<Pose2>& reference, const EgoState& initial, const LqrParams& p) {
+std::vector<EgoState> simulate(const std::vector<Pose2>& reference, const EgoState& initial,
+                               const LqrParams& p) {
   if (reference.size() != static_cast<size_t>(kNumStates))
     throw Error("simulate: expected " + std::to_string(kNumStates) + " reference poses, got " +
                 std::to_string(reference.size()));

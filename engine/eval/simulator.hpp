@@ -44,7 +44,8 @@ class LqrTracker {
 };
 
 // One step of the kinematic bicycle with actuator lag (batch_kinematic_bicycle.py).
-EgoState propagateBicycle(const EgoState& s, double accelCmd, double steeringRateCmd, double dt = kSimDt);
+EgoState propagateBicycle(const EgoState& s, double accelCmd, double steeringRateCmd,
+                          double dt = kSimDt);
 
 // Simulates 40 steps tracking the 41 reference poses from `initial`; returns 41 states.
 std::vector<EgoState> simulate(const std::vector<Pose2>& reference, const EgoState& initial,

@@ -42,7 +42,8 @@ std::vector<Pose2> referencePoses(const EgoInitialState& ego, const std::vector<
   // Angular interpolation: unwrap the knot headings, interpolate linearly, wrap the result.
   std::vector<double> h(knots.size());
   h[0] = knots[0].heading;
-  for (size_t i = 1; i < knots.size(); ++i) h[i] = h[i - 1] + wrapAngle(knots[i].heading - knots[i - 1].heading);
+  for (size_t i = 1; i < knots.size(); ++i)
+    h[i] = h[i - 1] + wrapAngle(knots[i].heading - knots[i - 1].heading);
   std::vector<Pose2> out(kNumStates);
   for (int k = 0; k < kNumStates; ++k) {
     // State k at 0.1 k s lies between knots k/5 and k/5 + 1.
@@ -50,7 +51,8 @@ std::vector<Pose2> referencePoses(const EgoInitialState& ego, const std::vector<
     const double a = (k - 5.0 * j) / 5.0;
     const Pose2& p = knots[j];
     const Pose2& q = knots[j + 1];
-    out[k] = Pose2(p.x + a * (q.x - p.x), p.y + a * (q.y - p.y), wrapAngle(h[j] + a * (h[j + 1] - h[j])));
+    out[k] = Pose2(p.x + a * (q.x - p.x), p.y + a * (q.y - p.y),
+                   wrapAngle(h[j] + a * (h[j + 1] - h[j])));
   }
   return out;
 }

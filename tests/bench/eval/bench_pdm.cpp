@@ -40,13 +40,16 @@ PdmScene realisticScene() {
   s.ego.vx = 9.0;
   s.ego.ax = 0.3;
   s.map.drivable.push_back({"rb", DrivableType::Roadblock, band(8.75, -1.75)});
-  s.map.drivable.push_back({"junction", DrivableType::Intersection,
+  s.map.drivable.push_back({"junction",
+                            DrivableType::Intersection,
                             {Vec2(30, -1.75), Vec2(45, -1.75), Vec2(45, 8.75), Vec2(30, 8.75)}});
-  s.map.drivable.push_back({"carpark", DrivableType::CarparkArea,
+  s.map.drivable.push_back({"carpark",
+                            DrivableType::CarparkArea,
                             {Vec2(-20, -12), Vec2(10, -12), Vec2(10, -1.75), Vec2(-20, -1.75)}});
   for (int i = 0; i < 3; ++i) {
     const double c = 3.5 * i;
-    s.map.lanes.push_back({"lane" + std::to_string(i), false, band(c + 1.75, c - 1.75), centre(c), 13.9});
+    s.map.lanes.push_back(
+        {"lane" + std::to_string(i), false, band(c + 1.75, c - 1.75), centre(c), 13.9});
   }
   s.map.routeLaneIds = {"lane0"};
   s.map.routeCentreline = centre(0.0);
@@ -55,16 +58,27 @@ PdmScene realisticScene() {
     PdmTrack t;
     t.id = "track" + std::to_string(i);
     const int kind = i % 5;
-    t.type = kind == 3 ? ObjectType::Pedestrian : kind == 4 ? ObjectType::TrafficCone : ObjectType::Vehicle;
+    t.type = kind == 3   ? ObjectType::Pedestrian
+             : kind == 4 ? ObjectType::TrafficCone
+                         : ObjectType::Vehicle;
     const double lane = 3.5 * (i % 3);
     const double x0 = -40.0 + 6.0 * i + rng.uniform() * 3.0;
-    const double v = t.type == ObjectType::Vehicle ? 4.0 + 6.0 * rng.uniform() : t.type == ObjectType::Pedestrian ? 1.2 : 0.0;
-    const double len = t.type == ObjectType::Vehicle ? 4.6 : t.type == ObjectType::Pedestrian ? 0.6 : 0.4;
-    const double wid = t.type == ObjectType::Vehicle ? 1.9 : t.type == ObjectType::Pedestrian ? 0.6 : 0.4;
-    const double y0 = t.type == ObjectType::Pedestrian ? -3.0 : t.type == ObjectType::TrafficCone ? 8.0 : lane;
+    const double v = t.type == ObjectType::Vehicle      ? 4.0 + 6.0 * rng.uniform()
+                     : t.type == ObjectType::Pedestrian ? 1.2
+                                                        : 0.0;
+    const double len = t.type == ObjectType::Vehicle      ? 4.6
+                       : t.type == ObjectType::Pedestrian ? 0.6
+                                                          : 0.4;
+    const double wid = t.type == ObjectType::Vehicle      ? 1.9
+                       : t.type == ObjectType::Pedestrian ? 0.6
+                                                          : 0.4;
+    const double y0 = t.type == ObjectType::Pedestrian    ? -3.0
+                      : t.type == ObjectType::TrafficCone ? 8.0
+                                                          : lane;
     for (int f = 0; f < kNumFrames; ++f) {
       BoxState b{x0 + v * f * 0.5, y0, 0.0, len, wid, v, 0.0};
-      if (t.type == ObjectType::Pedestrian) b = BoxState{x0, y0 + v * f * 0.5, kPi / 2, len, wid, 0.0, v};
+      if (t.type == ObjectType::Pedestrian)
+        b = BoxState{x0, y0 + v * f * 0.5, kPi / 2, len, wid, 0.0, v};
       if (i == 19 && f > 6) continue;  // one track leaves the view
       t.frames[f] = b;
     }

@@ -15,16 +15,18 @@ inline PdmScene straightRoad(double egoSpeed) {
     return Polygon{Vec2(x0, y0), Vec2(x1, y0), Vec2(x1, y1), Vec2(x0, y1)};
   };
   s.map.drivable.push_back({"rb0", DrivableType::Roadblock, rect(-100, -1.75, 300, 5.25)});
-  s.map.lanes.push_back({"ego_lane", false, rect(-100, -1.75, 300, 1.75), {Vec2(-100, 0), Vec2(300, 0)}, 15.0});
-  s.map.lanes.push_back({"left_lane", false, rect(-100, 1.75, 300, 5.25), {Vec2(300, 3.5), Vec2(-100, 3.5)}, 15.0});
+  s.map.lanes.push_back(
+      {"ego_lane", false, rect(-100, -1.75, 300, 1.75), {Vec2(-100, 0), Vec2(300, 0)}, 15.0});
+  s.map.lanes.push_back(
+      {"left_lane", false, rect(-100, 1.75, 300, 5.25), {Vec2(300, 3.5), Vec2(-100, 3.5)}, 15.0});
   s.map.routeLaneIds = {"ego_lane"};
   s.map.routeCentreline = {Vec2(-100, 0), Vec2(300, 0)};
   return s;
 }
 
 // A track with the same box in every frame, moving with (vx, vy) between frames.
-inline PdmTrack movingTrack(const std::string& id, ObjectType type, double x, double y, double heading, double length,
-                            double width, double vx, double vy) {
+inline PdmTrack movingTrack(const std::string& id, ObjectType type, double x, double y,
+                            double heading, double length, double width, double vx, double vy) {
   PdmTrack t;
   t.id = id;
   t.type = type;

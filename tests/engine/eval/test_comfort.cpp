@@ -42,8 +42,8 @@ TEST(EvalSavgol, InterpModeReproducesQuadraticsEverywhere) {
 }
 
 TEST(EvalSavgol, EvenWindowEvaluatesHalfASampleLate) {
-  // scipy's pos = 3.5 for window 8: the interior output i is the fit over i-3..i+4 at i + 0.5, so on
-  // t^2 it gives (i + 0.5)^2; the first and last 4 samples are exact (edge fits).
+  // scipy's pos = 3.5 for window 8: the interior output i is the fit over i-3..i+4 at i + 0.5, so
+  // on t^2 it gives (i + 0.5)^2; the first and last 4 samples are exact (edge fits).
   const int n = 20;
   Eigen::VectorXd x(n);
   for (int i = 0; i < n; ++i) x(i) = 1.0 * i * i;

@@ -18,12 +18,15 @@ TEST(EvalGeometry, PointInConcavePolygon) {
 }
 
 TEST(EvalGeometry, SegmentIntersection) {
-  EXPECT_TRUE(segmentsIntersect(Vec2(0, 0), Vec2(2, 2), Vec2(0, 2), Vec2(2, 0)));   // crossing
-  EXPECT_TRUE(segmentsIntersect(Vec2(0, 0), Vec2(2, 0), Vec2(1, 0), Vec2(1, 5)));   // T touch
-  EXPECT_TRUE(segmentsIntersect(Vec2(0, 0), Vec2(2, 0), Vec2(1, 0), Vec2(3, 0)));   // collinear overlap
-  EXPECT_FALSE(segmentsIntersect(Vec2(0, 0), Vec2(2, 0), Vec2(3, 0), Vec2(4, 0)));  // collinear apart
+  EXPECT_TRUE(segmentsIntersect(Vec2(0, 0), Vec2(2, 2), Vec2(0, 2), Vec2(2, 0)));  // crossing
+  EXPECT_TRUE(segmentsIntersect(Vec2(0, 0), Vec2(2, 0), Vec2(1, 0), Vec2(1, 5)));  // T touch
+  EXPECT_TRUE(
+      segmentsIntersect(Vec2(0, 0), Vec2(2, 0), Vec2(1, 0), Vec2(3, 0)));  // collinear overlap
+  EXPECT_FALSE(
+      segmentsIntersect(Vec2(0, 0), Vec2(2, 0), Vec2(3, 0), Vec2(4, 0)));  // collinear apart
   EXPECT_FALSE(segmentsIntersect(Vec2(0, 0), Vec2(2, 0), Vec2(0, 1), Vec2(2, 1)));  // parallel
-  EXPECT_FALSE(segmentsIntersect(Vec2(0, 0), Vec2(1, 1), Vec2(2, 0), Vec2(3, -5))); // lines cross outside
+  EXPECT_FALSE(
+      segmentsIntersect(Vec2(0, 0), Vec2(1, 1), Vec2(2, 0), Vec2(3, -5)));  // lines cross outside
 }
 
 TEST(EvalGeometry, PolygonIntersection) {

@@ -34,7 +34,8 @@ TEST(EvalScenes, OpenRoadCruiseScoresOne) {
 
 TEST(EvalScenes, DrivingIntoAStoppedCarIsNcZero) {
   PdmScene s = straightRoad(10.0);
-  s.tracks.push_back(movingTrack("parked", ObjectType::Vehicle, 25.0, 0.0, 0.0, 4.6, 2.0, 0.0, 0.0));
+  s.tracks.push_back(
+      movingTrack("parked", ObjectType::Vehicle, 25.0, 0.0, 0.0, 4.6, 2.0, 0.0, 0.0));
   const PdmResult r = scoreTrajectory(buildMetricCache(s), cruise(10.0));
   EXPECT_EQ(r.noAtFaultCollision, 0.0);
   EXPECT_EQ(r.score, 0.0);
@@ -49,7 +50,8 @@ TEST(EvalScenes, DrivingIntoAStoppedCarIsNcZero) {
 
 TEST(EvalScenes, DrivingIntoAConeIsNcHalf) {
   PdmScene s = straightRoad(10.0);
-  s.tracks.push_back(movingTrack("cone", ObjectType::TrafficCone, 25.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0));
+  s.tracks.push_back(
+      movingTrack("cone", ObjectType::TrafficCone, 25.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0));
   const PdmResult r = scoreTrajectory(buildMetricCache(s), cruise(10.0));
   EXPECT_EQ(r.noAtFaultCollision, 0.5);
   ASSERT_TRUE(r.atFaultCollision);
@@ -62,7 +64,8 @@ TEST(EvalScenes, DrivingIntoAConeIsNcHalf) {
 TEST(EvalScenes, RearEndedWhileStoppedIsNotAtFault) {
   PdmScene s = straightRoad(0.0);
   // A car 15 m behind at 8 m/s runs into the standing ego.
-  s.tracks.push_back(movingTrack("tailgater", ObjectType::Vehicle, -15.0, 0.0, 0.0, 4.6, 2.0, 8.0, 0.0));
+  s.tracks.push_back(
+      movingTrack("tailgater", ObjectType::Vehicle, -15.0, 0.0, 0.0, 4.6, 2.0, 8.0, 0.0));
   const PdmResult r = scoreTrajectory(buildMetricCache(s), alongX([](double) { return 0.0; }));
   EXPECT_EQ(r.noAtFaultCollision, 1.0);
   EXPECT_FALSE(r.atFaultCollision);
@@ -72,7 +75,8 @@ TEST(EvalScenes, RearEndedWhileStoppedIsNotAtFault) {
 TEST(EvalScenes, LeavingTheRoadIsDacZero) {
   PdmScene s = straightRoad(10.0);
   std::vector<Pose2> poses;
-  for (int k = 1; k <= 8; ++k) poses.emplace_back(5.0 * k, 0.5 * k * k, std::atan(k / 5.0));  // veers left off
+  for (int k = 1; k <= 8; ++k)
+    poses.emplace_back(5.0 * k, 0.5 * k * k, std::atan(k / 5.0));  // veers left off
   const PdmResult r = scoreTrajectory(buildMetricCache(s), poses);
   EXPECT_EQ(r.drivableAreaCompliance, 0.0);
   EXPECT_EQ(r.score, 0.0);
@@ -81,9 +85,11 @@ TEST(EvalScenes, LeavingTheRoadIsDacZero) {
 
 TEST(EvalScenes, ZigZagIsUncomfortable) {
   PdmScene s = straightRoad(10.0);
-  s.map.drivable[0].polygon = {Vec2(-100, -20), Vec2(300, -20), Vec2(300, 20), Vec2(-100, 20)};  // room to swerve
+  s.map.drivable[0].polygon = {Vec2(-100, -20), Vec2(300, -20), Vec2(300, 20),
+                               Vec2(-100, 20)};  // room to swerve
   std::vector<Pose2> poses;
-  for (int k = 1; k <= 8; ++k) poses.emplace_back(5.0 * k, (k % 2 ? 1.5 : -1.5), (k % 2 ? 0.5 : -0.5));
+  for (int k = 1; k <= 8; ++k)
+    poses.emplace_back(5.0 * k, (k % 2 ? 1.5 : -1.5), (k % 2 ? 0.5 : -0.5));
   const PdmResult r = scoreTrajectory(buildMetricCache(s), poses);
   EXPECT_EQ(r.comfort, 0.0);
   EXPECT_FALSE(r.comfortChecks[kYawAccel]);
@@ -103,12 +109,13 @@ TEST(EvalScenes, StandingStillOnAnOpenRoadIsEpZero) {
 
 TEST(EvalScenes, NearMissAheadIsTtcZero) {
   // 10 m/s for 1.5 s, then braking at 6 m/s^2 to a stop after 15 + 8.33 m; the parked car's rear is
-  // 1 m beyond the planned final front bumper. The tracked ego lags the plan (it ends ~0.5 m further,
-  // still rolling at 0.6 m/s) without touching the car, but its 0.9 s constant-speed projection
-  // reaches ~1.2 m beyond the planned stop.
+  // 1 m beyond the planned final front bumper. The tracked ego lags the plan (it ends ~0.5 m
+  // further, still rolling at 0.6 m/s) without touching the car, but its 0.9 s constant-speed
+  // projection reaches ~1.2 m beyond the planned stop.
   const double stop = 15.0 + 100.0 / 12.0;
   PdmScene s = straightRoad(10.0);
-  s.tracks.push_back(movingTrack("parked", ObjectType::Vehicle, stop + kEgoFrontLength + 1.0 + 2.3, 0.0, 0.0, 4.6, 2.0, 0.0, 0.0));
+  s.tracks.push_back(movingTrack("parked", ObjectType::Vehicle, stop + kEgoFrontLength + 1.0 + 2.3,
+                                 0.0, 0.0, 4.6, 2.0, 0.0, 0.0));
   const auto x = [](double t) {
     if (t <= 1.5) return 10.0 * t;
     const double u = std::min(t - 1.5, 10.0 / 6.0);
@@ -144,7 +151,8 @@ TEST(EvalScenes, EpNormalisationAroundFiveMetres) {
   EXPECT_DOUBLE_EQ(ep[1], 1.0 / 3.0);
   ep = normalisedProgress({m(10.0, 0.5), m(4.0, 1.0)}, 5.0);  // 10 * 0.5 = 5 is not above 5 m
   EXPECT_EQ(ep[1], 1.0);
-  ep = normalisedProgress({m(20.0, 0.0), m(4.0, 1.0)}, 5.0);  // a colliding PDM-Closed does not count
+  ep = normalisedProgress({m(20.0, 0.0), m(4.0, 1.0)},
+                          5.0);  // a colliding PDM-Closed does not count
   EXPECT_DOUBLE_EQ(ep[1], 1.0);
 }
 

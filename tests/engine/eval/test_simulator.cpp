@@ -14,14 +14,15 @@ TEST(EvalTrajectory, EgoFrameToGlobalAndInterpolation) {
   EgoInitialState ego;
   ego.rearAxle = Pose2(10.0, 5.0, kPi / 2);  // facing +y
   std::vector<Pose2> poses;
-  for (int k = 1; k <= 8; ++k) poses.emplace_back(1.0 * k, 0.0, 0.0);  // 1 m per 0.5 s straight ahead
+  for (int k = 1; k <= 8; ++k)
+    poses.emplace_back(1.0 * k, 0.0, 0.0);  // 1 m per 0.5 s straight ahead
   const auto ref = referencePoses(ego, poses);
   ASSERT_EQ(ref.size(), 41u);
   EXPECT_NEAR(ref[0].x, 10.0, 1e-12);
   EXPECT_NEAR(ref[0].y, 5.0, 1e-12);
   EXPECT_NEAR(ref[5].x, 10.0, 1e-12);
-  EXPECT_NEAR(ref[5].y, 6.0, 1e-12);   // first pose: 1 m ahead = +y
-  EXPECT_NEAR(ref[7].y, 6.4, 1e-12);   // 0.7 s: 2/5 of the way from 6 to 7
+  EXPECT_NEAR(ref[5].y, 6.0, 1e-12);  // first pose: 1 m ahead = +y
+  EXPECT_NEAR(ref[7].y, 6.4, 1e-12);  // 0.7 s: 2/5 of the way from 6 to 7
   EXPECT_NEAR(ref[40].y, 13.0, 1e-12);
   EXPECT_NEAR(ref[23].heading, kPi / 2, 1e-12);
 }
@@ -43,7 +44,8 @@ TEST(EvalTrajectory, BadTrajectoriesAreRejected) {
     referencePoses(ego, seven, "traj.json");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("traj.json: expected 8 poses"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("traj.json: expected 8 poses"), std::string::npos)
+        << e.what();
     EXPECT_NE(std::string(e.what()).find("got 7"), std::string::npos);
   }
   std::vector<Pose2> nan(8);
@@ -87,7 +89,8 @@ TEST(EvalTrajectory, ReadTrajectoryJsonErrorsNameTheFile) {
     readTrajectoryJson(nanPath);
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("pose 1 component 1 is not a number"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("pose 1 component 1 is not a number"), std::string::npos)
+        << e.what();
   }
   EXPECT_THROW(readTrajectoryJson(write("eval_traj_bad.json", "{not json")), InputError);
 }
@@ -100,7 +103,7 @@ TEST(EvalSimulator, BicycleStepMatchesHandComputation) {
   // a = 0 + 0.1/0.3 * 3 = 1; steering: ideal 0.05, lagged 0.1/0.15 * 0.05 = 1/30.
   EXPECT_NEAR(o.ax, 1.0, 1e-12);
   EXPECT_NEAR(o.vx, 10.1, 1e-12);
-  EXPECT_NEAR(o.x, 1.0, 1e-12);  // old speed, old heading
+  EXPECT_NEAR(o.x, 1.0, 1e-12);        // old speed, old heading
   EXPECT_NEAR(o.heading, 0.0, 1e-12);  // old steering angle (0)
   EXPECT_NEAR(o.steeringAngle, 1.0 / 30.0, 1e-12);
   EXPECT_NEAR(o.steeringRate, 1.0 / 3.0, 1e-12);
@@ -116,7 +119,8 @@ TEST(EvalSimulator, ProfilesFitConstantSpeedAndCurvature) {
   }
   const auto p = fitReferenceProfiles(poses);
   ASSERT_EQ(p.velocity.size(), 40u);
-  for (double v : p.velocity) EXPECT_NEAR(v, 50.0 * std::sin(0.02) / 0.1, 1e-3);  // chord projected on the heading
+  for (double v : p.velocity)
+    EXPECT_NEAR(v, 50.0 * std::sin(0.02) / 0.1, 1e-3);  // chord projected on the heading
   for (double k : p.curvature) EXPECT_NEAR(k, 1.0 / 50.0, 1e-4);
 }
 
@@ -141,7 +145,8 @@ TEST(EvalSimulator, TracksAStraightLine) {
 
 TEST(EvalSimulator, TracksACircle) {
   // Radius 50 m at 10 m/s (1 m per step). Forward Euler moves along the chord's tangent, which
-  // alone pushes the ego ~0.4 m outwards over 40 steps; the LQR holds it within the tolerances below.
+  // alone pushes the ego ~0.4 m outwards over 40 steps; the LQR holds it within the tolerances
+  // below.
   std::vector<Pose2> ref;
   for (int k = 0; k < 41; ++k) {
     const double a = 0.02 * k;
