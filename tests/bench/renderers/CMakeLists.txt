@@ -1,0 +1,4 @@
+# Renderer benchmarks (Google Benchmark): run ./bench_sensor_renderer --benchmark_repetitions=5.
+add_executable(bench_sensor_renderer bench_sensor_renderer.cpp)
+td_target_defaults(bench_sensor_renderer)
+target_link_libraries(bench_sensor_renderer PRIVATE td::renderers benchmark::benchmark)
