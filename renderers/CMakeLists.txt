@@ -10,6 +10,7 @@ add_library(td_renderers STATIC
   gl/osmesa_context.cpp
   gl/glfw_context.cpp
   gl/shader.cpp
+  color/colormap.cpp
   color/png_io.cpp
   sensor/ground_mesh.cpp
   sensor/sensor_renderer.cpp

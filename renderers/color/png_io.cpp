@@ -14,15 +14,19 @@ void writePng(const std::string& path, const Image8& image) {
   const int c = image.channels;
   if (image.width <= 0 || image.height <= 0 || (c != 1 && c != 3 && c != 4) ||
       image.pixels.size() != static_cast<size_t>(image.width) * image.height * c) {
-    throw td::engine::Error("writePng(" + path + "): image is " + std::to_string(image.width) + "x" +
-                            std::to_string(image.height) + "x" + std::to_string(c) + " with " +
-                            std::to_string(image.pixels.size()) + " bytes");
+    throw td::engine::Error("writePng(" + path + "): image is " + std::to_string(image.width) +
+                            "x" + std::to_string(image.height) + "x" + std::to_string(c) +
+                            " with " + std::to_string(image.pixels.size()) + " bytes");
   }
-  const cv::Mat view(image.height, image.width, CV_8UC(c), const_cast<uint8_t*>(image.pixels.data()));
+  const cv::Mat view(image.height, image.width, CV_8UC(c),
+                     const_cast<uint8_t*>(image.pixels.data()));
   cv::Mat bgr;
-  if (c == 3) cv::cvtColor(view, bgr, cv::COLOR_RGB2BGR);
-  else if (c == 4) cv::cvtColor(view, bgr, cv::COLOR_RGBA2BGRA);
-  else bgr = view;
+  if (c == 3)
+    cv::cvtColor(view, bgr, cv::COLOR_RGB2BGR);
+  else if (c == 4)
+    cv::cvtColor(view, bgr, cv::COLOR_RGBA2BGRA);
+  else
+    bgr = view;
   std::vector<uchar> bytes;
   if (!cv::imencode(".png", bgr, bytes)) throw td::engine::InputError(path, "PNG encoding failed");
   td::engine::writeFileAtomic(path, std::string(bytes.begin(), bytes.end()));

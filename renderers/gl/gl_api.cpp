@@ -23,8 +23,8 @@ void loadGl(ProcLookup lookup, const std::string& source) {
   std::vector<std::string> missing;
   // The macros in gl_api.hpp rename glFoo to tdgl_glFoo; #name stringises before expansion, so the
   // lookup uses the real GL name.
-#define TD_GL_REQUIRED(type, name)                                   \
-  tdgl_##name = reinterpret_cast<type>(lookup(#name));               \
+#define TD_GL_REQUIRED(type, name)                     \
+  tdgl_##name = reinterpret_cast<type>(lookup(#name)); \
   if (tdgl_##name == nullptr) missing.push_back(#name);
 #define TD_GL_OPTIONAL(type, name) tdgl_##name = reinterpret_cast<type>(lookup(#name));
 #include "renderers/gl/gl_functions.inc"
@@ -57,6 +57,8 @@ void finish() {
   if (glFinish != nullptr) glFinish();
 }
 
-const std::string& loadedSource() { return g_source; }
+const std::string& loadedSource() {
+  return g_source;
+}
 
 }  // namespace td::render::gl

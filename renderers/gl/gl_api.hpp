@@ -1,4 +1,5 @@
-// GL types, enums and run-time loaded entry points (glad style): include this instead of any GL header.
+// GL types, enums and run-time loaded entry points (glad style): include this instead of any GL
+// header.
 #pragma once
 // GL/glcorearb.h holds only core-profile types and enums; we never let it declare prototypes, and
 // every gl* name below is a macro for our own function pointer, so one binary can drive an OSMesa

@@ -16,8 +16,12 @@ std::string glString(GLenum what) {
 }
 }  // namespace
 
-std::string GlContext::glVersion() const { return glString(GL_VERSION); }
-std::string GlContext::glRenderer() const { return glString(GL_RENDERER); }
+std::string GlContext::glVersion() const {
+  return glString(GL_VERSION);
+}
+std::string GlContext::glRenderer() const {
+  return glString(GL_RENDERER);
+}
 
 ContextKind parseContextKind(const std::string& name) {
   if (name == "osmesa") return ContextKind::kOsmesa;

@@ -1,4 +1,5 @@
-// One GL-context interface with two implementations (OSMesa off screen, GLFW window), chosen by name.
+// One GL-context interface with two implementations (OSMesa off screen, GLFW window), chosen by
+// name.
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -13,9 +14,9 @@ enum class ContextKind { kOsmesa, kGlfw };
 struct ContextOptions {
   int width = 640, height = 480;
   std::string title = "TrajDiff";  // window title (GLFW only)
-  bool visible = true;              // GLFW only: false creates a hidden window
-  bool vsync = true;                // GLFW only
-  int glMajor = 3, glMinor = 3;     // the minimum core version accepted
+  bool visible = true;             // GLFW only: false creates a hidden window
+  bool vsync = true;               // GLFW only
+  int glMajor = 3, glMinor = 3;    // the minimum core version accepted
 };
 
 // A current-able GL context with a default framebuffer of width() x height() pixels.
@@ -27,7 +28,7 @@ class GlContext {
 
   // Makes this context current on the calling thread and points the GL loader at its library.
   virtual void makeCurrent() = 0;
-  virtual int width() const = 0;   // default framebuffer size in pixels
+  virtual int width() const = 0;  // default framebuffer size in pixels
   virtual int height() const = 0;
   // Resizes the default framebuffer (OSMesa: reallocates the client buffer; GLFW: the window).
   virtual void resize(int width, int height) = 0;
@@ -49,8 +50,8 @@ class GlContext {
 // Throws td::engine::UsageError naming the bad value.
 ContextKind parseContextKind(const std::string& name);
 
-// Creates (and makes current) a context of the named kind. Throws td::engine::Error when the library
-// cannot create it (no display for GLFW, no core profile, ...).
+// Creates (and makes current) a context of the named kind. Throws td::engine::Error when the
+// library cannot create it (no display for GLFW, no core profile, ...).
 std::unique_ptr<GlContext> makeContext(const std::string& kindName, const ContextOptions& options);
 std::unique_ptr<GlContext> makeContext(ContextKind kind, const ContextOptions& options);
 

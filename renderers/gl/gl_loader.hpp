@@ -1,4 +1,5 @@
-// Run-time GL function loading that does not pull in any GL header (safe next to GL/osmesa.h or GLFW).
+// Run-time GL function loading that does not pull in any GL header (safe next to GL/osmesa.h or
+// GLFW).
 #pragma once
 #include <string>
 
@@ -7,15 +8,16 @@ namespace td::render::gl {
 // What every context library offers: look a GL entry point up by name (nullptr when unknown).
 using ProcLookup = void* (*)(const char* name);
 
-// Fills the function pointers declared in renderers/gl/gl_api.hpp through `lookup`. `source` names the
-// library that produced them ("osmesa", "glfw"): OSMesa's and libGL's dispatch tables are distinct, so
-// a pointer from one does nothing for a context of the other. The pointers are reloaded only when the
-// source changes, which makes this cheap to call on every makeCurrent(). Throws td::engine::Error
-// naming the missing functions when a required one cannot be found.
+// Fills the function pointers declared in renderers/gl/gl_api.hpp through `lookup`. `source` names
+// the library that produced them ("osmesa", "glfw"): OSMesa's and libGL's dispatch tables are
+// distinct, so a pointer from one does nothing for a context of the other. The pointers are
+// reloaded only when the source changes, which makes this cheap to call on every makeCurrent().
+// Throws td::engine::Error naming the missing functions when a required one cannot be found.
 void loadGl(ProcLookup lookup, const std::string& source);
 
 // Remembers which library the pointers come from and reloads them from it on destruction, so an
-// off-screen renderer can borrow the loader inside a GLFW app without breaking the window's GL calls.
+// off-screen renderer can borrow the loader inside a GLFW app without breaking the window's GL
+// calls.
 class LoaderRestore {
  public:
   LoaderRestore();

@@ -22,7 +22,9 @@ void onGlfwError(int code, const char* text) {
   g_glfwLastError = std::string(text ? text : "?") + " (code " + std::to_string(code) + ")";
 }
 
-void* glfwLookup(const char* name) { return reinterpret_cast<void*>(glfwGetProcAddress(name)); }
+void* glfwLookup(const char* name) {
+  return reinterpret_cast<void*>(glfwGetProcAddress(name));
+}
 
 class GlfwContext final : public GlContext {
  public:
@@ -31,8 +33,9 @@ class GlfwContext final : public GlContext {
       std::lock_guard<std::mutex> lock(g_glfwMutex);
       glfwSetErrorCallback(&onGlfwError);
       if (g_glfwUsers == 0 && !glfwInit()) {
-        throw td::engine::Error("GLFW: cannot initialise (no display? set DISPLAY or use --gl osmesa): " +
-                                g_glfwLastError);
+        throw td::engine::Error(
+            "GLFW: cannot initialise (no display? set DISPLAY or use --gl osmesa): " +
+            g_glfwLastError);
       }
       ++g_glfwUsers;
     }
@@ -45,7 +48,8 @@ class GlfwContext final : public GlContext {
     if (m_window == nullptr) {
       release();
       throw td::engine::Error("GLFW: cannot create a " + std::to_string(o.glMajor) + "." +
-                              std::to_string(o.glMinor) + " core-profile window: " + g_glfwLastError);
+                              std::to_string(o.glMinor) +
+                              " core-profile window: " + g_glfwLastError);
     }
     makeCurrent();
     glfwSwapInterval(o.vsync ? 1 : 0);

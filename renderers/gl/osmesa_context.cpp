@@ -1,5 +1,6 @@
-// Off-screen OpenGL core-profile context through OSMesa (llvmpipe): no display, client-memory buffer.
-// This file includes GL/osmesa.h (and with it GL/gl.h), so it must not include renderers/gl/gl_api.hpp.
+// Off-screen OpenGL core-profile context through OSMesa (llvmpipe): no display, client-memory
+// buffer. This file includes GL/osmesa.h (and with it GL/gl.h), so it must not include
+// renderers/gl/gl_api.hpp.
 #include <GL/osmesa.h>
 
 #include <cstring>

@@ -143,8 +143,8 @@ UnitMesh makeUnitBox() {
     const double su[4] = {-1, 1, 1, -1}, sv[4] = {-1, -1, 1, 1};
     for (int k = 0; k < 4; ++k) {
       const Eigen::Vector3d p = c + 0.5 * su[k] * f[1] + 0.5 * sv[k] * f[2];
-      m.vertices.insert(m.vertices.end(), {float(p.x()), float(p.y()), float(p.z()), float(f[0].x()),
-                                           float(f[0].y()), float(f[0].z())});
+      m.vertices.insert(m.vertices.end(), {float(p.x()), float(p.y()), float(p.z()),
+                                           float(f[0].x()), float(f[0].y()), float(f[0].z())});
     }
     m.indices.insert(m.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
   }
@@ -182,7 +182,8 @@ UnitMesh makeUnitSphere(int stacks, int slices) {
     const double th = td::engine::kPi * i / stacks;  // 0 at the top
     for (int j = 0; j <= slices; ++j) {
       const double ph = 2.0 * td::engine::kPi * j / slices;
-      const double x = std::sin(th) * std::cos(ph), y = std::sin(th) * std::sin(ph), z = std::cos(th);
+      const double x = std::sin(th) * std::cos(ph), y = std::sin(th) * std::sin(ph),
+                   z = std::cos(th);
       m.vertices.insert(m.vertices.end(),
                         {float(x), float(y), float(z), float(x), float(y), float(z)});
     }

@@ -1,5 +1,6 @@
-// CPU geometry for the sensor renderer: polygon triangulation (ear clipping), painted-line quads and
-// the unit meshes (box, cylinder, sphere) drawn instanced. No GL here, so it is tested directly.
+// CPU geometry for the sensor renderer: polygon triangulation (ear clipping), painted-line quads
+// and the unit meshes (box, cylinder, sphere) drawn instanced. No GL here, so it is tested
+// directly.
 #pragma once
 #include <Eigen/Core>
 #include <array>
@@ -17,8 +18,8 @@ namespace td::render::sensor {
 std::vector<std::array<int, 3>> triangulatePolygon(const std::vector<Eigen::Vector2d>& points);
 
 // Appends the triangles (3 points each, counter-clockwise) of a painted line of the given width
-// along `points`: one quad per segment, or per dash piece when dashLength > 0 (the dash pattern runs
-// continuously over the polyline's arc length, starting with a dash).
+// along `points`: one quad per segment, or per dash piece when dashLength > 0 (the dash pattern
+// runs continuously over the polyline's arc length, starting with a dash).
 void appendLineTriangles(const td::engine::world::GroundLine& line,
                          std::vector<Eigen::Vector2d>& triangles);
 

@@ -1,6 +1,7 @@
-// OpenGL implementation of the world's CameraRenderer on an OSMesa context: full-screen sky + infinite
-// ground pass, layered ground polygons and painted lines, instanced lit boxes/cylinders/spheres, with
-// an exact pinhole projection and a second float attachment holding metric camera-z depth.
+// OpenGL implementation of the world's CameraRenderer on an OSMesa context: full-screen sky +
+// infinite ground pass, layered ground polygons and painted lines, instanced lit
+// boxes/cylinders/spheres, with an exact pinhole projection and a second float attachment holding
+// metric camera-z depth.
 #include "renderers/sensor/sensor_renderer.hpp"
 
 #include <Eigen/Dense>
@@ -25,9 +26,9 @@ namespace {
 using namespace td::engine::world;
 using td::engine::Error;
 
-constexpr float kNear = 0.05f;         // near plane (m); reversed Z has no far plane
-constexpr float kLineLift = 0.01f;     // painted lines sit this far above the road (m)
-constexpr float kFogDensity = 0.0015f; // per metre; exp(-d * density) keeps 86% at 100 m
+constexpr float kNear = 0.05f;          // near plane (m); reversed Z has no far plane
+constexpr float kLineLift = 0.01f;      // painted lines sit this far above the road (m)
+constexpr float kFogDensity = 0.0015f;  // per metre; exp(-d * density) keeps 86% at 100 m
 constexpr int kMaxSize = 8192;
 
 // Shared lighting: one sun (azimuth 135 deg, elevation 50 deg) plus a sky/ground hemisphere term,
@@ -210,7 +211,9 @@ struct GpuMesh {
   GLsizeiptr instanceCapacity = 0;  // bytes allocated in `instances`, grown on demand
 };
 
-Eigen::Vector3f rgbf(const Rgb& c) { return Eigen::Vector3f(c.r, c.g, c.b) / 255.0f; }
+Eigen::Vector3f rgbf(const Rgb& c) {
+  return Eigen::Vector3f(c.r, c.g, c.b) / 255.0f;
+}
 
 void validateCamera(const CameraModel& cam) {
   const std::string who = "sensor renderer: camera '" + cam.name + "'";
@@ -224,8 +227,8 @@ void validateCamera(const CameraModel& cam) {
     throw Error(who + ": K must be [fx s cx; 0 fy cy; 0 0 1] with fx, fy > 0");
   }
   const Eigen::Matrix3d R = cam.camToEgo.block<3, 3>(0, 0);
-  if (!cam.camToEgo.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
-      R.determinant() < 0) {
+  if (!cam.camToEgo.allFinite() ||
+      (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
     throw Error(who + ": camToEgo rotation is not a proper rotation");
   }
 }
@@ -446,7 +449,8 @@ class OsmesaCameraRenderer final : public CameraRenderer {
   Instance instance(double x, double y, double z0, double heading, double sx, double sy, double sz,
                     float flags, const Rgb& c) const {
     Instance i;
-    const float a[4] = {float(x - m_origin.x()), float(y - m_origin.y()), float(z0), float(heading)};
+    const float a[4] = {float(x - m_origin.x()), float(y - m_origin.y()), float(z0),
+                        float(heading)};
     const float b[4] = {float(sx), float(sy), float(sz), flags};
     std::memcpy(i.a, a, sizeof a);
     std::memcpy(i.b, b, sizeof b);
@@ -469,8 +473,8 @@ class OsmesaCameraRenderer final : public CameraRenderer {
     out.reserve(w.cylinders.size());
     for (const Cylinder& c : w.cylinders) {
       if (!(c.radius > 0 && c.height > 0)) continue;
-      out.push_back(instance(c.center.x(), c.center.y(), c.z0, 0, c.radius, c.radius, c.height, 0,
-                             c.color));
+      out.push_back(
+          instance(c.center.x(), c.center.y(), c.z0, 0, c.radius, c.radius, c.height, 0, c.color));
     }
     return out;
   }
@@ -514,8 +518,8 @@ class OsmesaCameraRenderer final : public CameraRenderer {
     std::vector<FlatVertex> verts;
     std::vector<Eigen::Vector2d> lineTris;
     auto emit = [&](const Eigen::Vector2d& p, float z, const Rgb& c) {
-      verts.push_back({float(p.x() - m_origin.x()), float(p.y() - m_origin.y()), z, c.r, c.g, c.b,
-                       255});
+      verts.push_back(
+          {float(p.x() - m_origin.x()), float(p.y() - m_origin.y()), z, c.r, c.g, c.b, 255});
     };
     for (const Item& it : items) {
       if (it.kind == 0) {

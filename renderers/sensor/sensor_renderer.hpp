@@ -1,5 +1,5 @@
-// The synthetic world's camera: draws a WorldSnapshot through a pinhole CameraModel with OpenGL on an
-// OSMesa context, returning RGB and metric depth (td::engine::world::CameraRenderer).
+// The synthetic world's camera: draws a WorldSnapshot through a pinhole CameraModel with OpenGL on
+// an OSMesa context, returning RGB and metric depth (td::engine::world::CameraRenderer).
 #pragma once
 #include <cstdint>
 #include <memory>

@@ -48,8 +48,14 @@ inline WorldSnapshot busyStreet(uint64_t seed) {
     rect(10, 14, {80, 120, 60}, 0);
     rect(-14, -10, {80, 120, 60}, 0);
     // A notched (non-convex) patch of paint or repair per segment.
-    w.ground.push_back({{{x0 + 1, -3}, {x0 + 4, -3}, {x0 + 4, 3}, {x0 + 3, 3}, {x0 + 3, -1},
-                         {x0 + 2, -1}, {x0 + 2, 3}, {x0 + 1, 3}},
+    w.ground.push_back({{{x0 + 1, -3},
+                         {x0 + 4, -3},
+                         {x0 + 4, 3},
+                         {x0 + 3, 3},
+                         {x0 + 3, -1},
+                         {x0 + 2, -1},
+                         {x0 + 2, 3},
+                         {x0 + 1, 3}},
                         {90, 90, 95},
                         3});
     for (int k = 0; k < 4; ++k) {

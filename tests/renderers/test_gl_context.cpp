@@ -1,4 +1,5 @@
-// OSMesa context tests: core profile, clear colour readback, a triangle's pixels (orientation), resize.
+// OSMesa context tests: core profile, clear colour readback, a triangle's pixels (orientation),
+// resize.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -64,15 +65,16 @@ TEST(GlContext, TrianglePixelsTopRowFirst) {
   glClear(GL_COLOR_BUFFER_BIT);
   test::drawTriangle({-1, -1, 1, -1, -1, 1}, {1, 0, 0});
   const auto rgba = ctx->readRgba();
-  // Pixel (x, GL row r) has its centre at (x+0.5, r+0.5): inside iff x + r + 1 < n. Image row y = n-1-r.
+  // Pixel (x, GL row r) has its centre at (x+0.5, r+0.5): inside iff x + r + 1 < n. Image row y =
+  // n-1-r.
   int red = 0, wrong = 0;
   for (int y = 0; y < n; ++y) {
     for (int x = 0; x < n; ++x) {
       const int r = n - 1 - y;
       const bool isRed = pixel(rgba, n, x, y)[0] == 255;
       red += isRed;
-      if (x + r + 1 < n && !isRed) ++wrong;      // strictly inside
-      if (x + r + 1 > n && isRed) ++wrong;       // strictly outside
+      if (x + r + 1 < n && !isRed) ++wrong;  // strictly inside
+      if (x + r + 1 > n && isRed) ++wrong;   // strictly outside
     }
   }
   EXPECT_EQ(wrong, 0);
@@ -107,7 +109,10 @@ TEST(GlContext, KindByName) {
   EXPECT_EQ(gl::parseContextKind("auto"), gl::ContextKind::kOsmesa);
   setenv("DISPLAY", ":99", 1);
   EXPECT_EQ(gl::parseContextKind("auto"), gl::ContextKind::kGlfw);
-  if (old) setenv("DISPLAY", saved.c_str(), 1); else unsetenv("DISPLAY");
+  if (old)
+    setenv("DISPLAY", saved.c_str(), 1);
+  else
+    unsetenv("DISPLAY");
 }
 
 TEST(GlContext, GlfwWithoutDisplayFailsClearly) {

@@ -22,7 +22,8 @@ void drawAndCheck(gl::GlContext& ctx) {
   const auto rgba = ctx.readRgba();
   ASSERT_EQ(rgba.size(), static_cast<size_t>(w) * h * 4);
   EXPECT_EQ(pixel(rgba, w, 1, h - 2), (std::array<int, 4>{255, 0, 0, 255})) << ctx.kindName();
-  EXPECT_EQ(pixel(rgba, w, w - 2, 1)[2], 255) << ctx.kindName();  // top-right keeps the clear colour
+  EXPECT_EQ(pixel(rgba, w, w - 2, 1)[2], 255)
+      << ctx.kindName();  // top-right keeps the clear colour
   // Quarter width: red at the bottom, clear at the top; a vertically flipped readback swaps them.
   EXPECT_EQ(pixel(rgba, w, w / 4, h - 2)[0], 255) << ctx.kindName();
   EXPECT_EQ(pixel(rgba, w, w / 4, 1)[0], 0) << ctx.kindName();

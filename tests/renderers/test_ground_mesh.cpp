@@ -43,8 +43,8 @@ TEST(Triangulate, NonConvexLShape) {
 TEST(Triangulate, ClockwiseCombWithDuplicates) {
   // A comb (3 teeth) listed clockwise, with a repeated point and a closing copy of the first.
   // Area: base 5x1 plus teeth 1x2 at x in [0,1], [2,3], [4,5] -> 5 + 6 = 11.
-  std::vector<Vec2> ccw = {{0, 0}, {5, 0}, {5, 3}, {4, 3}, {4, 1}, {3, 1}, {3, 3},
-                           {2, 3}, {2, 1}, {1, 1}, {1, 3}, {0, 3}};
+  std::vector<Vec2> ccw = {{0, 0}, {5, 0}, {5, 3}, {4, 3}, {4, 1}, {3, 1},
+                           {3, 3}, {2, 3}, {2, 1}, {1, 1}, {1, 3}, {0, 3}};
   std::vector<Vec2> cw(ccw.rbegin(), ccw.rend());
   cw.insert(cw.begin() + 3, cw[3]);
   cw.push_back(cw.front());

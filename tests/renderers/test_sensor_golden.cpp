@@ -23,9 +23,10 @@ WorldSnapshot goldenScene() {
   WorldSnapshot w;
   w.ground.push_back({{{-50, -30}, {50, -30}, {50, 30}, {-50, 30}}, {85, 125, 60}, 0});
   w.ground.push_back({{{-20, -9}, {60, -9}, {60, 9}, {-20, 9}}, {150, 150, 145}, 1});
-  w.ground.push_back({{{-20, -7}, {60, -7}, {60, 7}, {34, 7}, {34, 40}, {26, 40}, {26, 7}, {-20, 7}},
-                      {70, 70, 76},
-                      2});
+  w.ground.push_back(
+      {{{-20, -7}, {60, -7}, {60, 7}, {34, 7}, {34, 40}, {26, 40}, {26, 7}, {-20, 7}},
+       {70, 70, 76},
+       2});
   w.lines.push_back({{{-20, 0}, {26, 0}}, 0.15, {240, 240, 240}, 3.0, 5.0, 10});
   w.lines.push_back({{{-20, 6.8}, {26, 6.8}}, 0.2, {240, 240, 240}, 0, 0, 10});
   w.lines.push_back({{{-20, -6.8}, {60, -6.8}}, 0.2, {240, 240, 240}, 0, 0, 10});
@@ -63,9 +64,13 @@ WorldSnapshot goldenScene() {
   return w;
 }
 
-std::string goldenDir() { return std::string(TD_SOURCE_DIR) + "/tests/renderers/golden"; }
+std::string goldenDir() {
+  return std::string(TD_SOURCE_DIR) + "/tests/renderers/golden";
+}
 
-Image8 toImage(const CameraImage& c) { return {c.width, c.height, 3, c.rgb}; }
+Image8 toImage(const CameraImage& c) {
+  return {c.width, c.height, 3, c.rgb};
+}
 
 // Compares with a per-channel tolerance; fails when more than `maxShare` of pixels differ.
 void compareWithGolden(const std::string& name, const CameraImage& actual) {
@@ -80,10 +85,9 @@ void compareWithGolden(const std::string& name, const CameraImage& actual) {
   const Image8 want = readPng(golden, 3);
   ASSERT_EQ(want.width, actual.width);
   ASSERT_EQ(want.height, actual.height);
-  constexpr int kTolerance = 12;     // per channel, 8-bit: absorbs llvmpipe/CPU rounding changes
+  constexpr int kTolerance = 12;       // per channel, 8-bit: absorbs llvmpipe/CPU rounding changes
   constexpr double kMaxShare = 0.005;  // of all pixels
-  Image8 diff{actual.width, actual.height, 3,
-              std::vector<uint8_t>(actual.rgb.size(), 0)};
+  Image8 diff{actual.width, actual.height, 3, std::vector<uint8_t>(actual.rgb.size(), 0)};
   size_t differing = 0;
   for (size_t p = 0; p < actual.rgb.size() / 3; ++p) {
     int worst = 0;
@@ -111,10 +115,12 @@ TEST(SensorGolden, FrontAndLeftCamera) {
   auto r = makeOsmesaCameraRenderer();
   const WorldSnapshot w = goldenScene();
   const td::engine::Pose2 ego(0, -3.5, 0.05);
-  compareWithGolden("sensor_front",
-                    r->render(w, ego, test::levelCamera(256, 128, 140, 140, 128, 62, 1.6, 0, 0.03)));
-  compareWithGolden("sensor_left", r->render(w, ego, test::levelCamera(256, 128, 140, 140, 128, 62,
-                                                                       1.6, 0.9, 0.03)));
+  compareWithGolden(
+      "sensor_front",
+      r->render(w, ego, test::levelCamera(256, 128, 140, 140, 128, 62, 1.6, 0, 0.03)));
+  compareWithGolden(
+      "sensor_left",
+      r->render(w, ego, test::levelCamera(256, 128, 140, 140, 128, 62, 1.6, 0.9, 0.03)));
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
-// Sensor renderer tests (OSMesa): exact pinhole projection, metric depth, clipping behind the camera,
-// the horizon row, layer order, the static-geometry cache and a golden image.
+// Sensor renderer tests (OSMesa): exact pinhole projection, metric depth, clipping behind the
+// camera, the horizon row, layer order, the static-geometry cache and a golden image.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -27,13 +27,17 @@ CameraRenderer& renderer() {
   return *r;
 }
 
-float depthAt(const CameraImage& img, int col, int row) { return img.depth[row * img.width + col]; }
+float depthAt(const CameraImage& img, int col, int row) {
+  return img.depth[row * img.width + col];
+}
 std::array<int, 3> rgbAt(const CameraImage& img, int col, int row) {
   const size_t i = (static_cast<size_t>(row) * img.width + col) * 3;
   return {img.rgb[i], img.rgb[i + 1], img.rgb[i + 2]};
 }
 
-WorldSnapshot emptyWorld() { return WorldSnapshot{}; }
+WorldSnapshot emptyWorld() {
+  return WorldSnapshot{};
+}
 
 Box redBox(double x, double y, double z0, double l, double w, double h, double heading = 0.0) {
   Box b;
@@ -48,8 +52,11 @@ bool isRed(const CameraImage& img, int col, int row) {
   return p[0] > 90 && p[1] < 40 && p[2] < 40;
 }
 
-// Camera 1.6 m up at ego x = 1.5, level; fx = fy = 100, cx = 80.3, cy = 40.7 (off-integer on purpose).
-CameraModel testCamera() { return levelCamera(160, 96, 100, 100, 80.3, 40.7); }
+// Camera 1.6 m up at ego x = 1.5, level; fx = fy = 100, cx = 80.3, cy = 40.7 (off-integer on
+// purpose).
+CameraModel testCamera() {
+  return levelCamera(160, 96, 100, 100, 80.3, 40.7);
+}
 
 // Box: centre (21.5, 2) in ego, 0.4 m deep, 2 m wide (ego y 1..3), z 0.6..1.6.
 // Its front face is at ego x = 21.3, so camera z = 21.3 - 1.5 = 19.8; camera x = -ego y in
@@ -87,7 +94,8 @@ TEST(SensorRenderer, EgoPoseMovesTheWorldNotTheImage) {
 TEST(SensorRenderer, RotatedCameraProjectsThroughK) {
   // A yawed (35 deg left) and pitched (8 deg down) camera, with skew-free K and a non-square
   // pixel. Expected pixel from u = K R^T (p - t) computed here in double.
-  CameraModel cam = levelCamera(200, 120, 150, 140, 97.2, 61.9, 1.7, 35 * M_PI / 180, 8 * M_PI / 180);
+  CameraModel cam =
+      levelCamera(200, 120, 150, 140, 97.2, 61.9, 1.7, 35 * M_PI / 180, 8 * M_PI / 180);
   const Eigen::Matrix3d R = cam.camToEgo.block<3, 3>(0, 0);
   const Eigen::Vector3d t = cam.camToEgo.block<3, 1>(0, 3);
   // A small cube whose near face centre is our target: place it along the ray through a pixel.
@@ -141,8 +149,8 @@ TEST(SensorRenderer, SkyGroundSplitAtTheHorizonRow) {
 TEST(SensorRenderer, BoxBehindTheCameraIsNotDrawn) {
   const CameraImage empty = renderer().render(emptyWorld(), Pose2(0, 0, 0), testCamera());
   WorldSnapshot w = emptyWorld();
-  w.boxes.push_back(redBox(-10.0, 0.0, 0.0, 4.0, 4.0, 4.0));   // behind
-  w.boxes.push_back(redBox(1.0, 0.0, 0.5, 0.5, 0.5, 0.5));     // just behind the lens (x < 1.5)
+  w.boxes.push_back(redBox(-10.0, 0.0, 0.0, 4.0, 4.0, 4.0));  // behind
+  w.boxes.push_back(redBox(1.0, 0.0, 0.5, 0.5, 0.5, 0.5));    // just behind the lens (x < 1.5)
   const CameraImage behind = renderer().render(w, Pose2(0, 0, 0), testCamera());
   EXPECT_EQ(behind.rgb, empty.rgb);
   for (size_t i = 0; i < empty.depth.size(); ++i) {

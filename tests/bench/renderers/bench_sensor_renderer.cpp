@@ -15,7 +15,8 @@ using namespace td::engine::world;
 // 60 deg horizontal field of view; the side cameras are yawed +-55 deg.
 std::vector<CameraModel> threeCameras(int stitchedW, int h) {
   std::vector<CameraModel> cams;
-  const int widths[3] = {stitchedW / 3 + (stitchedW % 3 > 0), stitchedW - 2 * (stitchedW / 3 + (stitchedW % 3 > 0)),
+  const int widths[3] = {stitchedW / 3 + (stitchedW % 3 > 0),
+                         stitchedW - 2 * (stitchedW / 3 + (stitchedW % 3 > 0)),
                          stitchedW / 3 + (stitchedW % 3 > 0)};
   const double yaws[3] = {55.0, 0.0, -55.0};
   const char* names[3] = {"CAM_L0", "CAM_F0", "CAM_R0"};
@@ -42,13 +43,18 @@ void runFrames(benchmark::State& state, int stitchedW, int h) {
     for (const auto& cam : cams) benchmark::DoNotOptimize(renderer->render(world, ego, cam));
     ++frame;
   }
-  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                             benchmark::Counter::kIsRate);
-  state.counters["static_uploads"] = static_cast<double>(td::render::sensorStaticUploads(*renderer));
+  state.counters["fps"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["static_uploads"] =
+      static_cast<double>(td::render::sensorStaticUploads(*renderer));
 }
 
-void BM_SensorThreeCamsSmall(benchmark::State& s) { runFrames(s, 512, 128); }
-void BM_SensorThreeCamsPaper(benchmark::State& s) { runFrames(s, 1024, 256); }
+void BM_SensorThreeCamsSmall(benchmark::State& s) {
+  runFrames(s, 512, 128);
+}
+void BM_SensorThreeCamsPaper(benchmark::State& s) {
+  runFrames(s, 1024, 256);
+}
 
 // First frame of a new snapshot: triangulation + upload of the static street included.
 void BM_SensorStaticRebuildSmall(benchmark::State& state) {
