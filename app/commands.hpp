@@ -6,5 +6,6 @@ namespace td::app {
 // Each returns the process exit code: 0 ok, 1 runtime error, 2 bad usage.
 // argv[0] is the subcommand name; flags follow.
 int cmdInfo(int argc, char** argv);
+int cmdGen(int argc, char** argv);
 
 }  // namespace td::app

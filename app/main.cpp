@@ -17,6 +17,7 @@ struct Command {
 // Add a subcommand here and declare it in app/commands.hpp.
 const Command kCommands[] = {
     {"info", td::app::cmdInfo, "model configuration and parameter counts"},
+    {"gen", td::app::cmdGen, "generate a synthetic NAVSIM-shaped dataset"},
 };
 
 void usage(std::ostream& os) {
