@@ -1,20 +1,72 @@
-// `trajdiff info`: build information (LibTorch version, device, threads).
+// `trajdiff info`: build information and, with --config or --ckpt, the model's parameter counts.
+#include <torch/torch.h>
+
+#include <iomanip>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "app/args.hpp"
 #include "app/commands.hpp"
+#include "engine/model/trajdiff.hpp"
+#include "engine/runtime/checkpoint.hpp"
 
 namespace td::app {
+using namespace td::engine;
 
 int cmdInfo(int argc, char** argv) {
   Args args(argc, argv, 1, {"json"});
   if (args.help()) {
-    std::cout << "usage: trajdiff info [--config NAME|FILE] [--json]\n"
-                 "  Prints the build and, with --config, the model's parameter counts per module.\n";
+    std::cout << "usage: trajdiff info [--config paper|small|tiny|FILE.json | --ckpt FILE] [--json]\n"
+                 "  Prints the build (LibTorch, threads, CUDA) and, with a config or checkpoint, the\n"
+                 "  parameter count in total and per module. --json prints one JSON object on stdout.\n";
     return 0;
   }
-  args.allowOnly({"config", "json"});
-  std::cout << "trajdiff 0.1.0\n";
+  args.allowOnly({"config", "json", "ckpt"});
+  nlohmann::json j;
+  j["version"] = "0.1.0";
+  j["torch_version"] = std::to_string(TORCH_VERSION_MAJOR) + "." + std::to_string(TORCH_VERSION_MINOR) +
+                       "." + std::to_string(TORCH_VERSION_PATCH);
+  j["threads"] = at::get_num_threads();
+  j["cuda_available"] = torch::cuda::is_available();
+  model::ModelConfig cfg;
+  bool haveModel = false;
+  if (args.has("ckpt")) {
+    auto info = runtime::readCheckpointInfo(args.get("ckpt"));
+    cfg = info.config;
+    j["checkpoint"] = {{"step", info.meta.step}, {"dataset_id", info.meta.datasetId},
+                       {"version", info.meta.version}};
+    haveModel = true;
+  } else if (args.has("config")) {
+    cfg = model::loadModelConfig(args.get("config"));
+    haveModel = true;
+  }
+  if (haveModel) {
+    std::map<std::string, int64_t> br;
+    if (cfg.variant == "ego_mlp")
+      br = model::parameterBreakdown(*model::EgoMlp(cfg));
+    else
+      br = model::parameterBreakdown(*model::TrajDiff(cfg));
+    j["config"] = cfg.name;
+    j["variant"] = cfg.variant;
+    j["parameters"] = br["total"];
+    br.erase("total");
+    j["modules"] = br;
+    j["config_full"] = cfg;
+  }
+  if (args.has("json")) {
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << "trajdiff " << j["version"].get<std::string>() << "  (LibTorch " << j["torch_version"].get<std::string>()
+            << ", " << j["threads"] << " threads, CUDA " << (j["cuda_available"].get<bool>() ? "yes" : "no") << ")\n";
+  if (haveModel) {
+    std::cout << "config " << cfg.name << " (" << cfg.variant << "): " << j["parameters"].get<int64_t>()
+              << " parameters (" << std::fixed << std::setprecision(2) << j["parameters"].get<int64_t>() / 1e6
+              << " M)\n";
+    for (auto& kv : j["modules"].items())
+      std::cout << "  " << std::left << std::setw(28) << kv.key() << std::right << std::setw(12)
+                << kv.value().get<int64_t>() << "\n";
+  }
   return 0;
 }
 

@@ -1,0 +1,43 @@
+// Samplers (DDIM, DDPM ancestral) driving a denoiser callback; K rollouts run as one batch and every
+// step is recorded in a StepTrace (x_t and predicted x0, metres, ego frame). Same seed, same numbers.
+#pragma once
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "engine/diffusion/normalization.hpp"
+#include "engine/diffusion/step_trace.hpp"
+#include "engine/diffusion/scheduler.hpp"
+
+namespace td::engine::diffusion {
+
+// x_t (normalised) [K, T_f, 3], t [K] int64, step index -> predicted noise [K, T_f, 3].
+using Denoiser = std::function<torch::Tensor(const torch::Tensor& xt, const torch::Tensor& t, int step)>;
+
+struct SampleOptions {
+  std::string sampler = "ddim";  // ddim | ddpm
+  int steps = 20;                // DDIM steps (ddpm always runs all T steps)
+  double eta = 0.0;
+  int k = 1;
+  uint64_t seed = 0;
+  double clipSample = 0.0;  // clamp predicted x0 to ±clip (normalised); 0 = off
+  int numPoses = 8;
+  bool recordTrace = true;
+  // Resume: start from this x_t (metres, [K, T_f, 3]) at step index `startStep` of the schedule.
+  torch::Tensor initial;
+  int startStep = 0;
+  torch::Device device = torch::kCPU;
+};
+
+struct SampleResult {
+  torch::Tensor trajectories;  // final x0, metres [K, T_f, 3], on the CPU
+  StepTrace trace;
+};
+
+SampleResult sample(const NoiseScheduler& sched, const TrajectoryNormalizer& norm,
+                    const Denoiser& denoiser, const SampleOptions& opt);
+
+}  // namespace td::engine::diffusion

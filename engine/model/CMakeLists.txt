@@ -1,0 +1,13 @@
+# engine/model: the TrajDiff network (LibTorch C++ frontend) and its configuration.
+add_library(td_engine_model STATIC
+  config.cpp
+  attention.cpp
+  backbone.cpp
+  trajbev.cpp
+  tb_dit.cpp
+  trajdiff.cpp
+)
+td_target_defaults(td_engine_model)
+target_include_directories(td_engine_model PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(td_engine_model PUBLIC td_engine_core ${TORCH_LIBRARIES})
+target_compile_definitions(td_engine_model PRIVATE TD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,69 @@
+// Scaled dot-product multi-head attention (softmax(QK^T/sqrt(d)) V) with capture hooks.
+#include "engine/model/attention.hpp"
+
+#include <cmath>
+
+namespace td::engine::model {
+
+MultiheadAttentionImpl::MultiheadAttentionImpl(const AttentionOptions& o) : options(o) {
+  TORCH_CHECK(o.dim() % o.heads() == 0, "attention dim ", o.dim(), " not divisible by heads ",
+              o.heads());
+  in_proj_weight = register_parameter("in_proj_weight", torch::empty({3 * o.dim(), o.dim()}));
+  in_proj_bias = register_parameter("in_proj_bias", torch::empty({3 * o.dim()}));
+  out_proj = register_module("out_proj", torch::nn::Linear(o.dim(), o.dim()));
+  reset_parameters();
+}
+
+void MultiheadAttentionImpl::reset_parameters() {
+  torch::NoGradGuard ng;
+  torch::nn::init::xavier_uniform_(in_proj_weight);
+  in_proj_bias.zero_();
+  out_proj->bias.zero_();
+}
+
+torch::Tensor MultiheadAttentionImpl::forward(const torch::Tensor& query, const torch::Tensor& key,
+                                              const torch::Tensor& value,
+                                              const ForwardContext* ctx) {
+  TORCH_CHECK(query.dim() == 3 && key.dim() == 3 && value.dim() == 3,
+              "attention ", options.tag(), ": expected [B, L, C] inputs, got query ",
+              query.sizes(), " key ", key.sizes());
+  const int64_t B = query.size(0), Lq = query.size(1), Lk = key.size(1), C = options.dim();
+  const int64_t H = options.heads(), d = C / H;
+  TORCH_CHECK(query.size(2) == C && key.size(2) == C && value.size(2) == C && key.size(0) == B &&
+                  value.size(0) == B && value.size(1) == Lk,
+              "attention ", options.tag(), ": shape mismatch, query ", query.sizes(), " key ",
+              key.sizes(), " value ", value.sizes(), " (dim ", C, ")");
+  auto w = in_proj_weight.chunk(3, 0);
+  auto b = in_proj_bias.chunk(3, 0);
+  auto q = torch::nn::functional::linear(query, w[0], b[0]).view({B, Lq, H, d}).transpose(1, 2);
+  auto k = torch::nn::functional::linear(key, w[1], b[1]).view({B, Lk, H, d}).transpose(1, 2);
+  auto v = torch::nn::functional::linear(value, w[2], b[2]).view({B, Lk, H, d}).transpose(1, 2);
+  auto attn = torch::softmax(torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(double(d))), -1);
+  if (ctx && ctx->capture) ctx->capture->record(options.tag(), options.layer(), attn);
+  auto out = torch::matmul(attn, v).transpose(1, 2).reshape({B, Lq, C});
+  return out_proj(out);
+}
+
+DecoderLayerImpl::DecoderLayerImpl(int64_t dim, int64_t heads, int64_t ffn, const std::string& tag,
+                                   int layer) {
+  self_attn = register_module(
+      "self_attn", MultiheadAttention(AttentionOptions(dim, heads).tag(tag + ".self").layer(layer)));
+  multihead_attn = register_module(
+      "multihead_attn",
+      MultiheadAttention(AttentionOptions(dim, heads).tag(tag + ".cross").layer(layer)));
+  linear1 = register_module("linear1", torch::nn::Linear(dim, ffn));
+  linear2 = register_module("linear2", torch::nn::Linear(ffn, dim));
+  norm1 = register_module("norm1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
+  norm2 = register_module("norm2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
+  norm3 = register_module("norm3", torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim})));
+}
+
+torch::Tensor DecoderLayerImpl::forward(torch::Tensor x, const torch::Tensor& memory,
+                                        const ForwardContext* ctx) {
+  x = norm1(x + self_attn(x, x, x, ctx));
+  x = norm2(x + multihead_attn(x, memory, memory, ctx));
+  x = norm3(x + linear2(torch::relu(linear1(x))));
+  return x;
+}
+
+}  // namespace td::engine::model

@@ -1,0 +1,163 @@
+// TB-DiT modules: adaLN-Zero blocks over the trajectory tokens conditioned on F_t + Q̂_ego.
+#include "engine/model/tb_dit.hpp"
+
+#include <cmath>
+
+namespace td::engine::model {
+
+namespace {
+torch::nn::LayerNorm plainNorm(int64_t dim) {  // DiT: LayerNorm without affine, eps 1e-6
+  return torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim}).elementwise_affine(false).eps(1e-6));
+}
+torch::nn::LayerNorm affineNorm(int64_t dim) {
+  return torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim}));
+}
+// adaLN modulation: x * (1 + scale) + shift, broadcast over tokens.
+torch::Tensor modulate(const torch::Tensor& x, const torch::Tensor& shift, const torch::Tensor& scale) {
+  return x * (1 + scale.unsqueeze(1)) + shift.unsqueeze(1);
+}
+}  // namespace
+
+TimestepEmbedderImpl::TimestepEmbedderImpl(int64_t dim, int64_t f) : freqDim(f) {
+  fc1 = register_module("fc1", torch::nn::Linear(f, dim));
+  fc2 = register_module("fc2", torch::nn::Linear(dim, dim));
+}
+
+torch::Tensor TimestepEmbedderImpl::sinusoidal(const torch::Tensor& t, int64_t dim, double maxPeriod) {
+  const int64_t half = dim / 2;
+  auto freqs = torch::exp(-std::log(maxPeriod) *
+                          torch::arange(0, half, torch::TensorOptions().dtype(torch::kFloat32).device(t.device())) /
+                          double(half));
+  auto args = t.to(torch::kFloat32).unsqueeze(1) * freqs.unsqueeze(0);
+  return torch::cat({torch::cos(args), torch::sin(args)}, 1);
+}
+
+torch::Tensor TimestepEmbedderImpl::forward(const torch::Tensor& t) {
+  return fc2(torch::silu(fc1(sinusoidal(t, freqDim))));
+}
+
+EgoBevLayerImpl::EgoBevLayerImpl(int64_t dim, int64_t heads, int64_t ffn, int layer) {
+  cross_attn = register_module(
+      "cross_attn", MultiheadAttention(AttentionOptions(dim, heads).tag("ego_bev.cross").layer(layer)));
+  norm1 = register_module("norm1", affineNorm(dim));
+  norm2 = register_module("norm2", affineNorm(dim));
+  linear1 = register_module("linear1", torch::nn::Linear(dim, ffn));
+  linear2 = register_module("linear2", torch::nn::Linear(ffn, dim));
+}
+
+torch::Tensor EgoBevLayerImpl::forward(torch::Tensor q, const torch::Tensor& memory,
+                                       const ForwardContext* ctx) {
+  q = norm1(q + cross_attn(q, memory, memory, ctx));
+  return norm2(q + linear2(torch::relu(linear1(q))));
+}
+
+DitBlockImpl::DitBlockImpl(int64_t dim, int64_t heads, int64_t ffn, bool crossAttn, int layer)
+    : hasCross(crossAttn) {
+  norm1 = register_module("norm1", plainNorm(dim));
+  norm2 = register_module("norm2", plainNorm(dim));
+  norm3 = register_module("norm3", plainNorm(dim));
+  self_attn = register_module(
+      "self_attn", MultiheadAttention(AttentionOptions(dim, heads).tag("dit.self").layer(layer)));
+  if (hasCross)
+    cross_attn = register_module(
+        "cross_attn", MultiheadAttention(AttentionOptions(dim, heads).tag("dit.cross").layer(layer)));
+  mlp_fc1 = register_module("mlp_fc1", torch::nn::Linear(dim, ffn));
+  mlp_fc2 = register_module("mlp_fc2", torch::nn::Linear(ffn, dim));
+  adaLN_modulation = register_module("adaLN_modulation", torch::nn::Linear(dim, 9 * dim));
+  torch::NoGradGuard ng;  // adaLN-Zero: every block starts as the identity
+  adaLN_modulation->weight.zero_();
+  adaLN_modulation->bias.zero_();
+}
+
+torch::Tensor DitBlockImpl::forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& c,
+                                    const ForwardContext* ctx) {
+  auto m = adaLN_modulation(torch::silu(c)).chunk(9, 1);
+  // Eq. 8: temporal self-attention over the T_f waypoint tokens.
+  auto h = modulate(norm1(z), m[0], m[1]);
+  z = z + m[2].unsqueeze(1) * self_attn(h, h, h, ctx);
+  // Eq. 9: BEV cross-attention onto the Q-former queries.
+  if (hasCross) {
+    h = modulate(norm2(z), m[3], m[4]);
+    z = z + m[5].unsqueeze(1) * cross_attn(h, qbev, qbev, ctx);
+  }
+  // Eq. 10: MLP.
+  h = modulate(norm3(z), m[6], m[7]);
+  return z + m[8].unsqueeze(1) * mlp_fc2(torch::gelu(mlp_fc1(h), "tanh"));
+}
+
+DitCondition DitCondition::repeat(int64_t k) const {
+  DitCondition r;
+  r.ego = ego.repeat_interleave(k, 0);
+  if (qbev.defined()) r.qbev = qbev.repeat_interleave(k, 0);
+  return r;
+}
+
+TbDitImpl::TbDitImpl(const ModelConfig& c) : cfg(c) {
+  const int64_t C = cfg.dModel, HW = int64_t(cfg.bevSize) * cfg.bevSize, ffn = C * cfg.ffnMult;
+  t_embedder = register_module("t_embedder", TimestepEmbedder(C));
+  ego_query = register_parameter("ego_query", torch::randn({1, C}) * 0.02);
+  if (cfg.useEgoBev || cfg.useBevCrossAttn)
+    bev_pos = register_parameter("bev_pos", torch::randn({HW + 1, C}) * 0.02);
+  ego_bev = register_module("ego_bev", torch::nn::ModuleList());
+  if (cfg.useEgoBev)
+    for (int i = 0; i < cfg.egoBevLayers; ++i) ego_bev->push_back(EgoBevLayer(C, cfg.heads, ffn, i));
+  qformer = register_module("qformer", torch::nn::ModuleList());
+  if (cfg.useBevCrossAttn) {
+    qformer_queries = register_parameter("qformer_queries", torch::randn({cfg.qformerQueries, C}) * 0.02);
+    for (int i = 0; i < cfg.qformerLayers; ++i)
+      qformer->push_back(DecoderLayer(C, cfg.heads, ffn, "qformer", i));
+  }
+  traj_fc1 = register_module("traj_fc1", torch::nn::Linear(3, C));
+  traj_fc2 = register_module("traj_fc2", torch::nn::Linear(C, C));
+  traj_pos = register_parameter("traj_pos", torch::randn({cfg.numPoses, C}) * 0.02);
+  blocks = register_module("blocks", torch::nn::ModuleList());
+  for (int i = 0; i < cfg.ditDepth; ++i)
+    blocks->push_back(DitBlock(C, cfg.heads, ffn, cfg.useBevCrossAttn, i));
+  final_norm = register_module("final_norm", plainNorm(C));
+  final_adaLN = register_module("final_adaLN", torch::nn::Linear(C, 2 * C));
+  final_linear = register_module("final_linear", torch::nn::Linear(C, 3));
+  torch::NoGradGuard ng;
+  final_adaLN->weight.zero_();
+  final_adaLN->bias.zero_();
+  final_linear->weight.zero_();
+  final_linear->bias.zero_();
+}
+
+DitCondition TbDitImpl::condition(const torch::Tensor& trajBev, const torch::Tensor& ego,
+                                  const ForwardContext* ctx) {
+  const int64_t B = trajBev.size(0);
+  DitCondition out;
+  torch::Tensor memory;
+  if (cfg.useEgoBev || cfg.useBevCrossAttn)
+    memory = torch::cat({trajBev.flatten(2).transpose(1, 2), ego.unsqueeze(1)}, 1) + bev_pos;
+  auto q = ego_query.unsqueeze(0).expand({B, 1, -1});
+  if (cfg.useEgoBev) {
+    // Eq. 6: Q̂_ego = G_EB(Q_ego, F_traj) (F_ego rides along as one more key/value token).
+    for (auto& l : *ego_bev) q = l->as<EgoBevLayer>()->forward(q, memory, ctx);
+    out.ego = q.squeeze(1);
+  } else {
+    out.ego = q.squeeze(1) + ego;  // ablation: the ego status enters the condition directly
+  }
+  if (cfg.useBevCrossAttn) {
+    auto qb = qformer_queries.unsqueeze(0).expand({B, -1, -1});
+    for (auto& l : *qformer) qb = l->as<DecoderLayer>()->forward(qb, memory, ctx);
+    out.qbev = qb;
+  }
+  return out;
+}
+
+torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t,
+                                 const DitCondition& cond, const ForwardContext* ctx) {
+  TORCH_CHECK(xt.dim() == 3 && xt.size(1) == cfg.numPoses && xt.size(2) == 3,
+              "x_t must be [B, ", cfg.numPoses, ", 3], got ", xt.sizes());
+  TORCH_CHECK(t.dim() == 1 && t.size(0) == xt.size(0), "t must be [B] with B = ", xt.size(0));
+  TORCH_CHECK(cond.ego.size(0) == xt.size(0), "condition batch ", cond.ego.size(0),
+              " != x_t batch ", xt.size(0), " (repeat the condition K times)");
+  auto c = t_embedder(t) + cond.ego;  // Eq. 7
+  auto z = traj_fc2(torch::silu(traj_fc1(xt))) + traj_pos;
+  for (auto& b : *blocks) z = b->as<DitBlock>()->forward(z, cond.qbev, c, ctx);
+  auto m = final_adaLN(torch::silu(c)).chunk(2, 1);
+  return final_linear(modulate(final_norm(z), m[0], m[1]));
+}
+
+}  // namespace td::engine::model

@@ -1,0 +1,82 @@
+// TB-DiT (paper §3.2): timestep embedding, ego query refined by Ego-BEV interaction G_EB (Eq. 6),
+// condition C = F_t + Q̂_ego (Eq. 7) driving adaLN-Zero, trajectory encoder E_traj, blocks of temporal
+// self-attention, BEV cross-attention onto Q-former queries Q_BEV, MLP (Eqs. 8-10), final adaLN layer.
+#pragma once
+#include <torch/torch.h>
+
+#include "engine/model/attention.hpp"
+#include "engine/model/config.hpp"
+
+namespace td::engine::model {
+
+// DiT's TimestepEmbedder: sinusoidal(256) -> Linear -> SiLU -> Linear.
+class TimestepEmbedderImpl : public torch::nn::Module {
+ public:
+  explicit TimestepEmbedderImpl(int64_t dim, int64_t freqDim = 256);
+  torch::Tensor forward(const torch::Tensor& t);  // t [B] (any dtype) -> [B, dim]
+  static torch::Tensor sinusoidal(const torch::Tensor& t, int64_t dim, double maxPeriod = 10000.0);
+  torch::nn::Linear fc1{nullptr}, fc2{nullptr};
+  int64_t freqDim;
+};
+TORCH_MODULE(TimestepEmbedder);
+
+// One G_EB layer: cross-attention of the ego query onto TrajBEV tokens + MLP, post-norm.
+class EgoBevLayerImpl : public torch::nn::Module {
+ public:
+  EgoBevLayerImpl(int64_t dim, int64_t heads, int64_t ffn, int layer);
+  torch::Tensor forward(torch::Tensor q, const torch::Tensor& memory, const ForwardContext* ctx);
+  MultiheadAttention cross_attn{nullptr};
+  torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr};
+  torch::nn::Linear linear1{nullptr}, linear2{nullptr};
+};
+TORCH_MODULE(EgoBevLayer);
+
+// One TB-DiT block with adaLN-Zero (9 modulation vectors: shift/scale/gate × {SA, CA, MLP}).
+class DitBlockImpl : public torch::nn::Module {
+ public:
+  DitBlockImpl(int64_t dim, int64_t heads, int64_t ffn, bool crossAttn, int layer);
+  // z [B, T, C], qbev [B, M, C] (undefined when crossAttn is off), c [B, C].
+  torch::Tensor forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& c,
+                        const ForwardContext* ctx);
+  bool hasCross;
+  torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
+  MultiheadAttention self_attn{nullptr}, cross_attn{nullptr};
+  torch::nn::Linear mlp_fc1{nullptr}, mlp_fc2{nullptr};
+  torch::nn::Linear adaLN_modulation{nullptr};
+};
+TORCH_MODULE(DitBlock);
+
+// What the scene encoder hands the denoiser; computed once per plan, reused at every step.
+struct DitCondition {
+  torch::Tensor ego;   // Q̂_ego [B, C]
+  torch::Tensor qbev;  // Q_BEV [B, M, C] (undefined without BEV cross-attention)
+  // Repeats each scene k times along the batch (K rollouts as one batch).
+  DitCondition repeat(int64_t k) const;
+};
+
+class TbDitImpl : public torch::nn::Module {
+ public:
+  explicit TbDitImpl(const ModelConfig& cfg);
+  // Scene part: ego query through G_EB and the Q-former over TrajBEV (+ F_ego token).
+  DitCondition condition(const torch::Tensor& trajBev, const torch::Tensor& ego,
+                         const ForwardContext* ctx);
+  // Denoising part: x_t [B, T_f, 3] (normalised), t [B] -> predicted noise [B, T_f, 3].
+  torch::Tensor forward(const torch::Tensor& xt, const torch::Tensor& t, const DitCondition& cond,
+                        const ForwardContext* ctx);
+
+  ModelConfig cfg;
+  TimestepEmbedder t_embedder{nullptr};
+  torch::Tensor ego_query;   // Q_ego [1, C]
+  torch::Tensor bev_pos;     // positions of the H·W TrajBEV tokens + the F_ego token
+  torch::nn::ModuleList ego_bev{nullptr};   // G_EB
+  torch::Tensor qformer_queries;            // [M, C]
+  torch::nn::ModuleList qformer{nullptr};
+  torch::nn::Linear traj_fc1{nullptr}, traj_fc2{nullptr};  // E_traj
+  torch::Tensor traj_pos;                                  // temporal position embedding [T_f, C]
+  torch::nn::ModuleList blocks{nullptr};
+  torch::nn::LayerNorm final_norm{nullptr};
+  torch::nn::Linear final_adaLN{nullptr}, final_linear{nullptr};
+};
+TORCH_MODULE(TbDit);
+
+}  // namespace td::engine::model

@@ -1,0 +1,70 @@
+// TrajDiff assembly and the Ego-MLP baseline.
+#include "engine/model/trajdiff.hpp"
+
+namespace td::engine::model {
+
+SceneBatch SceneBatch::to(const torch::Device& d) const {
+  return {camera.to(d), lidar.to(d), status.to(d)};
+}
+
+TrajDiffImpl::TrajDiffImpl(const ModelConfig& c) : cfg(c) {
+  cfg.validate();
+  backbone = register_module("backbone", TransfuserBackbone(cfg));
+  status_encoding = register_module("status_encoding", StatusEncoder(cfg.statusDim, cfg.dModel));
+  if (cfg.useTrajBev) trajbev = register_module("trajbev", TrajBevEncoder(cfg));
+  dit = register_module("dit", TbDit(cfg));
+}
+
+SceneEncoding TrajDiffImpl::encode(const SceneBatch& in, const ForwardContext* ctx) {
+  TORCH_CHECK(in.status.dim() == 2 && in.status.size(1) == cfg.statusDim,
+              "status must be [B, ", cfg.statusDim, "], got ", in.status.sizes());
+  SceneEncoding e;
+  auto bb = backbone(in.camera, in.lidar);
+  e.bev = bb.bev;
+  e.ego = status_encoding(in.status);
+  if (trajbev) {
+    auto tb = trajbev(e.bev, e.ego, ctx);
+    e.heatmap_logits = tb.heatmap_logits;
+    e.traj_bev = tb.traj_bev;
+  } else {
+    e.traj_bev = e.bev;
+  }
+  e.cond = dit->condition(e.traj_bev, e.ego, ctx);
+  return e;
+}
+
+torch::Tensor TrajDiffImpl::denoise(const torch::Tensor& xt, const torch::Tensor& t,
+                                    const DitCondition& cond, const ForwardContext* ctx) {
+  return dit(xt, t, cond, ctx);
+}
+
+EgoMlpImpl::EgoMlpImpl(const ModelConfig& c) : cfg(c) {
+  fc1 = register_module("fc1", torch::nn::Linear(cfg.statusDim, cfg.dModel));
+  fc2 = register_module("fc2", torch::nn::Linear(cfg.dModel, cfg.dModel));
+  fc3 = register_module("fc3", torch::nn::Linear(cfg.dModel, cfg.numPoses * 3));
+}
+
+torch::Tensor EgoMlpImpl::forward(const torch::Tensor& s) {
+  return fc3(torch::relu(fc2(torch::relu(fc1(s))))).view({s.size(0), cfg.numPoses, 3});
+}
+
+std::map<std::string, int64_t> parameterBreakdown(const torch::nn::Module& m) {
+  std::map<std::string, int64_t> out;
+  int64_t total = 0;
+  for (const auto& p : m.named_parameters(true)) {
+    const std::string& k = p.key();
+    auto dot = k.find('.');
+    std::string top = dot == std::string::npos ? k : k.substr(0, dot);
+    // One level deeper for the DiT and backbone, so the breakdown says where the weights are.
+    if ((top == "dit" || top == "backbone") && dot != std::string::npos) {
+      auto d2 = k.find('.', dot + 1);
+      top = k.substr(0, d2);
+    }
+    out[top] += p.value().numel();
+    total += p.value().numel();
+  }
+  out["total"] = total;
+  return out;
+}
+
+}  // namespace td::engine::model

@@ -1,0 +1,43 @@
+// Loss implementations.
+#include "engine/train/losses.hpp"
+
+namespace td::engine::train {
+
+torch::Tensor gaussianFocalLoss(const torch::Tensor& logits, const torch::Tensor& target, double alpha,
+                                double gamma) {
+  TORCH_CHECK(logits.sizes() == target.sizes(), "focal loss: logits ", logits.sizes(),
+              " and target ", target.sizes(), " differ");
+  auto p = torch::sigmoid(logits).clamp(1e-4, 1 - 1e-4);
+  auto pos = target.ge(1.0 - 1e-6).to(p.dtype());
+  auto neg = 1.0 - pos;
+  auto posLoss = torch::log(p) * torch::pow(1 - p, alpha) * pos;
+  auto negLoss = torch::log(1 - p) * torch::pow(p, alpha) * torch::pow(1 - target, gamma) * neg;
+  auto numPos = pos.sum().clamp_min(1.0);
+  return -(posLoss.sum() + negLoss.sum()) / numPos;
+}
+
+LossTerms trajDiffLoss(model::TrajDiff& net, const diffusion::NoiseScheduler& sched,
+                       const diffusion::TrajectoryNormalizer& norm, const TrainBatch& b,
+                       at::Generator& gen) {
+  const auto& cfg = net->cfg;
+  const int64_t B = b.trajectory.size(0);
+  auto dev = b.trajectory.device();
+  auto enc = net->encode(b.inputs);
+  auto x0 = norm.normalize(b.trajectory);
+  auto t = at::randint(sched.trainSteps(), {B}, gen, torch::TensorOptions().dtype(torch::kLong)).to(dev);
+  auto eps = at::randn(x0.sizes(), gen).to(dev);
+  auto xt = sched.qSample(x0, eps, t);
+  auto pred = net->denoise(xt, t, enc.cond);
+  LossTerms L;
+  L.diffusion = torch::mse_loss(pred, eps);  // Eq. 13
+  if (enc.heatmap_logits.defined()) {
+    L.bev = gaussianFocalLoss(enc.heatmap_logits, b.heatmap, cfg.target.focalAlpha, cfg.target.focalGamma);
+    L.total = cfg.target.wBev * L.bev + cfg.target.wDiff * L.diffusion;  // Eq. 14
+  } else {
+    L.bev = torch::zeros({}, pred.options());
+    L.total = cfg.target.wDiff * L.diffusion;
+  }
+  return L;
+}
+
+}  // namespace td::engine::train

@@ -1,0 +1,118 @@
+// Shapes of every module on the tiny preset, ablation switches, attention capture, bad shapes.
+#include <gtest/gtest.h>
+
+#include "engine/model/trajdiff.hpp"
+
+using namespace td::engine;
+using namespace td::engine::model;
+
+namespace {
+SceneBatch randomBatch(const ModelConfig& c, int64_t B) {
+  return {torch::rand({B, 3, c.camHeight, c.camWidth}), torch::rand({B, 1, c.lidarSize, c.lidarSize}),
+          torch::randn({B, 8})};
+}
+}  // namespace
+
+TEST(Modules, TinyShapes) {
+  torch::manual_seed(0);
+  auto c = loadModelConfig("tiny");
+  TrajDiff net(c);
+  net->eval();
+  auto b = randomBatch(c, 2);
+  auto bb = net->backbone(b.camera, b.lidar);
+  EXPECT_EQ(bb.bev.sizes(), (std::vector<int64_t>{2, c.dModel, c.bevSize, c.bevSize}));
+  auto enc = net->encode(b);
+  EXPECT_EQ(enc.heatmap_logits.sizes(), (std::vector<int64_t>{2, 1, c.bevSize, c.bevSize}));
+  EXPECT_EQ(enc.traj_bev.sizes(), (std::vector<int64_t>{2, c.dModel, c.bevSize, c.bevSize}));
+  EXPECT_EQ(enc.ego.sizes(), (std::vector<int64_t>{2, c.dModel}));
+  EXPECT_EQ(enc.cond.ego.sizes(), (std::vector<int64_t>{2, c.dModel}));
+  EXPECT_EQ(enc.cond.qbev.sizes(), (std::vector<int64_t>{2, c.qformerQueries, c.dModel}));
+  auto cond = enc.cond.repeat(3);
+  EXPECT_EQ(cond.ego.size(0), 6);
+  auto eps = net->denoise(torch::randn({6, 8, 3}), torch::full({6}, 500, torch::kLong), cond);
+  EXPECT_EQ(eps.sizes(), (std::vector<int64_t>{6, 8, 3}));
+  // adaLN-Zero + zero final layer: an untrained DiT predicts exactly zero noise.
+  EXPECT_EQ(eps.abs().max().item<float>(), 0.0f);
+  // N = H·W/16 heatmap queries.
+  EXPECT_EQ(net->trajbev->heatmap_queries.size(0), c.bevSize * c.bevSize / 16);
+}
+
+TEST(Modules, AblationSwitches) {
+  auto c = loadModelConfig("tiny");
+  auto full = parameterBreakdown(*TrajDiff(c))["total"];
+  for (int which = 0; which < 3; ++which) {
+    auto a = c;
+    if (which == 0) a.useTrajBev = false;
+    if (which == 1) a.useEgoBev = false;
+    if (which == 2) a.useBevCrossAttn = false;
+    TrajDiff net(a);
+    auto enc = net->encode(randomBatch(a, 1));
+    EXPECT_EQ(enc.heatmap_logits.defined(), a.useTrajBev);
+    EXPECT_EQ(enc.cond.qbev.defined(), a.useBevCrossAttn);
+    auto eps = net->denoise(torch::randn({1, 8, 3}), torch::full({1}, 10, torch::kLong), enc.cond);
+    EXPECT_EQ(eps.sizes(), (std::vector<int64_t>{1, 8, 3}));
+    EXPECT_LT(parameterBreakdown(*net)["total"], full);
+  }
+}
+
+TEST(Modules, AttentionCaptureOffByDefaultAndComplete) {
+  torch::manual_seed(1);
+  auto c = loadModelConfig("tiny");
+  TrajDiff net(c);
+  net->eval();
+  auto b = randomBatch(c, 1);
+  AttentionCapture cap;
+  ForwardContext ctx{&cap};
+  auto enc = net->encode(b, &ctx);
+  cap.currentStep = 0;
+  net->denoise(torch::randn({1, 8, 3}), torch::full({1}, 5, torch::kLong), enc.cond, &ctx);
+  std::map<std::string, int> seen;
+  for (auto& r : cap.records) {
+    seen[r.module]++;
+    auto sums = r.weights.sum(-1);
+    EXPECT_TRUE(torch::allclose(sums, torch::ones_like(sums), 1e-4, 1e-5)) << r.module;
+    EXPECT_EQ(r.weights.size(1), r.module.rfind("backbone", 0) == 0 ? c.backbone.gptHeads : c.heads);
+  }
+  const int HW = c.bevSize * c.bevSize;
+  for (auto& r : cap.records) {
+    if (r.module == "heatmap_encoder.cross") {
+      EXPECT_EQ(r.weights.size(2), HW / 16);
+      EXPECT_EQ(r.weights.size(3), HW + 1);  // BEV cells + the ego token
+    }
+    if (r.module == "dit.self") {
+      EXPECT_EQ(r.weights.size(2), 8);
+      EXPECT_EQ(r.step, 0);
+    }
+    if (r.module == "dit.cross") EXPECT_EQ(r.weights.size(3), c.qformerQueries);
+  }
+  EXPECT_EQ(seen["heatmap_encoder.cross"], c.heatmapLayers);
+  EXPECT_EQ(seen["heatmap_encoder.self"], c.heatmapLayers);
+  EXPECT_EQ(seen["ego_bev.cross"], c.egoBevLayers);
+  EXPECT_EQ(seen["qformer.cross"], c.qformerLayers);
+  EXPECT_EQ(seen["dit.self"], c.ditDepth);
+  EXPECT_EQ(seen["dit.cross"], c.ditDepth);
+  // Off: a forward without a sink records nothing and gives the same numbers.
+  auto enc2 = net->encode(b);
+  EXPECT_TRUE(torch::equal(enc.heatmap_logits, enc2.heatmap_logits));
+}
+
+TEST(Modules, BadShapesGiveClearErrors) {
+  auto c = loadModelConfig("tiny");
+  TrajDiff net(c);
+  auto b = randomBatch(c, 1);
+  b.camera = torch::rand({1, 3, 64, 64});
+  try {
+    net->encode(b);
+    FAIL();
+  } catch (const c10::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("camera must be [B, 3, 32, 128]"), std::string::npos) << e.what();
+  }
+  auto enc = net->encode(randomBatch(c, 1));
+  try {
+    net->denoise(torch::randn({2, 8, 3}), torch::full({2}, 1, torch::kLong), enc.cond);
+    FAIL();
+  } catch (const c10::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("repeat the condition"), std::string::npos);
+  }
+  EXPECT_THROW(net->denoise(torch::randn({1, 7, 3}), torch::full({1}, 1, torch::kLong), enc.cond), c10::Error);
+}
