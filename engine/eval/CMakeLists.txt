@@ -1,6 +1,7 @@
-# engine/eval: NAVSIM v1.1 PDM score (simulator, metrics, PDM-Closed). Eigen only, no LibTorch.
+# engine/eval: NAVSIM v1.1 PDM score (simulator, metrics, PDM-Closed) and the Scene adapter. No LibTorch.
 add_library(td_engine_eval STATIC
   comfort.cpp
+  from_scene.cpp
   geometry.cpp
   pdm_closed.cpp
   pdm_scene.cpp
@@ -10,5 +11,5 @@ add_library(td_engine_eval STATIC
   trajectory.cpp
 )
 td_target_defaults(td_engine_eval)
-target_link_libraries(td_engine_eval PUBLIC td_engine_core Eigen3::Eigen)
+target_link_libraries(td_engine_eval PUBLIC td_engine_core td_engine_data Eigen3::Eigen)
 add_library(td::engine_eval ALIAS td_engine_eval)
