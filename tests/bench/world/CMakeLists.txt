@@ -1,0 +1,5 @@
+if(TARGET td_renderers)
+  add_executable(bench_world bench_world.cpp)
+  td_target_defaults(bench_world)
+  target_link_libraries(bench_world PRIVATE td::engine_world td_renderers benchmark::benchmark)
+endif()
