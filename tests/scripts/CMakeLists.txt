@@ -1,0 +1,14 @@
+# Tests of scripts/: the NAVSIM importer end to end (fixture -> navsim_import.py -> our C++ readers).
+# The importer needs python3 + numpy: TD_TORCH_PYTHON when found (it has numpy), else /usr/bin/python3.
+if(TD_TORCH_PYTHON)
+  set(TD_IMPORT_PYTHON ${TD_TORCH_PYTHON})
+else()
+  set(TD_IMPORT_PYTHON /usr/bin/python3)
+  execute_process(COMMAND ${TD_IMPORT_PYTHON} -c "import numpy" RESULT_VARIABLE _np_rc OUTPUT_QUIET ERROR_QUIET)
+  if(NOT _np_rc EQUAL 0)
+    message(WARNING "${TD_IMPORT_PYTHON} cannot `import numpy` (install python3-numpy): test_navsim_import will fail")
+  endif()
+endif()
+td_add_test(NAME test_navsim_import SOURCES test_navsim_import.cpp LIBS td::engine_data opencv_imgcodecs
+            LABELS engine TIMEOUT 60)
+target_compile_definitions(test_navsim_import PRIVATE TD_IMPORT_PYTHON="${TD_IMPORT_PYTHON}")
