@@ -9,6 +9,6 @@ else()
     message(WARNING "${TD_IMPORT_PYTHON} cannot `import numpy` (install python3-numpy): test_navsim_import will fail")
   endif()
 endif()
-td_add_test(NAME test_navsim_import SOURCES test_navsim_import.cpp LIBS td::engine_data opencv_imgcodecs
+td_add_test(NAME test_navsim_import SOURCES test_navsim_import.cpp LIBS td::engine_data td::engine_eval opencv_imgcodecs
             LABELS engine TIMEOUT 60)
 target_compile_definitions(test_navsim_import PRIVATE TD_IMPORT_PYTHON="${TD_IMPORT_PYTHON}")

@@ -17,6 +17,8 @@
 #include "engine/data/dataset.hpp"
 #include "engine/data/features.hpp"
 #include "engine/data/pcd.hpp"
+#include "engine/eval/from_scene.hpp"
+#include "engine/eval/pdm_score.hpp"
 
 using namespace td::engine;
 using namespace td::engine::data;
@@ -412,5 +414,23 @@ TEST_F(NavsimImport, BadInputAndUsage) {
     EXPECT_NE(r.output.find("/usr/bin/python3"), std::string::npos) << r.output;
   } else {
     GTEST_SKIP() << "numpy importable without site-packages; cannot test the missing-numpy message";
+  }
+}
+
+TEST_F(NavsimImport, MaplessScenesAreRefusedByTheEvaluator) {
+  // docs/data-format.md "What is missing: the map": no lanes -> no PDM route centreline -> the
+  // metric cache refuses the scene with an InputError naming its token. If this changes, update the
+  // doc.
+  const EvalSet all = EvalSet::open(out(), "all");
+  ASSERT_GT(all.size(), 0u);
+  for (size_t i = 0; i < all.size(); ++i) {
+    const Scene& sc = all.scene(i);
+    try {
+      eval::buildMetricCache(eval::pdmSceneFromScene(sc));
+      ADD_FAILURE() << sc.token << ": a map-less scene was accepted for scoring";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(sc.token + ": route centreline"), std::string::npos)
+          << e.what();
+    }
   }
 }
