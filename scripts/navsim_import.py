@@ -441,9 +441,12 @@ def convert_log(pkl, sensor_root, out_dir, log_name, args, stats, roadblocks, se
                 continue
             place_file(src, os.path.join(log_dir, rel), args.link)
         lidar_rel = "lidar/%s.bin" % token
-        lidar_src = os.path.join(sensor_root, F.string("lidar_path"))
-        if not os.path.isfile(lidar_src):
-            stats.warn("missing lidar", "%s frame %d: %s" % (pkl, i, lidar_src))
+        lidar_path = F.get("lidar_path")  # NAVSIM allows None (no sweep for this frame)
+        if lidar_path is not None and not isinstance(lidar_path, str):
+            F.fail("expected a string or None", "lidar_path")
+        lidar_src = os.path.join(sensor_root, lidar_path) if lidar_path else None
+        if lidar_src is None or not os.path.isfile(lidar_src):
+            stats.warn("missing lidar", "%s frame %d: %s" % (pkl, i, lidar_src or "lidar_path is None"))
         else:
             try:
                 pts, dropped = read_pcd(lidar_src)

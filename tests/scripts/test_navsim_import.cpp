@@ -434,3 +434,33 @@ TEST_F(NavsimImport, MaplessScenesAreRefusedByTheEvaluator) {
     }
   }
 }
+
+TEST_F(NavsimImport, ResumeKeepsFinishedLogsAndRedoesOthers) {
+  const std::string root = imported().root, ds3 = root + "/ds3";
+  fs::remove_all(ds3);
+  fs::copy(out(), ds3, fs::copy_options::recursive);
+  // Log 1 lost its log.json (an interrupted run): it is redone. Log 0's log.json is replaced by a
+  // marked copy (scenario "kept") that still parses: it must stay as is, so --resume did not redo
+  // it.
+  fs::remove(logJsonPath(ds3, kLogNames[1]));
+  fs::remove_all(fs::path(ds3) / kLogNames[1] / "lidar");
+  std::string kept = readFile(logJsonPath(ds3, kLogNames[0]));
+  const std::string from = "\"scenario\":\"\"";
+  ASSERT_NE(kept.find(from), std::string::npos);
+  kept.replace(kept.find(from), from.size(), "\"scenario\":\"kept\"");
+  writeFileAtomic(logJsonPath(ds3, kLogNames[0]), kept);
+  const std::string importer =
+      python() + " " + q(std::string(TD_SOURCE_DIR) + "/scripts/navsim_import.py");
+  const RunResult r =
+      run(importer + " --root " + q(imported().fixture) +
+              " --split mini --split test --val-fraction 0.5 --resume --out " + q(ds3),
+          root + "/resume.log");
+  ASSERT_EQ(r.rc, 0) << r.output;
+  EXPECT_EQ(readFile(logJsonPath(ds3, kLogNames[0])), kept);
+  EXPECT_EQ(readFile(logJsonPath(ds3, kLogNames[1])), readFile(logJsonPath(out(), kLogNames[1])));
+  EXPECT_EQ(readFile(ds3 + "/dataset.json"), readFile(out() + "/dataset.json"));
+  EXPECT_EQ(readLidarBin(ds3 + "/" + kLogNames[1] + "/lidar/" + tokenOf(1, 3) + ".bin").size(),
+            4u * 52u);
+  EXPECT_EQ(TrainingSet::open(ds3, "all").size(), 4u);
+  EXPECT_EQ(readLog(ds3, kLogNames[0])->scenario, "kept");
+}
