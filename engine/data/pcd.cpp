@@ -274,30 +274,44 @@ PcdPoints parsePcd(const std::string& bytes, const std::string& file) {
     return first[static_cast<size_t>(f - h.fields.data())];
   };
   const size_t ix = idx(fx), iy = idx(fy), iz = idx(fz), ii = fi ? idx(fi) : 0;
-  size_t pos = h.dataOffset, record = 0, lineNo = 0;
+  // Tokens are scanned in place (no per-line strings): ascii clouds of 1e5 points stay fast.
+  const char* p = bytes.data() + h.dataOffset;
+  const char* const end = bytes.data() + bytes.size();
+  const auto space = [](char c) {
+    return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+  };
+  size_t record = 0, lineNo = 0;
   std::vector<double> vals(perLine);
-  while (pos < bytes.size()) {
-    size_t eol = bytes.find('\n', pos);
-    if (eol == std::string::npos) eol = bytes.size();
-    const std::string line = bytes.substr(pos, eol - pos);
-    pos = eol + 1;
+  while (p < end) {
+    const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<size_t>(end - p)));
+    if (!eol) eol = end;
     ++lineNo;
-    const auto words = splitWords(line);
-    if (words.empty()) continue;
+    size_t k = 0;
+    for (const char* t = p;;) {
+      while (t < eol && space(*t)) ++t;
+      if (t == eol) break;
+      const char* tokEnd = t;
+      while (tokEnd < eol && !space(*tokEnd)) ++tokEnd;
+      if (k < perLine) {
+        // std::string's buffer is NUL-terminated, so strtod cannot run past the data.
+        char* stop = nullptr;
+        vals[k] = std::strtod(t, &stop);
+        if (stop != tokEnd)
+          throw InputError(file, "PCD data line " + std::to_string(lineNo) + ": '" +
+                                     std::string(t, tokEnd) + "' is not a number");
+      }
+      ++k;
+      t = tokEnd;
+    }
+    p = eol + 1;
+    if (k == 0) continue;
     if (record == n)
       throw InputError(file, "PCD data: more records than POINTS " + std::to_string(n) +
                                  " (data line " + std::to_string(lineNo) + ")");
-    if (words.size() != perLine)
+    if (k != perLine)
       throw InputError(file, "PCD data line " + std::to_string(lineNo) + ": expected " +
                                  std::to_string(perLine) + " values (FIELDS x COUNT), got " +
-                                 std::to_string(words.size()));
-    for (size_t k = 0; k < perLine; ++k) {
-      char* end = nullptr;
-      vals[k] = std::strtod(words[k].c_str(), &end);
-      if (*end != '\0')
-        throw InputError(file, "PCD data line " + std::to_string(lineNo) + ": '" + words[k] +
-                                   "' is not a number");
-    }
+                                 std::to_string(k));
     keep(vals[ix], vals[iy], vals[iz], fi ? vals[ii] : 0.0);
     ++record;
   }
