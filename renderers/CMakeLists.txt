@@ -21,3 +21,27 @@ target_include_directories(td_renderers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(td_renderers PUBLIC td::engine_core PRIVATE PkgConfig::OSMESA glfw
                       opencv_core opencv_imgproc opencv_imgcodecs)
 add_library(td::renderers ALIAS td_renderers)
+
+# Views (ImDrawList drawing from immutable view models), ImGui's OpenGL3 backend on our GL loader,
+# the off-screen ImGui renderer, and figures (layout, recipes, PNG/MP4 export). Figures run the
+# planner, so this part links the engine.
+set(TD_IMGUI_BACKEND_SRC /usr/share/doc/libimgui-dev/examples/backends)
+if(NOT EXISTS ${TD_IMGUI_BACKEND_SRC}/imgui_impl_opengl3.cpp)
+  message(FATAL_ERROR "imgui_impl_opengl3.cpp not found in ${TD_IMGUI_BACKEND_SRC} (install libimgui-dev)")
+endif()
+target_sources(td_renderers PRIVATE
+  imgui/imgui_impl_gl3_custom.cpp
+  imgui/offscreen_imgui.cpp
+  views/view_common.cpp
+  views/bev_view.cpp
+  views/camera_view.cpp
+  views/heatmap_view.cpp
+  views/attention_view.cpp
+  views/filmstrip_view.cpp
+  figure/scene_visual.cpp
+  figure/figure.cpp
+)
+target_include_directories(td_renderers PUBLIC /usr/include/imgui)
+set_source_files_properties(imgui/imgui_impl_gl3_custom.cpp PROPERTIES
+  INCLUDE_DIRECTORIES "/usr/include/imgui/backends;${TD_IMGUI_BACKEND_SRC}")
+target_link_libraries(td_renderers PUBLIC td_engine_runtime td_engine_data imgui stb opencv_videoio)

@@ -24,3 +24,6 @@ td_add_test(NAME test_renderers_golden SOURCES test_sensor_golden.cpp
 
 td_add_test(NAME test_renderers_color SOURCES test_color.cpp
             LIBS td::renderers LABELS renderers TIMEOUT 60)
+
+# Subfolders with their own tests (views: goldens and geometry of the renderer views).
+td_add_test_dirs(${CMAKE_CURRENT_SOURCE_DIR})

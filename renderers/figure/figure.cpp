@@ -1,0 +1,554 @@
+// Figure layout, drawing, off-screen rendering, recipes, batches and video export.
+#include "renderers/figure/figure.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <sstream>
+
+#include "engine/core/atomic_file.hpp"
+#include "engine/core/error.hpp"
+#include "engine/core/log.hpp"
+#include "engine/model/config.hpp"
+#include "renderers/views/attention_view.hpp"
+#include "renderers/views/camera_view.hpp"
+#include "renderers/views/filmstrip_view.hpp"
+#include "renderers/views/heatmap_view.hpp"
+
+namespace td::render::figure {
+
+namespace rt = td::engine::runtime;
+using nlohmann::json;
+using td::engine::Error;
+using td::engine::InputError;
+
+const std::vector<std::string> kViewNames = {"bev",       "cameras",   "heatmap",
+                                             "attention", "filmstrip", "panel-grid"};
+
+std::vector<std::string> expandViews(const std::vector<std::string>& views) {
+  std::vector<std::string> out;
+  for (const auto& v : views) {
+    if (v == "panel-grid") {
+      for (const char* p : {"cameras", "bev+attention", "heatmap", "filmstrip"}) out.push_back(p);
+    } else if (std::find(kViewNames.begin(), kViewNames.end(), v) != kViewNames.end()) {
+      out.push_back(v);
+    } else {
+      throw Error("unknown view '" + v +
+                  "' (bev, cameras, heatmap, attention, filmstrip, panel-grid)");
+    }
+  }
+  if (out.empty())
+    throw Error("no view given (bev, cameras, heatmap, attention, filmstrip, panel-grid)");
+  return out;
+}
+
+namespace {
+double viewWeight(const std::string& v) {
+  if (v == "heatmap") return 0.8;
+  if (v == "filmstrip") return 0.7;
+  return 1.6;  // bev, attention, bev+attention
+}
+constexpr float kHeaderPx = 22.0f;
+}  // namespace
+
+std::vector<PanelRect> layoutFigure(const FigureOptions& opt, int columns, double cameraAspect) {
+  const auto rows = expandViews(opt.views);
+  std::vector<PanelRect> out;
+  columns = std::max(columns, 1);
+  const float colW = float(opt.width) / columns;
+  for (int c = 0; c < columns; ++c) {
+    Rect col{c * colW, kHeaderPx, colW, float(opt.height) - kHeaderPx};
+    float camH = 0;
+    double weights = 0;
+    for (const auto& v : rows) {
+      if (v == "cameras")
+        camH += std::min(float(colW / std::max(cameraAspect, 0.1)), 0.45f * col.h);
+      else
+        weights += viewWeight(v);
+    }
+    if (weights == 0 && camH > 0) camH = col.h;  // cameras alone fill the column
+    const float rest = std::max(0.0f, col.h - camH);
+    float y = col.y;
+    for (const auto& v : rows) {
+      float h;
+      if (v == "cameras")
+        h = weights == 0 ? camH / std::count(rows.begin(), rows.end(), "cameras")
+                         : std::min(float(colW / std::max(cameraAspect, 0.1)), 0.45f * col.h);
+      else
+        h = float(rest * viewWeight(v) / weights);
+      Rect r{std::round(col.x), std::round(y), std::round(colW), std::round(h)};
+      if (v == "bev+attention") {
+        out.push_back({"bev", c, Rect{r.x, r.y, std::round(r.w / 2), r.h}.inset(2)});
+        out.push_back(
+            {"attention", c,
+             Rect{r.x + std::round(r.w / 2), r.y, r.w - std::round(r.w / 2), r.h}.inset(2)});
+      } else {
+        out.push_back({v, c, r.inset(2)});
+      }
+      y += h;
+    }
+  }
+  return out;
+}
+
+namespace {
+Trajectory trajectoryOf(const rt::PlanResult& p, int i) {
+  const float* t = p.trajectory(i);
+  return Trajectory{std::vector<float>(t, t + size_t(p.numPoses) * 3)};
+}
+
+int finalStep(const rt::PlanResult& p) {
+  return p.trace.numSteps;
+}
+int shownStep(const FigureOptions& o, const rt::PlanResult& p) {
+  if (o.step < 0) return finalStep(p);
+  if (o.step > finalStep(p))
+    throw Error("step " + std::to_string(o.step) + " is beyond the last denoising step " +
+                std::to_string(finalStep(p)));
+  return o.step;
+}
+
+SampleLayer layerAt(const rt::PlanResult& p, int step) {
+  if (step == finalStep(p) || p.trace.xt.empty()) {  // the final set is the plan's own output
+    SampleLayer L;
+    L.step = finalStep(p);
+    for (int i = 0; i < p.k; ++i) L.samples.push_back(trajectoryOf(p, i));
+    return L;
+  }
+  return traceLayer(p.trace, step);
+}
+
+BevView makeBev(const FigureOptions& o, const SceneVisual& s, const ModelRun& run) {
+  BevView b;
+  b.centreX = o.bevCentreX;
+  b.centreY = o.bevCentreY;
+  b.spanMetres = o.bevSpan;
+  b.lidarBins = s.lidarBins;
+  b.lidarRange = s.lidarRange;
+  b.lidar = s.lidar;
+  b.annotations = s.annotations;
+  b.annotations.show = o.annotations;
+  b.target = s.target;
+  b.coloring = o.coloring;
+  const int step = shownStep(o, run.plan);
+  b.numSteps = std::max(1, finalStep(run.plan));
+  if (o.coloring == SampleColoring::kStep)
+    for (int e = 0; e <= step; ++e) b.layers.push_back(layerAt(run.plan, e));
+  else
+    b.layers.push_back(layerAt(run.plan, step));
+  if (o.coloring == SampleColoring::kScore) {
+    // Score = closeness to the target (negative final displacement error), as no simulator runs
+    // here.
+    const auto& last = b.layers.back();
+    for (const auto& tr : last.samples) {
+      const int n = std::min(tr.size(), s.target.size());
+      const float dx = n ? tr.poses[3 * (n - 1)] - s.target.poses[3 * (n - 1)] : 0;
+      const float dy = n ? tr.poses[3 * (n - 1) + 1] - s.target.poses[3 * (n - 1) + 1] : 0;
+      b.scores.push_back(-std::hypot(dx, dy));
+    }
+    if (!b.scores.empty()) {
+      b.scoreMin = *std::min_element(b.scores.begin(), b.scores.end());
+      b.scoreMax = *std::max_element(b.scores.begin(), b.scores.end());
+    }
+  }
+  b.chosen = step == finalStep(run.plan) ? run.plan.chosen : -1;
+  b.title = "BEV  " + s.token;
+  return b;
+}
+
+CameraView makeCameras(const FigureOptions& o, const SceneVisual& s, const ModelRun& run,
+                       ImTextureID tex) {
+  CameraView c;
+  c.texture = tex;
+  c.imageWidth = s.camera.width;
+  c.imageHeight = s.camera.height;
+  c.layout = stitchLayout(s.calibration);
+  const int step = shownStep(o, run.plan);
+  const SampleLayer L = layerAt(run.plan, step);
+  for (size_t k = 0; k < L.samples.size(); ++k)
+    c.trajectories.push_back(
+        {L.samples[k], categoricalColor(int(k), 170), 1.5f, k == 0 ? "samples" : ""});
+  c.trajectories.push_back({s.target, o.style.target, 3.0f, "target"});
+  if (step == finalStep(run.plan) && run.plan.chosen < int(L.samples.size()))
+    c.trajectories.push_back(
+        {L.samples[size_t(run.plan.chosen)], o.style.chosen, 3.0f, "chosen plan"});
+  c.title =
+      "front cameras  step " + std::to_string(step) + "/" + std::to_string(finalStep(run.plan));
+  return c;
+}
+
+AttentionView makeAttention(const FigureOptions& o, const SceneVisual& s, const ModelRun& run) {
+  AttentionView a;
+  a.bev = makeBev(o, s, run);
+  a.bev.title = "attention";
+  a.gridRange = s.lidarRange;
+  const auto& maps = run.plan.attention;
+  std::string available;
+  for (const auto& m : maps)
+    if (available.find(m.module + " ") == std::string::npos) available += m.module + " ";
+  if (o.rollout) {
+    const auto* dit = findAttention(maps, "dit.cross", o.attentionLayer, o.attentionStep);
+    const auto* qf = findAttention(maps, "qformer.cross", 0, -1);
+    if (!dit || !qf)
+      throw Error(
+          "attention rollout needs dit.cross and qformer.cross captures (have: " + available + ")");
+    a.weights = attentionRollout(*dit, *qf, o.attentionQuery);
+    a.label = "rollout dit.cross L" + std::to_string(o.attentionLayer) + " step " +
+              std::to_string(dit->step) + " -> qformer.cross, query " +
+              std::to_string(o.attentionQuery);
+  } else {
+    const auto* m = findAttention(maps, o.attentionModule, o.attentionLayer, o.attentionStep);
+    if (!m)
+      throw Error("no captured attention '" + o.attentionModule + "' layer " +
+                  std::to_string(o.attentionLayer) + " (have: " + available + ")");
+    a.weights = attentionRow(*m, o.attentionHead, o.attentionQuery);
+    a.label = m->module + " L" + std::to_string(m->layer) +
+              (m->step >= 0 ? " step " + std::to_string(m->step) : "") + " head " +
+              (o.attentionHead < 0 ? std::string("mean") : std::to_string(o.attentionHead)) +
+              " query " + std::to_string(o.attentionQuery);
+  }
+  // TB-DiT's BEV memory is the flattened TrajBEV grid ([x][y], row-major) followed by one ego token
+  // (engine/model/tb_dit.cpp): show the grid, report the ego token's share in the label.
+  int side = int(std::lround(std::sqrt(double(a.weights.size()))));
+  if (side * side != int(a.weights.size())) {
+    side = int(std::lround(std::sqrt(double(a.weights.size() - 1))));
+    if (side * side + 1 == int(a.weights.size())) {
+      a.label += "  (ego token " + formatValue(a.weights.back(), 3) + ")";
+      a.weights.pop_back();
+    }
+  }
+  if (side * side != int(a.weights.size()))
+    throw Error("attention keys (" + std::to_string(a.weights.size()) +
+                ") are not a square BEV grid");
+  a.gridSide = side;
+  return a;
+}
+}  // namespace
+
+void drawFigure(ImDrawList& dl, const FigureOptions& o, const SceneVisual& s,
+                const std::vector<ModelRun>& runs, ImTextureID cameraTexture) {
+  const Style& st = o.style;
+  dl.AddRectFilled({0, 0}, {float(o.width), float(o.height)}, st.background);
+  const double aspect = s.camera.height > 0 ? double(s.camera.width) / s.camera.height : 4.0;
+  const auto panels = layoutFigure(o, int(runs.size()), aspect);
+  const float colW = float(o.width) / std::max<size_t>(runs.size(), 1);
+  for (size_t c = 0; c < runs.size(); ++c)
+    drawText(dl, st, {c * colW + 8, 4}, st.text, runs[c].name + "   scene " + s.token);
+  for (const auto& p : panels) {
+    const ModelRun& run = runs[size_t(p.column)];
+    if (p.view == "bev") {
+      drawBev(dl, p.rect, makeBev(o, s, run), st);
+    } else if (p.view == "cameras") {
+      drawCameras(dl, p.rect, makeCameras(o, s, run, cameraTexture), st);
+    } else if (p.view == "heatmap") {
+      HeatmapView h;
+      h.size = run.heatmapSize;
+      h.predicted = run.plan.heatmap;
+      h.target = run.targetHeatmap;
+      h.focalLoss = run.focalLoss;
+      if (h.size == 0) h.title = "BEV heatmap (this model has no heatmap branch)";
+      drawHeatmap(dl, p.rect, h, st);
+    } else if (p.view == "attention") {
+      drawAttention(dl, p.rect, makeAttention(o, s, run), st);
+    } else if (p.view == "filmstrip") {
+      FilmstripView f;
+      f.trace = run.plan.trace;
+      f.target = s.target;
+      f.chosen = run.plan.chosen;
+      drawFilmstrip(dl, p.rect, f, st);
+    }
+  }
+}
+
+Image8 renderFigure(imgui::OffscreenImGui& r, const FigureOptions& o, const SceneVisual& s,
+                    const std::vector<ModelRun>& runs) {
+  r.makeCurrent();
+  imgui::GlTexture tex;
+  if (s.camera.width > 0) tex = imgui::GlTexture(s.camera);
+  return r.render(
+      o.width, o.height, [&](ImDrawList& dl) { drawFigure(dl, o, s, runs, tex.id()); },
+      o.style.background);
+}
+
+// ---- video -------------------------------------------------------------------------------------
+
+struct VideoWriter::Impl {
+  cv::VideoWriter writer;
+};
+
+VideoWriter::VideoWriter(const std::string& path, int width, int height, double fps)
+    : m(std::make_unique<Impl>()), m_path(path), m_width(width), m_height(height) {
+  // Temp name keeps the .mp4 extension: OpenCV picks the container from it.
+  const std::filesystem::path p(path);
+  m_tmp = (p.parent_path() / (".tmp_" + p.filename().string())).string();
+  if (!m->writer.open(m_tmp, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
+                      cv::Size(width, height), true))
+    throw InputError(path, "OpenCV cannot open an MP4 writer (mp4v) here");
+}
+
+VideoWriter::~VideoWriter() {
+  if (m->writer.isOpened()) {
+    m->writer.release();
+    std::error_code ec;
+    std::filesystem::remove(m_tmp, ec);
+  }
+}
+
+void VideoWriter::add(const Image8& f) {
+  if (f.width != m_width || f.height != m_height || f.channels != 3)
+    throw Error("video frame is " + std::to_string(f.width) + "x" + std::to_string(f.height) +
+                ", expected " + std::to_string(m_width) + "x" + std::to_string(m_height) + " RGB");
+  cv::Mat rgb(f.height, f.width, CV_8UC3, const_cast<uint8_t*>(f.pixels.data())), bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  m->writer.write(bgr);
+  ++m_frames;
+}
+
+void VideoWriter::close() {
+  m->writer.release();
+  std::error_code ec;
+  std::filesystem::rename(m_tmp, m_path, ec);
+  if (ec) throw InputError(m_path, "cannot move the finished video into place: " + ec.message());
+}
+
+// ---- recipes -----------------------------------------------------------------------------------
+
+Recipe recipeFromJson(const json& j, const std::string& file) {
+  Recipe r;
+  if (!j.is_object()) throw InputError(file, "a recipe must be a JSON object");
+  static const std::vector<std::string> known = {
+      "data",  "tokens",    "token", "worst", "checkpoints", "random_init", "init_seed",
+      "views", "size",      "step",  "k",     "seed",        "steps",       "eta",
+      "style", "attention", "out",   "video", "video_mode",  "fps"};
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::find(known.begin(), known.end(), it.key()) == known.end())
+      throw InputError(file, "unknown field '" + it.key() + "'");
+  try {
+    r.data = j.value("data", "");
+    if (j.contains("token")) r.tokens.push_back(j.at("token").get<std::string>());
+    if (j.contains("tokens")) r.tokens = j.at("tokens").get<std::vector<std::string>>();
+    if (j.contains("worst")) {
+      const auto& w = j.at("worst");
+      r.worstCsv = w.at("csv").get<std::string>();
+      r.worstN = w.at("n").get<int>();
+      r.worstColumn = w.value("column", "score");
+    }
+    if (j.contains("checkpoints"))
+      r.checkpoints = j.at("checkpoints").get<std::vector<std::string>>();
+    r.randomInit = j.value("random_init", "");
+    r.initSeed = j.value("init_seed", uint64_t(0));
+    if (j.contains("views")) r.figure.views = j.at("views").get<std::vector<std::string>>();
+    if (j.contains("size")) {
+      const auto sz = j.at("size").get<std::vector<int>>();
+      if (sz.size() != 2) throw InputError(file, "size must be [width, height]");
+      r.figure.width = sz[0];
+      r.figure.height = sz[1];
+    }
+    r.figure.step = j.value("step", -1);
+    r.k = j.value("k", 10);
+    r.seed = j.value("seed", uint64_t(0));
+    r.steps = j.value("steps", -1);
+    r.eta = j.value("eta", -1.0);
+    if (j.contains("style")) {
+      const auto& s = j.at("style");
+      r.figure.coloring = parseSampleColoring(s.value("color_by", "sample"));
+      r.figure.annotations = s.value("annotations", false);
+      r.figure.style.sequential = parseColormap(s.value("colormap", "viridis"));
+      r.figure.bevSpan = s.value("bev_span", 64.0f);
+      r.figure.bevCentreX = s.value("bev_centre_x", 12.0f);
+      r.figure.bevCentreY = s.value("bev_centre_y", 0.0f);
+      r.figure.style.fontScale = s.value("font_scale", 1.0f);
+    }
+    if (j.contains("attention")) {
+      const auto& a = j.at("attention");
+      r.figure.attentionModule = a.value("module", r.figure.attentionModule);
+      r.figure.attentionLayer = a.value("layer", 0);
+      r.figure.attentionHead = a.value("head", -1);
+      r.figure.attentionQuery = a.value("query", 0);
+      r.figure.attentionStep = a.value("step", -1);
+      r.figure.rollout = a.value("rollout", false);
+    }
+    r.out = j.value("out", "");
+    r.video = j.value("video", "");
+    r.videoMode = j.value("video_mode", "steps");
+    r.fps = j.value("fps", 4.0);
+  } catch (const json::exception& e) {
+    throw InputError(file, std::string("bad recipe field: ") + e.what());
+  } catch (const td::engine::UsageError& e) {
+    throw InputError(file, e.what());
+  }
+  if (r.videoMode != "steps" && r.videoMode != "scenes")
+    throw InputError(file, "video_mode must be 'steps' or 'scenes', not '" + r.videoMode + "'");
+  return r;
+}
+
+json recipeToJson(const Recipe& r) {
+  json j;
+  j["data"] = r.data;
+  j["tokens"] = r.tokens;
+  if (r.worstN > 0) j["worst"] = {{"csv", r.worstCsv}, {"n", r.worstN}, {"column", r.worstColumn}};
+  j["checkpoints"] = r.checkpoints;
+  if (!r.randomInit.empty()) j["random_init"] = r.randomInit, j["init_seed"] = r.initSeed;
+  j["views"] = r.figure.views;
+  j["size"] = {r.figure.width, r.figure.height};
+  j["step"] = r.figure.step;
+  j["k"] = r.k;
+  j["seed"] = r.seed;
+  j["steps"] = r.steps;
+  j["eta"] = r.eta;
+  const char* by[] = {"sample", "step", "score"};
+  j["style"] = {{"color_by", by[int(r.figure.coloring)]},
+                {"annotations", r.figure.annotations},
+                {"colormap", colormapName(r.figure.style.sequential)},
+                {"bev_span", r.figure.bevSpan},
+                {"bev_centre_x", r.figure.bevCentreX},
+                {"bev_centre_y", r.figure.bevCentreY},
+                {"font_scale", r.figure.style.fontScale}};
+  j["attention"] = {{"module", r.figure.attentionModule}, {"layer", r.figure.attentionLayer},
+                    {"head", r.figure.attentionHead},     {"query", r.figure.attentionQuery},
+                    {"step", r.figure.attentionStep},     {"rollout", r.figure.rollout}};
+  j["out"] = r.out;
+  if (!r.video.empty()) j["video"] = r.video, j["video_mode"] = r.videoMode, j["fps"] = r.fps;
+  return j;
+}
+
+std::vector<std::string> worstTokens(const std::string& path, const std::string& column, int n) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "cannot open the eval CSV");
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(path, "empty CSV");
+  auto split = [](const std::string& l) {
+    std::vector<std::string> out;
+    std::stringstream ss(l);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) {
+      while (!cell.empty() && (cell.back() == '\r' || cell.back() == ' ')) cell.pop_back();
+      out.push_back(cell);
+    }
+    return out;
+  };
+  const auto head = split(line);
+  const auto tokCol = std::find(head.begin(), head.end(), "token") - head.begin();
+  const auto valCol = std::find(head.begin(), head.end(), column) - head.begin();
+  if (tokCol == long(head.size())) throw InputError(path, "no 'token' column in the header");
+  if (valCol == long(head.size()))
+    throw InputError(path, "no '" + column + "' column in the header");
+  std::vector<std::pair<double, std::string>> rows;
+  int lineNo = 1;
+  while (std::getline(in, line)) {
+    ++lineNo;
+    if (line.empty()) continue;
+    const auto cells = split(line);
+    if (long(cells.size()) <= std::max(tokCol, valCol))
+      throw InputError(path, "line " + std::to_string(lineNo) + " is short");
+    if (cells[size_t(tokCol)] == "average") continue;  // NAVSIM appends an average row
+    try {
+      rows.emplace_back(std::stod(cells[size_t(valCol)]), cells[size_t(tokCol)]);
+    } catch (const std::exception&) {
+      throw InputError(path,
+                       "line " + std::to_string(lineNo) + ": '" + column + "' is not a number");
+    }
+  }
+  std::stable_sort(rows.begin(), rows.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::string> out;
+  for (int i = 0; i < n && i < int(rows.size()); ++i) out.push_back(rows[size_t(i)].second);
+  return out;
+}
+
+std::string batchPath(const std::string& out, const std::string& token, bool batch) {
+  const auto pos = out.find("{token}");
+  if (pos != std::string::npos) return out.substr(0, pos) + token + out.substr(pos + 7);
+  if (!batch) return out;
+  const std::filesystem::path p(out);
+  return (p.parent_path() / (p.stem().string() + "_" + token + p.extension().string())).string();
+}
+
+std::vector<std::string> runRecipe(const Recipe& r) {
+  expandViews(r.figure.views);  // unknown views fail before any model loads
+  if (r.data.empty()) throw Error("no dataset given (--data DIR)");
+  if (r.out.empty() && r.video.empty())
+    throw Error("no output given (--out fig.png or --video out.mp4)");
+  if (r.checkpoints.empty() && r.randomInit.empty())
+    throw Error("no model given (--ckpt FILE, repeatable, or --random-init CONFIG)");
+
+  std::vector<std::pair<std::string, std::unique_ptr<rt::Planner>>> models;
+  for (const auto& ck : r.checkpoints) {
+    std::unique_ptr<rt::Planner> p;
+    try {
+      p = rt::Planner::load(ck);
+    } catch (const std::exception& e) {
+      throw Error("checkpoint '" + ck + "' does not load: " + std::string(e.what()));
+    }
+    models.emplace_back(std::filesystem::path(ck).stem().string(), std::move(p));
+  }
+  if (!r.randomInit.empty())
+    models.emplace_back(
+        "random-init:" + r.randomInit,
+        rt::Planner::fromConfig(td::engine::model::loadModelConfig(r.randomInit), r.initSeed));
+  const auto& cfg0 = models.front().second->config();
+  const std::string preset = presetForModel(cfg0);
+  for (const auto& m : models)
+    if (presetForModel(m.second->config()) != preset)
+      throw Error("models '" + models.front().first + "' and '" + m.first +
+                  "' need different sensor inputs");
+
+  SceneSource source(r.data, preset);
+  std::vector<std::string> tokens = r.tokens;
+  if (r.worstN > 0) {
+    const auto worst = worstTokens(r.worstCsv, r.worstColumn, r.worstN);
+    tokens.insert(tokens.end(), worst.begin(), worst.end());
+  }
+  if (tokens.empty()) throw Error("no scene given (--token T, --worst N --eval-csv FILE)");
+
+  const auto views = expandViews(r.figure.views);
+  const bool wantAttention = std::find(views.begin(), views.end(), "attention") != views.end() ||
+                             std::find(views.begin(), views.end(), "bev+attention") != views.end();
+  rt::PlanRequest req;
+  req.k = r.k;
+  req.steps = r.steps;
+  req.eta = r.eta;
+  req.seed = r.seed;
+  req.captureAttention = wantAttention;
+
+  imgui::OffscreenImGui renderer(r.figure.width, r.figure.height);
+  std::vector<std::string> written;
+  std::unique_ptr<VideoWriter> video;
+  if (!r.video.empty())
+    video = std::make_unique<VideoWriter>(r.video, r.figure.width, r.figure.height, r.fps);
+  const bool batch = tokens.size() > 1;
+  for (const auto& token : tokens) {
+    const SceneVisual scene = source.load(token);
+    std::vector<ModelRun> runs;
+    for (const auto& m : models) runs.push_back(runModel(*m.second, m.first, scene, req));
+    if (!r.out.empty()) {
+      const Image8 img = renderFigure(renderer, r.figure, scene, runs);
+      const std::string path = batchPath(r.out, token, batch);
+      writePng(path, img);
+      written.push_back(path);
+      TD_INFO("render: wrote " << path);
+    }
+    if (video) {
+      if (r.videoMode == "steps") {
+        FigureOptions o = r.figure;
+        for (int s = 0; s <= runs.front().plan.trace.numSteps; ++s) {
+          o.step = s;
+          video->add(renderFigure(renderer, o, scene, runs));
+        }
+      } else {
+        video->add(renderFigure(renderer, r.figure, scene, runs));
+      }
+    }
+  }
+  if (video) {
+    video->close();
+    written.push_back(r.video);
+    TD_INFO("render: wrote " << r.video << " (" << video->frames() << " frames)");
+  }
+  return written;
+}
+
+}  // namespace td::render::figure

@@ -1,0 +1,305 @@
+// View tests: golden PNGs of every view on the fixed tiny scene/model/seed, BEV pixel placement,
+// camera near-plane and border clipping, colour bar ends, focal loss, recipes and the video writer.
+//
+// Goldens: tests/renderers/golden/views/<view>.png. A pixel differs when any channel differs by
+// more than kChannelTolerance; a view fails when more than kMaxDifferingShare of its pixels differ.
+// On failure <view>.actual.png and <view>.diff.png are written next to the golden. Regenerate on
+// purpose:
+//   TD_UPDATE_GOLDENS=1 ./build-views/tests/renderers/views/test_renderers_views
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/videoio.hpp>
+
+#include "engine/core/error.hpp"
+#include "engine/model/config.hpp"
+#include "renderers/figure/figure.hpp"
+#include "renderers/views/attention_view.hpp"
+#include "renderers/views/camera_view.hpp"
+#include "renderers/views/filmstrip_view.hpp"
+#include "renderers/views/heatmap_view.hpp"
+#include "tests/renderers/views/view_test_scene.hpp"
+
+namespace fs = std::filesystem;
+using namespace td::render;
+namespace rt = td::engine::runtime;
+
+namespace {
+constexpr int kChannelTolerance = 40;
+constexpr double kMaxDifferingShare = 0.01;
+
+imgui::OffscreenImGui& renderer() {
+  static imgui::OffscreenImGui r(320, 240);
+  return r;
+}
+
+struct Fixture {
+  td::engine::model::ModelConfig cfg = td::engine::model::loadModelConfig("tiny");
+  figure::SceneVisual scene = testscene::testScene(cfg);
+  figure::ModelRun run;
+  Fixture() {
+    auto planner = rt::Planner::fromConfig(cfg, 7);
+    rt::PlanRequest req;
+    req.k = 6;
+    req.steps = 5;
+    req.seed = 3;
+    req.captureAttention = true;
+    run = figure::runModel(*planner, "tiny-init7", scene, req);
+  }
+};
+const Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+void expectGolden(const std::string& name, const Image8& actual) {
+  const fs::path dir = fs::path(TD_SOURCE_DIR) / "tests/renderers/golden/views";
+  const fs::path golden = dir / (name + ".png");
+  const char* update = std::getenv("TD_UPDATE_GOLDENS");
+  if ((update && std::string(update) == "1") || !fs::exists(golden)) {
+    fs::create_directories(dir);
+    writePng(golden.string(), actual);
+    if (!(update && std::string(update) == "1"))
+      FAIL() << "no golden for " << name << "; wrote " << golden;
+    return;
+  }
+  const Image8 g = readPng(golden.string(), 3);
+  ASSERT_EQ(g.width, actual.width) << name;
+  ASSERT_EQ(g.height, actual.height) << name;
+  Image8 diff = actual;
+  size_t differing = 0;
+  for (size_t i = 0; i < size_t(g.width) * g.height; ++i) {
+    int worst = 0;
+    for (int c = 0; c < 3; ++c)
+      worst = std::max(worst, std::abs(int(g.pixels[i * 3 + c]) - int(actual.pixels[i * 3 + c])));
+    const bool bad = worst > kChannelTolerance;
+    differing += bad;
+    for (int c = 0; c < 3; ++c)
+      diff.pixels[i * 3 + c] = bad ? (c == 0 ? 255 : 0) : uint8_t(actual.pixels[i * 3 + c] / 4);
+  }
+  const double share = double(differing) / (double(g.width) * g.height);
+  if (share > kMaxDifferingShare) {
+    writePng((dir / (name + ".actual.png")).string(), actual);
+    writePng((dir / (name + ".diff.png")).string(), diff);
+  }
+  EXPECT_LE(share, kMaxDifferingShare)
+      << name << ": " << differing << " pixels differ by more than " << kChannelTolerance
+      << "; see " << name << ".actual.png / .diff.png";
+}
+
+Image8 renderView(const std::string& view, int w, int h) {
+  const auto& f = fixture();
+  figure::FigureOptions o;
+  o.views = {view};
+  o.width = w;
+  o.height = h;
+  o.annotations = view == "bev";
+  return figure::renderFigure(renderer(), o, f.scene, {f.run});
+}
+
+bool near(const Image8& im, int x, int y, ImU32 c, int tol = 30) {
+  const uint8_t* p = &im.pixels[(size_t(y) * im.width + x) * 3];
+  const int r = c & 0xFF, g = (c >> 8) & 0xFF, b = (c >> 16) & 0xFF;
+  return std::abs(p[0] - r) <= tol && std::abs(p[1] - g) <= tol && std::abs(p[2] - b) <= tol;
+}
+}  // namespace
+
+TEST(ViewGolden, EveryView) {
+  for (const std::string v : {"bev", "cameras", "heatmap", "attention", "filmstrip"})
+    expectGolden(v, renderView(v, 320, 240));
+  expectGolden("panel-grid", renderView("panel-grid", 480, 480));
+}
+
+TEST(ViewGolden, SameInputSameImage) {
+  const Image8 a = renderView("bev", 200, 150), b = renderView("bev", 200, 150);
+  EXPECT_EQ(a.pixels, b.pixels);
+}
+
+TEST(BevView, TenMetresAheadLandsOnExpectedPixel) {
+  // 400 px square spanning 64 m: 6.25 px/m; centre (0, 0) at pixel (200, 200); x forward is up, so
+  // (10, 0) is at (200, 200 - 62.5) = (200, 137.5) and (0, 10) (10 m left) at (137.5, 200).
+  BevView v;
+  v.centreX = 0;
+  v.spanMetres = 64;
+  v.target.poses = {10, 0, 0};
+  v.showLegend = v.showScaleBar = false;
+  Style s;
+  s.lineWidth = 1.0f;
+  const auto t = bevTransform(Rect{0, 0, 400, 400}, 0, 0, 64);
+  EXPECT_FLOAT_EQ(t.toPixel(10, 0).x, 200.0f);
+  EXPECT_FLOAT_EQ(t.toPixel(10, 0).y, 137.5f);
+  EXPECT_FLOAT_EQ(t.toPixel(0, 10).x, 137.5f);
+  const Image8 im = renderer().render(400, 400, [&](ImDrawList& dl) {
+    drawBev(dl, Rect{0, 0, 400, 400}, v, s);
+  });
+  EXPECT_TRUE(near(im, 200, 137, s.target));   // the waypoint marker
+  EXPECT_TRUE(near(im, 200, 160, s.target));   // the line from the ego to it
+  EXPECT_FALSE(near(im, 200, 128, s.target));  // nothing beyond 10 m
+  EXPECT_FALSE(near(im, 137, 200, s.target));  // nothing to the left
+  // The centroid of the target-coloured pixels ahead of the ego box lies on the centre column.
+  double sx = 0, n = 0;
+  for (int y = 120; y < 170; ++y)
+    for (int x = 180; x < 220; ++x)
+      if (near(im, x, y, s.target)) sx += x + 0.5, n += 1;
+  ASSERT_GT(n, 0);
+  EXPECT_NEAR(sx / n, 200.0, 1.0);
+}
+
+TEST(CameraView, ProjectionMatchesPinholeAndDropsPointsBehind) {
+  StitchedCamera cam;
+  cam.calib =
+      testscene::testCamera(1, 200, 100, 100);  // front camera at (1.5, 0, 1.5), fx = fy = 100
+  cam.width = 200;
+  cam.height = 100;
+  // Ego (10, 0, 0) is camera (0, 1.5, 8.5): u = cx = 99.5, v = 100 * 1.5 / 8.5 + 49.5 = 67.147.
+  auto segs = projectPolyline(cam, {{10, 0, 0}, {10, -1, 0}});
+  ASSERT_EQ(segs.size(), 1u);
+  EXPECT_NEAR(segs[0].a.x, 99.5, 1e-4);
+  EXPECT_NEAR(segs[0].a.y, 100 * 1.5 / 8.5 + 49.5, 1e-4);
+  EXPECT_NEAR(segs[0].depthA, 8.5, 1e-5);
+  // A segment wholly behind the camera is dropped; one crossing the camera plane is cut at z =
+  // near.
+  EXPECT_TRUE(projectPolyline(cam, {{-5, 0, 0}, {-10, 1, 0}}).empty());
+  auto cut = projectPolyline(cam, {{-10, 0, 0}, {30, 0, 0}}, 0.5);
+  ASSERT_EQ(cut.size(), 1u);
+  EXPECT_GE(std::min(cut[0].depthA, cut[0].depthB), 0.5f - 1e-4f);
+  // A segment leaving the image on the right is clipped at the border (u = width - 0.5).
+  auto side = projectPolyline(cam, {{10, 0, 1.5}, {10, -40, 1.5}});
+  ASSERT_EQ(side.size(), 1u);
+  EXPECT_NEAR(std::max(side[0].a.x, side[0].b.x), 199.5, 1e-3);
+
+  // Rendered: a trajectory going backwards leaves no pixel of its colour in the image.
+  CameraView v;
+  v.imageWidth = 200;
+  v.imageHeight = 100;
+  v.layout.cameras = {cam};
+  v.layout.totalWidth = 200;
+  v.layout.height = 100;
+  v.showLegend = false;
+  const ImU32 red = IM_COL32(255, 0, 0, 255);
+  v.trajectories.push_back({Trajectory{{-5, 0, 0, -10, 0, 0, -20, 1, 0}}, red, 3.0f, ""});
+  Style s;
+  const Image8 im = renderer().render(200, 100, [&](ImDrawList& dl) {
+    drawCameras(dl, Rect{0, 0, 200, 100}, v, s);
+  });
+  for (int y = 0; y < 100; ++y)
+    for (int x = 0; x < 200; ++x) ASSERT_FALSE(near(im, x, y, red, 60)) << x << "," << y;
+  // The same trajectory forwards is drawn through (99.5, 67.1) (pixel 99/100, 67).
+  v.trajectories[0].traj = Trajectory{{5, 0, 0, 10, 0, 0, 20, 0, 0}};
+  const Image8 fw = renderer().render(200, 100, [&](ImDrawList& dl) {
+    drawCameras(dl, Rect{0, 0, 200, 100}, v, s);
+  });
+  EXPECT_TRUE(near(fw, 99, 67, red, 60) || near(fw, 100, 67, red, 60));
+}
+
+TEST(ColorBar, EndsMatchTheDataRange) {
+  HeatmapView h;
+  h.size = 2;
+  h.predicted = {0.1f, 0.7f, 0.3f, 0.2f};
+  h.target = {0.0f, 0.9f, 0.5f, 0.4f};
+  double lo, hi;
+  heatmapRange(h, lo, hi);
+  EXPECT_DOUBLE_EQ(lo, 0.0);
+  EXPECT_NEAR(hi, 0.9, 1e-7);
+  Style s;
+  ColorBar bar{Colormap::kMagma, lo, hi, ""};
+  const Image8 im = renderer().render(100, 140, [&](ImDrawList& dl) {
+    drawColorBar(dl, s, Rect{10, 20, 40, 100}, bar);
+  });
+  const auto top = colormapRgb(Colormap::kMagma, 1.0), bottom = colormapRgb(Colormap::kMagma, 0.0);
+  EXPECT_TRUE(near(im, 16, 20, IM_COL32(top[0], top[1], top[2], 255), 3));
+  EXPECT_TRUE(near(im, 16, 119, IM_COL32(bottom[0], bottom[1], bottom[2], 255), 3));
+  EXPECT_FALSE(near(im, 16, 119, IM_COL32(top[0], top[1], top[2], 255), 30));
+}
+
+TEST(HeatmapView, FocalLossHandComputed) {
+  // y = 1 cell: (1 - 0.5)^2 ln 0.5 = -0.173287; y = 0.5 cell: (0.5)^4 0.2^2 ln 0.8 = -0.000557859.
+  EXPECT_NEAR(gaussianFocalLoss({0.5f, 0.2f}, {1.0f, 0.5f}), 0.1732868 + 0.000557859, 1e-6);
+  // No positives: normalised by 1.
+  EXPECT_NEAR(gaussianFocalLoss({0.5f}, {0.0f}), -0.25 * std::log(0.5), 1e-6);
+  EXPECT_THROW(gaussianFocalLoss({0.5f}, {}), td::engine::Error);
+}
+
+TEST(AttentionView, RowMeanAndRollout) {
+  rt::AttentionMap a;
+  a.module = "dit.cross";
+  a.heads = 2, a.queries = 1, a.keys = 2;
+  a.weights = {1, 0, 0, 1};  // head 0 -> key 0, head 1 -> key 1
+  EXPECT_EQ(attentionRow(a, -1, 0), (std::vector<float>{0.5f, 0.5f}));
+  EXPECT_EQ(attentionRow(a, 1, 0), (std::vector<float>{0.0f, 1.0f}));
+  EXPECT_THROW(attentionRow(a, 2, 0), td::engine::Error);
+  rt::AttentionMap q;
+  q.module = "qformer.cross";
+  q.heads = 1, q.queries = 2, q.keys = 3;
+  q.weights = {1, 0, 0, 0, 0.5f, 0.5f};
+  EXPECT_EQ(attentionRollout(a, q, 0), (std::vector<float>{0.5f, 0.25f, 0.25f}));
+}
+
+TEST(ScaleBar, RoundLength) {
+  EXPECT_DOUBLE_EQ(scaleBarMetres(6.25, 400), 10.0);  // wants 12.8 m -> 10 m
+  EXPECT_DOUBLE_EQ(scaleBarMetres(10, 400), 5.0);     // wants 8 m -> 5 m
+  EXPECT_DOUBLE_EQ(scaleBarMetres(2, 1000), 100.0);   // wants 100 m
+}
+
+TEST(Figure, LayoutColumnsAndViews) {
+  figure::FigureOptions o;
+  o.views = {"cameras", "bev"};
+  o.width = 1000;
+  o.height = 600;
+  const auto p = figure::layoutFigure(o, 2, 4.0);
+  ASSERT_EQ(p.size(), 4u);
+  EXPECT_EQ(p[0].view, "cameras");
+  EXPECT_LT(p[0].rect.y, p[1].rect.y);  // cameras above BEV
+  EXPECT_EQ(p[2].column, 1);
+  EXPECT_GE(p[2].rect.x, 500.0f);
+  EXPECT_THROW(figure::expandViews({"nope"}), td::engine::Error);
+}
+
+TEST(Figure, RecipeRoundTripAndWorstTokens) {
+  figure::Recipe r;
+  r.data = "/d";
+  r.tokens = {"a", "b"};
+  r.figure.views = {"bev", "heatmap"};
+  r.figure.coloring = SampleColoring::kStep;
+  r.k = 4;
+  r.seed = 9;
+  r.out = "x_{token}.png";
+  const auto back = figure::recipeFromJson(figure::recipeToJson(r), "mem.json");
+  EXPECT_EQ(figure::recipeToJson(back), figure::recipeToJson(r));
+  EXPECT_THROW(figure::recipeFromJson(nlohmann::json{{"colour", 1}}, "f.json"),
+               td::engine::InputError);
+  EXPECT_EQ(figure::batchPath("x_{token}.png", "t1", true), "x_t1.png");
+  EXPECT_EQ(figure::batchPath("out/fig.png", "t1", true), "out/fig_t1.png");
+  EXPECT_EQ(figure::batchPath("out/fig.png", "t1", false), "out/fig.png");
+
+  const fs::path csv = fs::temp_directory_path() / "td_views_eval.csv";
+  std::ofstream(csv)
+      << "token,valid,score\nt1,True,0.9\nt2,True,0.1\nt3,True,0.5\naverage,True,0.5\n";
+  EXPECT_EQ(figure::worstTokens(csv.string(), "score", 2), (std::vector<std::string>{"t2", "t3"}));
+  EXPECT_THROW(figure::worstTokens(csv.string(), "pdms", 2), td::engine::InputError);
+  fs::remove(csv);
+}
+
+TEST(Figure, VideoHasOneFramePerStep) {
+  const fs::path out = fs::temp_directory_path() / "td_views_video.mp4";
+  {
+    figure::VideoWriter w(out.string(), 64, 48, 4);
+    Image8 f;
+    f.width = 64, f.height = 48, f.channels = 3;
+    for (int i = 0; i < 3; ++i) {
+      f.pixels.assign(64 * 48 * 3, uint8_t(60 * i));
+      w.add(f);
+    }
+    w.close();
+  }
+  cv::VideoCapture cap(out.string());
+  ASSERT_TRUE(cap.isOpened());
+  int n = 0;
+  cv::Mat m;
+  while (cap.read(m)) ++n;
+  EXPECT_EQ(n, 3);
+  fs::remove(out);
+}
