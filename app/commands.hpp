@@ -7,5 +7,6 @@ namespace td::app {
 // argv[0] is the subcommand name; flags follow.
 int cmdInfo(int argc, char** argv);
 int cmdGen(int argc, char** argv);
+int cmdRender(int argc, char** argv);
 
 }  // namespace td::app

@@ -18,6 +18,7 @@ struct Command {
 const Command kCommands[] = {
     {"info", td::app::cmdInfo, "model configuration and parameter counts"},
     {"gen", td::app::cmdGen, "generate a synthetic NAVSIM-shaped dataset"},
+    {"render", td::app::cmdRender, "figures (PNG) and videos (MP4) of views, off screen"},
 };
 
 void usage(std::ostream& os) {
