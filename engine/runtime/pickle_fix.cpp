@@ -33,7 +33,7 @@ std::string stripTopLevelBuild(const std::string& p) {
   while (pos < p.size()) {
     const size_t start = pos;
     const char op = p[pos++];
-    if (seenTopObject && depth == 1 && marks.empty()) lastTop = start;
+    if (seenTopObject && depth == 1 && marks.empty() && op != '.') lastTop = start;  // not STOP: BUILD leaves depth 1
     switch (op) {
       case '\x80': pos += 1; break;                      // PROTO
       case '\x95': pos += 8; break;                      // FRAME
