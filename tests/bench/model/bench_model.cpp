@@ -1,0 +1,152 @@
+// Google Benchmark: TrajDiff encoder, one DiT step, full plans; FLOPs counted once per case with the
+// LibTorch profiler (with_flops: conv2d / mm / addmm / bmm / mul / add), reported as FLOP and FLOP/s.
+#include <benchmark/benchmark.h>
+#include <torch/csrc/autograd/profiler_legacy.h>
+#include <torch/torch.h>
+
+#include <map>
+#include <memory>
+
+#include "engine/diffusion/sampler.hpp"
+#include "engine/model/trajdiff.hpp"
+
+using namespace td::engine;
+
+namespace {
+uint64_t countFlops(const std::function<void()>& fn) {
+  using namespace torch::autograd::profiler;
+  using torch::profiler::impl::ProfilerConfig;
+  using torch::profiler::impl::ProfilerState;
+  enableProfilerLegacy(ProfilerConfig(ProfilerState::CPU, /*report_input_shapes=*/true, false, false,
+                                      /*with_flops=*/true));
+  fn();
+  auto lists = disableProfilerLegacy();
+  uint64_t f = 0;
+  for (auto& l : lists)
+    for (auto& e : l) f += e.flops();
+  return f;
+}
+
+struct Bundle {
+  model::ModelConfig cfg;
+  model::TrajDiff net{nullptr};
+  std::unique_ptr<diffusion::NoiseScheduler> sched;
+  std::unique_ptr<diffusion::TrajectoryNormalizer> norm;
+  model::SceneBatch in;
+};
+
+Bundle& bundle(const std::string& preset) {
+  static std::map<std::string, std::unique_ptr<Bundle>> cache;
+  auto& b = cache[preset];
+  if (!b) {
+    at::set_num_threads(2);
+    torch::manual_seed(0);
+    b = std::make_unique<Bundle>();
+    b->cfg = model::loadModelConfig(preset);
+    b->net = model::TrajDiff(b->cfg);
+    b->net->eval();
+    // Perturb the zero-initialised DiT output so the numbers are those of a trained-looking model.
+    torch::NoGradGuard ng;
+    for (auto& p : b->net->dit->parameters()) p.add_(torch::randn_like(p) * 0.02);
+    b->sched = std::make_unique<diffusion::NoiseScheduler>(b->cfg.diffusion);
+    b->norm = std::make_unique<diffusion::TrajectoryNormalizer>(b->cfg.norm);
+    const auto& c = b->cfg;
+    b->in = {torch::rand({1, 3, c.camHeight, c.camWidth}), torch::rand({1, 1, c.lidarSize, c.lidarSize}),
+             torch::randn({1, 8})};
+  }
+  return *b;
+}
+
+void report(benchmark::State& st, uint64_t flops) {
+  st.counters["FLOP"] = benchmark::Counter(double(flops));
+  st.counters["FLOPS"] = benchmark::Counter(double(flops), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_Encoder(benchmark::State& st, const std::string& preset) {
+  auto& b = bundle(preset);
+  c10::InferenceMode im;
+  auto fn = [&] { benchmark::DoNotOptimize(b.net->encode(b.in).cond.ego); };
+  const uint64_t flops = countFlops(fn);
+  for (auto _ : st) fn();
+  report(st, flops);
+}
+
+void BM_DitStep(benchmark::State& st, const std::string& preset) {
+  auto& b = bundle(preset);
+  const int k = static_cast<int>(st.range(0));
+  c10::InferenceMode im;
+  auto cond = b.net->encode(b.in).cond.repeat(k);
+  auto xt = torch::randn({k, 8, 3});
+  auto t = torch::full({k}, int64_t(500));
+  auto fn = [&] { benchmark::DoNotOptimize(b.net->denoise(xt, t, cond)); };
+  const uint64_t flops = countFlops(fn);
+  for (auto _ : st) fn();
+  report(st, flops);
+}
+
+// A full plan: the encoder once, then 20 DDIM steps with K rollouts as one batch.
+void BM_Plan(benchmark::State& st, const std::string& preset) {
+  auto& b = bundle(preset);
+  const int k = static_cast<int>(st.range(0));
+  c10::InferenceMode im;
+  auto fn = [&] {
+    auto enc = b.net->encode(b.in);
+    auto cond = enc.cond.repeat(k);
+    diffusion::SampleOptions o;
+    o.k = k;
+    o.steps = 20;
+    o.recordTrace = true;
+    auto r = diffusion::sample(*b.sched, *b.norm,
+                               [&](const torch::Tensor& xt, const torch::Tensor& t, int) {
+                                 return b.net->denoise(xt, t, cond);
+                               },
+                               o);
+    benchmark::DoNotOptimize(r.trajectories);
+  };
+  const uint64_t flops = countFlops(fn);
+  for (auto _ : st) fn();
+  report(st, flops);
+}
+
+// The denoising loop alone (20 steps, no encoder): the K=10 vs K=1 cost ratio is read from this.
+void BM_DenoiseLoop(benchmark::State& st, const std::string& preset) {
+  auto& b = bundle(preset);
+  const int k = static_cast<int>(st.range(0));
+  c10::InferenceMode im;
+  auto cond = b.net->encode(b.in).cond.repeat(k);
+  auto fn = [&] {
+    diffusion::SampleOptions o;
+    o.k = k;
+    auto r = diffusion::sample(*b.sched, *b.norm,
+                               [&](const torch::Tensor& xt, const torch::Tensor& t, int) {
+                                 return b.net->denoise(xt, t, cond);
+                               },
+                               o);
+    benchmark::DoNotOptimize(r.trajectories);
+  };
+  const uint64_t flops = countFlops(fn);
+  for (auto _ : st) fn();
+  report(st, flops);
+}
+
+// The machine's matrix-multiply peak (what GFLOP/s above is compared against).
+void BM_Sgemm(benchmark::State& st) {
+  at::set_num_threads(2);
+  const int64_t n = st.range(0);
+  auto a = torch::randn({n, n}), b = torch::randn({n, n});
+  c10::InferenceMode im;
+  for (auto _ : st) benchmark::DoNotOptimize(torch::mm(a, b));
+  report(st, uint64_t(2 * n * n * n));
+}
+}  // namespace
+
+BENCHMARK(BM_Sgemm)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Encoder, small, std::string("small"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DitStep, small, std::string("small"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DenoiseLoop, small, std::string("small"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Plan, small, std::string("small"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Encoder, paper, std::string("paper"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DitStep, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DenoiseLoop, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Plan, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_MAIN();

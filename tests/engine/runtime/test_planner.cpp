@@ -1,0 +1,79 @@
+// Planner service: same seed bit-identical, K samples as one batch, trace/heatmap/attention filled,
+// bad inputs rejected with a clear message, the medoid choice.
+#include <gtest/gtest.h>
+
+#include "engine/core/error.hpp"
+#include "engine/model/config.hpp"
+#include "engine/runtime/planner.hpp"
+
+using namespace td::engine;
+
+namespace {
+runtime::PlanInput input(const model::ModelConfig& c) {
+  runtime::PlanInput in;
+  in.camWidth = c.camWidth;
+  in.camHeight = c.camHeight;
+  in.cameraRgb.resize(size_t(c.camWidth) * c.camHeight * 3);
+  for (size_t i = 0; i < in.cameraRgb.size(); ++i) in.cameraRgb[i] = uint8_t((i * 37) % 251);
+  in.lidarSize = c.lidarSize;
+  in.lidarBev.assign(size_t(c.lidarSize) * c.lidarSize, 0.0f);
+  for (size_t i = 0; i < in.lidarBev.size(); i += 7) in.lidarBev[i] = 0.6f;
+  in.status = {0, 1, 0, 0, 8.0f, 0, 0.2f, 0};
+  return in;
+}
+}  // namespace
+
+TEST(Planner, DeterministicAndComplete) {
+  auto cfg = model::loadModelConfig("tiny");
+  auto p = runtime::Planner::fromConfig(cfg, 5);
+  runtime::PlanRequest req;
+  req.k = 6;
+  req.seed = 99;
+  req.captureAttention = true;
+  auto a = p->plan(input(cfg), req);
+  auto b = p->plan(input(cfg), req);
+  EXPECT_EQ(a.trajectories, b.trajectories);
+  EXPECT_EQ(a.trace.xt, b.trace.xt);
+  EXPECT_EQ(a.k, 6);
+  EXPECT_EQ(a.trajectories.size(), 6u * 8 * 3);
+  EXPECT_EQ(a.trace.numSteps, 20);
+  EXPECT_EQ(a.trace.timesteps.front(), 950);
+  EXPECT_EQ(a.heatmapSize, cfg.bevSize);
+  EXPECT_EQ(a.heatmap.size(), size_t(cfg.bevSize) * cfg.bevSize);
+  int ditSelf = 0;
+  for (auto& m : a.attention) ditSelf += m.module == "dit.self";
+  EXPECT_EQ(ditSelf, 20 * cfg.ditDepth);  // every step, every block
+  req.seed = 100;
+  auto c = p->plan(input(cfg), req);
+  EXPECT_NE(a.trajectories, c.trajectories);
+  // Capture off: no attention, same trajectories.
+  req.seed = 99;
+  req.captureAttention = false;
+  auto d = p->plan(input(cfg), req);
+  EXPECT_TRUE(d.attention.empty());
+  EXPECT_EQ(d.trajectories, a.trajectories);
+}
+
+TEST(Planner, BadInputsAreClearErrors) {
+  auto cfg = model::loadModelConfig("tiny");
+  auto p = runtime::Planner::fromConfig(cfg, 5);
+  auto in = input(cfg);
+  in.camWidth = 64;
+  try {
+    p->plan(in, {});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("camera must be 128x32"), std::string::npos) << e.what();
+  }
+  runtime::PlanRequest req;
+  req.k = 0;
+  EXPECT_THROW(p->plan(input(cfg), req), Error);
+  EXPECT_THROW(runtime::Planner::fromConfig(cfg, 1, "tpu"), Error);
+  EXPECT_THROW(runtime::Planner::load("/nonexistent/x.ckpt"), InputError);
+}
+
+TEST(Planner, MedoidIsTheCentralSample) {
+  // Three 1-pose "trajectories" at x = 0, 1, 10: the medoid is x = 1.
+  std::vector<float> tr = {0, 0, 0, 1, 0, 0, 10, 0, 0};
+  EXPECT_EQ(runtime::medoidIndex(tr, 3, 1), 1);
+}
