@@ -8,5 +8,6 @@ namespace td::app {
 int cmdInfo(int argc, char** argv);
 int cmdGen(int argc, char** argv);
 int cmdRender(int argc, char** argv);
+int cmdTrain(int argc, char** argv);
 
 }  // namespace td::app

@@ -19,6 +19,7 @@ const Command kCommands[] = {
     {"info", td::app::cmdInfo, "model configuration and parameter counts"},
     {"gen", td::app::cmdGen, "generate a synthetic NAVSIM-shaped dataset"},
     {"render", td::app::cmdRender, "figures (PNG) and videos (MP4) of views, off screen"},
+    {"train", td::app::cmdTrain, "train TrajDiff, an ablation or the Ego-MLP (resumable)"},
 };
 
 void usage(std::ostream& os) {

@@ -2,3 +2,6 @@ td_add_test(NAME test_engine_train SOURCES test_heatmap_target.cpp test_losses.c
             LIBS td_engine_train LABELS engine)
 td_add_test(NAME test_engine_train_overfit SOURCES test_overfit.cpp
             LIBS td_engine_train LABELS engine slow TIMEOUT 900)
+td_add_test(NAME test_engine_train_augment SOURCES test_augment.cpp LIBS td_engine_train LABELS engine)
+td_add_test(NAME test_engine_trainer SOURCES test_trainer.cpp
+            LIBS td_engine_train td_engine_runtime td_engine_world LABELS engine TIMEOUT 300)

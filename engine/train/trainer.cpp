@@ -1,0 +1,545 @@
+// Trainer: the optimisation loop, logging, validation, checkpoints and resume (docs/model.md "Training").
+#include "engine/train/trainer.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <sstream>
+
+#include "engine/core/atomic_file.hpp"
+#include "engine/core/error.hpp"
+#include "engine/core/log.hpp"
+#include "engine/core/progress.hpp"
+#include "engine/data/dataset.hpp"
+#include "engine/diffusion/normalization.hpp"
+#include "engine/diffusion/scheduler.hpp"
+#include "engine/model/trajdiff.hpp"
+#include "engine/runtime/checkpoint.hpp"
+#include "engine/train/data_loader.hpp"
+#include "engine/train/losses.hpp"
+
+namespace td::engine::train {
+namespace fs = std::filesystem;
+
+namespace {
+constexpr const char* kStateFormat = "trajdiff-train-state-v1";
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string firstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
+
+nlohmann::json optionsJson(const TrainOptions& o) {
+  return {{"data", o.dataDir},
+          {"out", o.outDir},
+          {"train_split", o.trainSplit},
+          {"val_split", o.valSplit},
+          {"variant", o.model.variant},
+          {"ablations", o.ablations},
+          {"epochs", o.epochs},
+          {"batch", o.batchSize},
+          {"lr", o.lr},
+          {"warmup", o.warmupSteps},
+          {"weight_decay", o.weightDecay},
+          {"clip", o.clipNorm},
+          {"ckpt_every", o.ckptEvery},
+          {"max_steps", o.maxSteps},
+          {"log_every", o.logEvery},
+          {"val_batches", o.valBatches},
+          {"seed", o.seed},
+          {"workers", o.workers},
+          {"threads", o.threads},
+          {"device", o.device},
+          {"augment",
+           {{"resample_p", o.augment.resampleProb},
+            {"resample_max_time_shift_s", o.augment.maxTimeShift},
+            {"resample_lateral_m", o.augment.lateralJitter},
+            {"resample_heading_rad", o.augment.headingJitter},
+            {"noise_p", o.augment.noiseProb},
+            {"noise_sigma_m", o.augment.noiseSigma}}}};
+}
+
+c10::IValue readValue(torch::serialize::InputArchive& ar, const std::string& key, const std::string& file) {
+  c10::IValue v;
+  if (!ar.try_read(key, v)) throw InputError(file, "training state has no '" + key + "'");
+  return v;
+}
+}  // namespace
+
+double learningRate(int64_t step, double base, int64_t warmup, int64_t total) {
+  if (step < warmup) return base * double(step + 1) / double(warmup);
+  if (total <= warmup) return base;
+  const double progress = std::min(1.0, double(step - warmup) / double(total - warmup));
+  return base * 0.5 * (1.0 + std::cos(kPi * progress));
+}
+
+std::string lastCheckpointPath(const std::string& runDir) { return (fs::path(runDir) / "last.ckpt").string(); }
+std::string lastStatePath(const std::string& runDir) { return (fs::path(runDir) / "last.state").string(); }
+
+struct Trainer::Impl {
+  TrainOptions opt;
+  torch::Device device{torch::kCPU};
+  model::TrajDiff net{nullptr};
+  model::EgoMlp mlp{nullptr};
+  std::unique_ptr<diffusion::NoiseScheduler> sched;
+  std::unique_ptr<diffusion::TrajectoryNormalizer> norm;
+  std::unique_ptr<torch::optim::AdamW> optim;
+  at::Generator lossGen;
+  std::unique_ptr<FeatureStore> trainStore, valStore;
+  std::unique_ptr<DataLoader> loader;
+  GradientSync sync;
+  StepCallback callback;
+  int rank = 0, world = 1;
+  std::string datasetId;
+  // Progress, all saved in the training state.
+  int64_t step = 0, epoch = 0, batchInEpoch = 0;
+  double bestVal = std::numeric_limits<double>::infinity();
+  double elapsed = 0.0;  // seconds of training over all runs
+
+  bool writer() const { return rank == 0; }
+  torch::nn::Module& module() {
+    return net ? static_cast<torch::nn::Module&>(*net) : static_cast<torch::nn::Module&>(*mlp);
+  }
+  std::string runFile(const std::string& name) const { return (fs::path(opt.outDir) / name).string(); }
+
+  void validateOptions() const {
+    if (opt.dataDir.empty()) throw UsageError("--data is required");
+    if (opt.outDir.empty()) throw UsageError("--out is required");
+    if (opt.epochs < 1) throw UsageError("--epochs must be >= 1");
+    if (opt.batchSize < 1) throw UsageError("--batch must be >= 1");
+    if (!(opt.lr > 0)) throw UsageError("--lr must be > 0");
+    if (opt.warmupSteps < 0) throw UsageError("--warmup must be >= 0");
+    if (!(opt.weightDecay >= 0)) throw UsageError("--weight-decay must be >= 0");
+    if (!(opt.clipNorm >= 0)) throw UsageError("--clip must be >= 0 (0: off)");
+    if (opt.ckptEvery < 0 || opt.maxSteps < 0) throw UsageError("--ckpt-every and --max-steps must be >= 0");
+    if (opt.logEvery < 1) throw UsageError("--log-every must be >= 1");
+    if (opt.workers < 0 || opt.workers > 64) throw UsageError("--workers must be in [0, 64]");
+    if (opt.model.variant != "trajdiff" && opt.model.variant != "ego_mlp")
+      throw UsageError("--variant must be trajdiff or ego_mlp");
+    opt.augment.validate();
+  }
+
+  void buildModel() {
+    opt.model.validate();
+    torch::manual_seed(opt.seed);  // the initial weights depend on the seed only
+    if (opt.model.variant == "ego_mlp") {
+      mlp = model::EgoMlp(opt.model);
+      mlp->to(device);
+    } else {
+      net = model::TrajDiff(opt.model);
+      net->to(device);
+    }
+    sched = std::make_unique<diffusion::NoiseScheduler>(opt.model.diffusion);
+    norm = std::make_unique<diffusion::TrajectoryNormalizer>(opt.model.norm);
+    optim = std::make_unique<torch::optim::AdamW>(
+        module().parameters(), torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weightDecay));
+    lossGen = at::detail::createCPUGenerator(opt.seed ^ 0x7d1ff00dULL);
+  }
+
+  std::string cacheFor(const data::TrainingSet& set) const {
+    if (opt.cacheDir == "none") return "";
+    if (!opt.cacheDir.empty()) return opt.cacheDir;
+    const fs::path preferred = fs::path(opt.dataDir) / ".cache" / set.preset().name;
+    std::error_code ec;
+    fs::create_directories(preferred, ec);
+    if (!ec && access(preferred)) return preferred.string();
+    const fs::path fallback = fs::path(opt.outDir) / "cache" / set.preset().name;
+    TD_WARN("cannot write the feature cache in " << preferred.string() << "; using " << fallback.string());
+    return fallback.string();
+  }
+  static bool access(const fs::path& dir) {
+    const auto probe = dir / ".write_probe";
+    std::ofstream f(probe);
+    if (!f) return false;
+    f.close();
+    std::error_code ec;
+    fs::remove(probe, ec);
+    return true;
+  }
+
+  void checkPreset(const data::TrainingSet& set, const std::string& split) const {
+    const auto& p = set.preset();
+    const auto& c = opt.model;
+    if (p.cameraWidth != c.camWidth || p.cameraHeight != c.camHeight || p.lidarBins != c.lidarSize ||
+        std::abs(p.lidarRange - c.lidarRange) > 1e-9)
+      throw InputError(opt.dataDir, "split '" + split + "' has preset '" + p.name + "' (camera " +
+                                        std::to_string(p.cameraWidth) + "x" + std::to_string(p.cameraHeight) +
+                                        ", LiDAR " + std::to_string(p.lidarBins) + ") but config '" + c.name +
+                                        "' expects camera " + std::to_string(c.camWidth) + "x" +
+                                        std::to_string(c.camHeight) + ", LiDAR " + std::to_string(c.lidarSize));
+  }
+
+  void openData() {
+    auto set = data::TrainingSet::open(opt.dataDir, opt.trainSplit);
+    checkPreset(set, opt.trainSplit);
+    if (set.size() == 0) throw InputError(opt.dataDir, "split '" + opt.trainSplit + "' has no usable scenes");
+    const std::string cache = cacheFor(set);
+    trainStore = std::make_unique<FeatureStore>(std::move(set), cache);
+    if (!opt.valSplit.empty() && opt.valSplit != "none") {
+      auto vs = data::TrainingSet::open(opt.dataDir, opt.valSplit);
+      checkPreset(vs, opt.valSplit);
+      if (vs.size() == 0)
+        TD_WARN("validation split '" << opt.valSplit << "' has no scenes; no validation");
+      else
+        valStore = std::make_unique<FeatureStore>(std::move(vs), cache);
+    }
+    try {
+      const auto info = data::readDatasetInfo(opt.dataDir);
+      datasetId = fs::path(opt.dataDir).lexically_normal().filename().string() + " (preset " + info.preset +
+                  ", seed " + std::to_string(info.seed) + ", " + std::to_string(info.logs.size()) + " logs)";
+    } catch (const Error&) {
+      datasetId = opt.dataDir;
+    }
+    LoaderOptions lo;
+    lo.batchSize = opt.batchSize;
+    lo.seed = opt.seed;
+    lo.workers = opt.workers;
+    lo.prefetch = opt.prefetch;
+    lo.augment = opt.augment.resampleProb > 0 || opt.augment.noiseProb > 0;
+    lo.augmentation = opt.augment;
+    lo.rank = rank, lo.world = world;
+    loader = std::make_unique<DataLoader>(*trainStore, opt.model, lo);
+    if (loader->batchesPerEpoch() == 0)
+      throw InputError(opt.dataDir, "split '" + opt.trainSplit + "' has " + std::to_string(trainStore->size()) +
+                                        " scenes, fewer than one batch of " + std::to_string(opt.batchSize) +
+                                        (world > 1 ? " per rank" : ""));
+  }
+
+  // ---- checkpoints and state ----
+  runtime::CheckpointMeta meta(const nlohmann::json& extra = nlohmann::json::object()) const {
+    runtime::CheckpointMeta m;
+    m.step = step;
+    m.datasetId = datasetId;
+    m.extra = extra;
+    m.extra["epoch"] = epoch;
+    m.extra["batch_in_epoch"] = batchInEpoch;
+    m.extra["ablations"] = opt.ablations;
+    m.extra["train"] = optionsJson(opt);
+    return m;
+  }
+  void saveModel(const std::string& path, const nlohmann::json& extra = nlohmann::json::object()) {
+    runtime::saveCheckpoint(path, module(), opt.model, meta(extra));
+  }
+  void saveLast() {
+    if (!writer()) return;
+    // The state first: a crash between the two writes leaves a step mismatch that resume reports.
+    torch::serialize::OutputArchive ar;
+    ar.write("format", c10::IValue(std::string(kStateFormat)));
+    ar.write("step", c10::IValue(step));
+    ar.write("epoch", c10::IValue(epoch));
+    ar.write("batch_in_epoch", c10::IValue(batchInEpoch));
+    ar.write("best_val", c10::IValue(bestVal));
+    ar.write("elapsed", c10::IValue(elapsed));
+    ar.write("seed", c10::IValue(static_cast<int64_t>(opt.seed)));
+    ar.write("batch", c10::IValue(static_cast<int64_t>(opt.batchSize)));
+    ar.write("world", c10::IValue(static_cast<int64_t>(world)));
+    torch::serialize::OutputArchive optAr;
+    optim->save(optAr);
+    ar.write("optimizer", optAr);
+    ar.write("loss_generator", lossGen.get_state());
+    ar.write("torch_generator", at::detail::getDefaultCPUGenerator().get_state());
+    if (device.is_cuda()) ar.write("cuda_generator", at::globalContext().defaultGenerator(device).get_state());
+    const std::string path = lastStatePath(opt.outDir);
+    writeFileAtomicWith(path, [&](const std::string& tmp) {
+      try {
+        ar.save_to(tmp);
+      } catch (const c10::Error& e) {
+        throw InputError(tmp, "cannot write training state: " + firstLine(e.what_without_backtrace()));
+      }
+    });
+    saveModel(lastCheckpointPath(opt.outDir));
+  }
+
+  void loadLast() {
+    const std::string ckpt = lastCheckpointPath(opt.outDir), state = lastStatePath(opt.outDir);
+    const auto info = runtime::readCheckpointInfo(ckpt);
+    // The run's own model config wins (the normalisation, switches and sizes it was trained with).
+    opt.model = info.config;
+    buildModel();
+    runtime::loadCheckpointWeights(ckpt, module());
+    torch::serialize::InputArchive ar;
+    try {
+      ar.load_from(state);
+    } catch (const c10::Error& e) {
+      throw InputError(state, "not a readable training state: " + firstLine(e.what_without_backtrace()));
+    }
+    auto fmt = readValue(ar, "format", state);
+    if (!fmt.isString() || fmt.toStringRef() != kStateFormat)
+      throw InputError(state, std::string("not a training state (format tag '") + kStateFormat + "' missing)");
+    step = readValue(ar, "step", state).toInt();
+    epoch = readValue(ar, "epoch", state).toInt();
+    batchInEpoch = readValue(ar, "batch_in_epoch", state).toInt();
+    bestVal = readValue(ar, "best_val", state).toDouble();
+    elapsed = readValue(ar, "elapsed", state).toDouble();
+    if (info.meta.step != step)
+      throw InputError(state, "training state is at step " + std::to_string(step) + " but " + ckpt + " is at step " +
+                                  std::to_string(info.meta.step) + " (interrupted while saving?)");
+    if (readValue(ar, "seed", state).toInt() != static_cast<int64_t>(opt.seed) ||
+        readValue(ar, "batch", state).toInt() != opt.batchSize)
+      throw UsageError("--resume needs the run's own --seed and --batch (" + state + " has seed " +
+                       std::to_string(readValue(ar, "seed", state).toInt()) + ", batch " +
+                       std::to_string(readValue(ar, "batch", state).toInt()) + ")");
+    torch::serialize::InputArchive optAr;
+    if (!ar.try_read("optimizer", optAr)) throw InputError(state, "training state has no optimizer");
+    optim->load(optAr);
+    torch::Tensor g;
+    if (!ar.try_read("loss_generator", g)) throw InputError(state, "training state has no loss_generator");
+    lossGen.set_state(g);
+    if (!ar.try_read("torch_generator", g)) throw InputError(state, "training state has no torch_generator");
+    {
+      at::Generator def = at::detail::getDefaultCPUGenerator();  // a handle onto the global generator
+      std::lock_guard<std::mutex> lock(def.mutex());
+      def.set_state(g);
+    }
+    if (device.is_cuda() && ar.try_read("cuda_generator", g)) {
+      at::Generator def = at::globalContext().defaultGenerator(device);
+      std::lock_guard<std::mutex> lock(def.mutex());
+      def.set_state(g);
+    }
+  }
+
+  // ---- logs ----
+  void appendLog(const nlohmann::json& j) {
+    if (!writer()) return;
+    std::ofstream f(runFile("train.jsonl"), std::ios::app);
+    if (!f) throw InputError(runFile("train.jsonl"), "cannot append to the training log");
+    f << j.dump() << "\n";
+    f.flush();
+  }
+  // On resume: drop log lines written after the saved step (they will be written again).
+  void truncateLog() {
+    if (!writer()) return;
+    const std::string path = runFile("train.jsonl");
+    if (!fs::exists(path)) return;
+    std::istringstream in(readFile(path));
+    std::string line, kept;
+    while (std::getline(in, line)) {
+      if (line.empty()) continue;
+      try {
+        auto j = nlohmann::json::parse(line);
+        if (j.value("step", int64_t(0)) > step) continue;
+      } catch (const std::exception&) {
+        continue;  // a line torn by a crash
+      }
+      kept += line + "\n";
+    }
+    writeFileAtomic(path, kept);
+  }
+  void writeRunFiles() {
+    if (!writer()) return;
+    nlohmann::json cfg = {{"model", opt.model}, {"train", optionsJson(opt)}, {"dataset", datasetId}};
+    writeFileAtomic(runFile("config.json"), cfg.dump(2) + "\n");
+    std::string cmd;
+    if (opt.resume && fs::exists(runFile("command.txt"))) cmd = readFile(runFile("command.txt"));
+    cmd += (opt.commandLine.empty() ? std::string("(library call)") : opt.commandLine) + "\n";
+    writeFileAtomic(runFile("command.txt"), cmd);
+  }
+
+  // ---- one step ----
+  struct StepResult {
+    double loss = 0, bev = 0, diffusion = 0, gradNorm = 0, lr = 0;
+  };
+  StepResult trainStep(const TrainBatch& cpu) {
+    TrainBatch b;
+    b.inputs = cpu.inputs.to(device);
+    b.trajectory = cpu.trajectory.to(device);
+    b.heatmap = cpu.heatmap.to(device);
+    module().train();
+    optim->zero_grad();
+    StepResult r;
+    torch::Tensor total;
+    if (net) {
+      auto L = trajDiffLoss(net, *sched, *norm, b, lossGen);
+      total = L.total;
+      r.bev = L.bev.item<double>();
+      r.diffusion = L.diffusion.item<double>();
+    } else {
+      total = torch::l1_loss(mlp(b.inputs.status), b.trajectory);  // Ego-MLP: L1 on the poses
+    }
+    total.backward();
+    r.loss = total.item<double>();
+    auto params = module().parameters();
+    if (sync) sync(params);
+    r.gradNorm = torch::nn::utils::clip_grad_norm_(
+        params, opt.clipNorm > 0 ? opt.clipNorm : std::numeric_limits<double>::infinity());
+    r.lr = learningRate(step, opt.lr, opt.warmupSteps, totalSteps());
+    for (auto& group : optim->param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(r.lr);
+    optim->step();
+    return r;
+  }
+
+  int64_t totalSteps() const { return int64_t(opt.epochs) * loader->batchesPerEpoch(); }
+
+  struct ValResult {
+    double loss = 0, bev = 0, diffusion = 0;
+    int64_t scenes = 0;
+  };
+  ValResult validate() {
+    ValResult v;
+    if (!valStore) return v;
+    module().eval();
+    torch::NoGradGuard ng;
+    LoaderOptions lo;
+    lo.batchSize = opt.batchSize;
+    lo.seed = opt.seed;
+    lo.workers = opt.workers;
+    lo.prefetch = opt.prefetch;
+    lo.shuffle = false, lo.dropLast = false;
+    DataLoader vl(*valStore, opt.model, lo);
+    vl.start(0);
+    // The same (t, ε) draws every epoch, so validation losses compare across epochs.
+    auto gen = at::detail::createCPUGenerator(opt.seed ^ 0x5a1u);
+    TrainBatch cpu;
+    int batches = 0;
+    while ((opt.valBatches <= 0 || batches < opt.valBatches) && vl.next(cpu)) {
+      TrainBatch b;
+      b.inputs = cpu.inputs.to(device);
+      b.trajectory = cpu.trajectory.to(device);
+      b.heatmap = cpu.heatmap.to(device);
+      const double n = double(b.trajectory.size(0));
+      if (net) {
+        auto L = trajDiffLoss(net, *sched, *norm, b, gen);
+        v.loss += n * L.total.item<double>(), v.bev += n * L.bev.item<double>(),
+            v.diffusion += n * L.diffusion.item<double>();
+      } else {
+        v.loss += n * torch::l1_loss(mlp(b.inputs.status), b.trajectory).item<double>();
+      }
+      v.scenes += int64_t(n);
+      ++batches;
+    }
+    if (v.scenes > 0) v.loss /= double(v.scenes), v.bev /= double(v.scenes), v.diffusion /= double(v.scenes);
+    return v;
+  }
+
+  TrainSummary run() {
+    if (writer()) fs::create_directories(opt.outDir);
+    writeRunFiles();
+    if (opt.resume) truncateLog();
+    else if (writer()) writeFileAtomic(runFile("train.jsonl"), "");
+
+    TrainSummary s;
+    const int64_t bpe = loader->batchesPerEpoch();
+    const int64_t total = totalSteps();
+    const int64_t stopAt = opt.maxSteps > 0 ? std::min(opt.maxSteps, total) : total;
+    const int64_t startStep = step;
+    ProgressBar bar(stopAt, "train", opt.progress && writer());
+    bar.update(step);
+    double sumLoss = 0, sumBev = 0, sumDiff = 0, intervalTime = 0, runTime = 0;
+    int64_t intervalSteps = 0, intervalSamples = 0, runSamples = 0;
+    bool interrupted = false;
+    TD_INFO("training " << opt.model.name << " (" << opt.model.variant << ") on " << trainStore->size()
+                        << " scenes: " << bpe << " batches/epoch, steps " << step << " -> " << stopAt
+                        << (trainStore->cacheDir().empty() ? "" : ", cache " + trainStore->cacheDir()));
+    while (step < stopAt && !interrupted) {
+      loader->start(epoch, batchInEpoch);
+      TrainBatch batch;
+      for (;;) {
+        if (step >= stopAt) break;
+        const auto t0 = Clock::now();
+        if (!loader->next(batch)) break;
+        const StepResult r = trainStep(batch);
+        const double dt = secondsSince(t0);
+        ++step, ++batchInEpoch;
+        const int64_t n = batch.trajectory.size(0);
+        intervalTime += dt, runTime += dt, elapsed += dt;
+        intervalSamples += n, runSamples += n, ++intervalSteps;
+        sumLoss += r.loss, sumBev += r.bev, sumDiff += r.diffusion;
+        s.lastLoss = r.loss;
+        if (!std::isfinite(r.loss)) throw Error("training diverged: loss is " + std::to_string(r.loss) +
+                                                " at step " + std::to_string(step) + " (lower --lr?)");
+        if (step % opt.logEvery == 0 || step == stopAt) {
+          const double k = double(intervalSteps);
+          nlohmann::json j = {{"step", step},
+                              {"epoch", double(epoch) + double(batchInEpoch) / double(bpe)},
+                              {"loss", sumLoss / k},
+                              {"loss_bev", sumBev / k},
+                              {"loss_diffusion", sumDiff / k},
+                              {"lr", r.lr},
+                              {"samples_per_s", intervalTime > 0 ? double(intervalSamples) / intervalTime : 0.0},
+                              {"grad_norm", r.gradNorm},
+                              {"time", elapsed}};
+          appendLog(j);
+          sumLoss = sumBev = sumDiff = intervalTime = 0;
+          intervalSteps = intervalSamples = 0;
+        }
+        std::ostringstream suffix;
+        suffix << "ep " << epoch + 1 << "/" << opt.epochs << " loss " << r.loss;
+        bar.update(step, suffix.str());
+        if (callback) callback(step, r.loss);
+        if (opt.ckptEvery > 0 && step % opt.ckptEvery == 0 && writer())
+          saveModel(runFile("step_" + std::to_string(step) + ".ckpt"));
+        if (opt.stop && opt.stop->load()) {
+          interrupted = true;
+          break;
+        }
+      }
+      if (!interrupted && batchInEpoch >= bpe) {
+        const ValResult v = validate();
+        if (v.scenes > 0) {
+          nlohmann::json j = {{"step", step},         {"epoch", double(epoch + 1)}, {"val_loss", v.loss},
+                              {"val_loss_bev", v.bev}, {"val_loss_diffusion", v.diffusion},
+                              {"val_scenes", v.scenes}, {"time", elapsed}};
+          appendLog(j);
+          if (v.loss < bestVal) {
+            bestVal = v.loss;
+            if (writer()) saveModel(runFile("best.ckpt"), {{"val_loss", v.loss}});
+          }
+        }
+        ++epoch, batchInEpoch = 0;
+        ++s.epochsDone;
+      }
+    }
+    bar.finish(interrupted ? "interrupted" : "");
+    saveLast();
+    s.steps = step;
+    s.stepsThisRun = step - startStep;
+    s.interrupted = interrupted;
+    s.bestValLoss = bestVal;
+    s.samplesPerSecond = runTime > 0 ? double(runSamples) / runTime : 0.0;
+    s.lastCheckpoint = lastCheckpointPath(opt.outDir);
+    return s;
+  }
+};
+
+Trainer::Trainer(TrainOptions opt) : m(std::make_unique<Impl>()) {
+  m->opt = std::move(opt);
+  auto& o = m->opt;
+  m->validateOptions();
+  if (o.threads > 0) at::set_num_threads(o.threads);
+  try {
+    m->device = torch::Device(o.device);
+  } catch (const c10::Error&) {
+    throw UsageError("unknown --device '" + o.device + "' (cpu, cuda, cuda:N)");
+  }
+  if (m->device.is_cuda() && !torch::cuda::is_available())
+    throw Error("--device " + o.device + " requested but this LibTorch has no CUDA or no GPU is visible");
+  const bool haveRun = fs::exists(lastCheckpointPath(o.outDir));
+  if (o.resume && haveRun) {
+    if (!fs::exists(lastStatePath(o.outDir)))
+      throw InputError(lastStatePath(o.outDir), "missing: the run cannot be resumed (last.ckpt has no state)");
+    m->loadLast();
+  } else {
+    if (haveRun) throw UsageError(o.outDir + " already holds a run (last.ckpt); pass --resume or use a new --out");
+    if (o.resume) TD_WARN("--resume: no " << lastCheckpointPath(o.outDir) << " yet, starting a new run");
+    o.resume = false;
+    m->buildModel();
+  }
+  m->openData();
+}
+
+Trainer::~Trainer() = default;
+void Trainer::setGradientSync(GradientSync sync) { m->sync = std::move(sync); }
+void Trainer::setStepCallback(StepCallback cb) { m->callback = std::move(cb); }
+void Trainer::shard(int rank, int world) {
+  if (world < 1 || rank < 0 || rank >= world) throw UsageError("bad shard rank/world");
+  m->rank = rank, m->world = world;
+  m->loader->shard(rank, world);
+  if (m->loader->batchesPerEpoch() == 0) throw InputError(m->opt.dataDir, "too few scenes for one batch per rank");
+}
+TrainSummary Trainer::run() { return m->run(); }
+torch::nn::Module& Trainer::module() { return m->module(); }
+
+}  // namespace td::engine::train

@@ -1,0 +1,88 @@
+// The trainer behind `trajdiff train`: AdamW with linear warm-up + cosine decay, gradient clipping, the
+// paper's loss weights (Eq. 14) or L1 for the Ego-MLP, JSONL logs, validation each epoch, checkpoints
+// (last / best / every N steps) that runtime::Planner loads, and bit-exact resume.
+#pragma once
+#include <torch/torch.h>
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "engine/model/config.hpp"
+#include "engine/train/augment.hpp"
+
+namespace td::engine::train {
+
+// Learning rate at optimiser step `step` (0-based): linear warm-up base·(step+1)/warmup for
+// step < warmup, then cosine base·½(1 + cos(π·(step − warmup)/(total − warmup))) down to 0 at `total`.
+double learningRate(int64_t step, double base, int64_t warmup, int64_t total);
+
+struct TrainOptions {
+  std::string dataDir, outDir;
+  std::string trainSplit = "train", valSplit = "val";  // valSplit "" or "none": no validation
+  std::string cacheDir;       // "" : DATA/.cache/<preset>; "none": no disk cache
+  model::ModelConfig model;   // variant and ablation switches already applied
+  std::vector<std::string> ablations;  // recorded in the checkpoint metadata
+  int epochs = 10;
+  int batchSize = 32;
+  double lr = 6e-4;           // paper §4.1
+  int64_t warmupSteps = 500;
+  double weightDecay = 1e-4;
+  double clipNorm = 1.0;      // max global L2 norm of the gradients; 0: no clipping
+  int64_t ckptEvery = 0;      // RUN/step_N.ckpt every N steps; 0: never
+  int64_t maxSteps = 0;       // stop after this many optimiser steps in total; 0: all epochs
+  int64_t logEvery = 10;      // one JSONL line per this many steps
+  int valBatches = 0;         // validation batches per epoch; 0: the whole split
+  int valPdms = 0;            // scenes of the validation split scored with PDMS each epoch (hook)
+  uint64_t seed = 0;
+  int workers = 2, prefetch = 4;
+  int threads = 0;            // intra-op threads; 0: LibTorch's default
+  std::string device = "cpu";
+  bool resume = false;
+  bool progress = true;       // progress bar on stderr
+  AugmentConfig augment;
+  std::string commandLine;    // written to RUN/command.txt
+  const std::atomic<bool>* stop = nullptr;  // set (e.g. by SIGINT): finish the step, save, return
+};
+
+// Data-parallel hook, called after backward and before clipping with the parameters whose gradients
+// are to be averaged across ranks (a c10d all-reduce). Not set: single process.
+using GradientSync = std::function<void(const std::vector<torch::Tensor>& params)>;
+// Called after every optimiser step (tests, GUIs): step number (1-based) and the step's losses.
+using StepCallback = std::function<void(int64_t step, double loss)>;
+
+struct TrainSummary {
+  int64_t steps = 0;         // optimiser steps done in total (including before a resume)
+  int64_t stepsThisRun = 0;
+  int epochsDone = 0;
+  bool interrupted = false;  // stopped by the stop flag
+  double lastLoss = 0.0, bestValLoss = 0.0;
+  double samplesPerSecond = 0.0;  // this run, training steps only (no validation, no checkpointing)
+  std::string lastCheckpoint;
+};
+
+class Trainer {
+ public:
+  explicit Trainer(TrainOptions opt);
+  ~Trainer();
+  void setGradientSync(GradientSync sync);
+  void setStepCallback(StepCallback cb);
+  // Data-parallel shard of the training data (rank r of w); rank 0 writes logs and checkpoints.
+  void shard(int rank, int world);
+  TrainSummary run();
+  // The model being trained (TrajDiff or EgoMlp).
+  torch::nn::Module& module();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> m;
+};
+
+// Paths inside a run folder.
+std::string lastCheckpointPath(const std::string& runDir);   // RUN/last.ckpt (Planner-loadable)
+std::string lastStatePath(const std::string& runDir);        // RUN/last.state (optimiser, RNG, data order)
+
+}  // namespace td::engine::train
