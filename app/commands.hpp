@@ -9,5 +9,8 @@ int cmdInfo(int argc, char** argv);
 int cmdGen(int argc, char** argv);
 int cmdRender(int argc, char** argv);
 int cmdTrain(int argc, char** argv);
+int cmdScore(int argc, char** argv);
+int cmdEval(int argc, char** argv);
+int cmdEvalMerge(int argc, char** argv);
 
 }  // namespace td::app

@@ -19,6 +19,9 @@ const Command kCommands[] = {
     {"info", td::app::cmdInfo, "model configuration and parameter counts"},
     {"gen", td::app::cmdGen, "generate a synthetic NAVSIM-shaped dataset"},
     {"render", td::app::cmdRender, "figures (PNG) and videos (MP4) of views, off screen"},
+    {"score", td::app::cmdScore, "PDM score of one trajectory file on one scene"},
+    {"eval", td::app::cmdEval, "PDM score of a planner over a split (CSV + summary)"},
+    {"eval-merge", td::app::cmdEvalMerge, "join eval shards, recompute the summary"},
     {"train", td::app::cmdTrain, "train TrajDiff, an ablation or the Ego-MLP (resumable)"},
 };
 

@@ -1,0 +1,281 @@
+// `trajdiff eval` (PDMS of a planner over a split, shardable) and `trajdiff eval-merge` (joins the
+// shards' CSVs and recomputes the summary).
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <unordered_map>
+
+#include "app/args.hpp"
+#include "app/commands.hpp"
+#include "app/lib_eval.hpp"
+#include "engine/core/atomic_file.hpp"
+#include "engine/core/error.hpp"
+#include "engine/core/log.hpp"
+#include "engine/core/progress.hpp"
+#include "engine/data/dataset.hpp"
+#include "engine/data/features.hpp"
+#include "engine/eval/from_scene.hpp"
+#include "engine/eval/pdm_closed.hpp"
+#include "engine/eval/pdm_score.hpp"
+#include "engine/eval/trajectory.hpp"
+#include "engine/runtime/planner.hpp"
+
+namespace td::app {
+namespace eval = td::engine::eval;
+namespace data = td::engine::data;
+using engine::Pose2;
+using engine::UsageError;
+
+namespace {
+
+constexpr const char* kEvalHelp =
+    "usage: trajdiff eval --data DIR --split NAME --planner P --csv OUT.csv [--json OUT.json]\n"
+    "                     [--ckpt FILE [--k K] [--steps S] [--seed N] [--device cpu]]\n"
+    "                     [--shard i/n] [--limit N] [--quiet]\n"
+    "  Scores a planner on every scene of a split with the NAVSIM v1.1 PDM score\n"
+    "  (docs/metrics.md) and writes one CSV row per scene with NAVSIM's column names:\n"
+    "    token, log_name, scenario_type, no_at_fault_collisions, drivable_area_compliance,\n"
+    "    driving_direction_compliance, time_to_collision_within_bound, ego_progress, comfort, "
+    "score\n"
+    "  The summary (mean of every column, over all scenes and per scenario type) is printed as a\n"
+    "  table on stdout and, with --json, written as JSON. Progress goes to stderr.\n"
+    "\n"
+    "  --planner P   expert             the logged future of the scene (frames 4..11)\n"
+    "                constant-velocity  NAVSIM's ConstantVelocityAgent (|v| t straight ahead)\n"
+    "                pdm-closed         the PDM-Closed reference planner (privileged: uses the "
+    "map)\n"
+    "                ckpt               a TrajDiff checkpoint (--ckpt FILE; giving --ckpt implies "
+    "it):\n"
+    "                                   K samples from the scene's camera, LiDAR and status, the\n"
+    "                                   chosen plan (PlanResult.chosen) is scored\n"
+    "  --k K, --steps S, --seed N, --device D   ckpt sampling: samples (10), DDIM steps (config),\n"
+    "                seed (0; scene j of the split list uses N + j), device (cpu, cuda, cuda:N)\n"
+    "  --split NAME  train, val, test or all\n"
+    "  --limit N     only the first N scenes of the split (applied before sharding)\n"
+    "  --shard i/n   only scenes j with j mod n = i (0 <= i < n); join the shards' CSVs with\n"
+    "                `trajdiff eval-merge`\n"
+    "  --quiet       no progress bar\n"
+    "  Scenes whose current-frame camera or LiDAR file is missing or unreadable are skipped with "
+    "a\n"
+    "  warning and counted (for every planner, so all planners see the same scenes). Files are\n"
+    "  written to a temporary name and renamed.\n";
+
+constexpr const char* kMergeHelp =
+    "usage: trajdiff eval-merge A.csv B.csv ... --csv OUT.csv [--json OUT.json]\n"
+    "  Joins CSVs written by `trajdiff eval --shard i/n` (or any evals of disjoint scenes), "
+    "checks\n"
+    "  that no token appears twice, writes the joined CSV and recomputes the summary (table on\n"
+    "  stdout, JSON with --json).\n";
+
+enum class PlannerKind { Expert, ConstantVelocity, PdmClosed, Checkpoint };
+
+PlannerKind plannerKind(const std::string& name) {
+  if (name == "expert") return PlannerKind::Expert;
+  if (name == "constant-velocity") return PlannerKind::ConstantVelocity;
+  if (name == "pdm-closed") return PlannerKind::PdmClosed;
+  if (name == "ckpt") return PlannerKind::Checkpoint;
+  throw UsageError("--planner must be expert, constant-velocity, pdm-closed or ckpt, got '" + name +
+                   "'");
+}
+
+engine::runtime::PlanInput planInput(const data::SceneFeatures& f) {
+  engine::runtime::PlanInput in;
+  in.camWidth = f.camera.width;
+  in.camHeight = f.camera.height;
+  in.cameraRgb = f.camera.rgb;
+  in.lidarSize = f.lidar.bins;
+  in.lidarBev = f.lidar.data;
+  in.status = f.status;
+  return in;
+}
+
+void writeSummaryJson(const std::string& path, nlohmann::json j, const EvalSummary& s) {
+  j["summary"] = summaryJson(s);
+  engine::writeFileAtomic(path, j.dump(2) + "\n");
+}
+
+}  // namespace
+
+int cmdEval(int argc, char** argv) {
+  Args args(argc, argv, 1, {"quiet"});
+  if (args.help()) {
+    std::cout << kEvalHelp;
+    return 0;
+  }
+  args.allowOnly({"data", "split", "planner", "ckpt", "k", "steps", "seed", "device", "csv", "json",
+                  "shard", "limit", "quiet"});
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional().front() + "'");
+  const std::string dir = args.require("data");
+  const std::string split = args.require("split");
+  const std::string csvPath = args.require("csv");
+  if (!args.has("planner") && !args.has("ckpt")) throw UsageError("missing required --planner");
+  const std::string plannerName = args.get("planner", "ckpt");
+  const PlannerKind kind = plannerKind(plannerName);
+  if (kind == PlannerKind::Checkpoint && !args.has("ckpt"))
+    throw UsageError("--planner ckpt needs --ckpt FILE");
+  if (kind != PlannerKind::Checkpoint) {
+    for (const char* f : {"ckpt", "k", "steps", "seed", "device"})
+      if (args.has(f)) throw UsageError(std::string("--") + f + " only applies to --planner ckpt");
+  }
+  const Shard shard = parseShard(args.get("shard", "0/1"));
+  const int limit = args.getInt("limit", -1);
+  if (args.has("limit") && limit < 1) throw UsageError("--limit must be a positive integer");
+  engine::runtime::PlanRequest req;
+  req.k = args.getInt("k", req.k);
+  req.steps = args.getInt("steps", req.steps);
+  if (req.k < 1) throw UsageError("--k must be >= 1");
+  if (args.has("steps") && req.steps < 1) throw UsageError("--steps must be >= 1");
+  const int seedArg = args.getInt("seed", 0);
+  if (seedArg < 0) throw UsageError("--seed must be a non-negative integer");
+
+  const data::EvalSet set = data::EvalSet::open(dir, split);
+  // The training-safe view decides which scenes have usable sensors (and loads them for ckpt).
+  const data::TrainingSet sensors = data::TrainingSet::open(dir, split);
+  std::unordered_map<std::string, size_t> sensorIndex;
+  for (size_t i = 0; i < sensors.size(); ++i) sensorIndex[sensors.token(i)] = i;
+  std::unique_ptr<engine::runtime::Planner> planner;
+  if (kind == PlannerKind::Checkpoint)
+    planner = engine::runtime::Planner::load(args.get("ckpt"), args.get("device", "cpu"));
+
+  const size_t total = limit > 0 ? std::min(set.size(), static_cast<size_t>(limit)) : set.size();
+  std::vector<size_t> mine;
+  for (size_t j = 0; j < total; ++j)
+    if (shard.owns(j)) mine.push_back(j);
+
+  std::vector<EvalRow> rows;
+  size_t skippedSensors = 0, skippedInvalid = 0;
+  engine::ProgressBar bar(static_cast<int64_t>(mine.size()), "eval " + plannerName,
+                          !args.has("quiet"));
+  for (size_t j : mine) {
+    const data::Scene& scene = set.scene(j);
+    bar.advance(0, scene.token);
+    const auto sit = sensorIndex.find(scene.token);
+    if (sit == sensorIndex.end()) {
+      ++skippedSensors;  // TrainingSet::open already warned with the file and problem
+      bar.advance();
+      continue;
+    }
+    std::optional<eval::MetricCache> cache;
+    try {
+      cache = eval::buildMetricCache(eval::pdmSceneFromScene(scene));
+    } catch (const engine::InputError& e) {
+      TD_WARN("scene " << scene.token << " cannot be scored, skipped: " << e.what());
+      ++skippedInvalid;
+      bar.advance();
+      continue;
+    }
+    std::vector<Pose2> poses;
+    switch (kind) {
+      case PlannerKind::Expert:
+        poses = eval::expertPoses(scene);
+        break;
+      case PlannerKind::ConstantVelocity:
+        poses = eval::constantVelocityPoses(cache->ego);
+        break;
+      case PlannerKind::PdmClosed:
+        poses = eval::posesFromStates(cache->ego, cache->pdmClosed.states);
+        break;
+      case PlannerKind::Checkpoint: {
+        const auto features = sensors.tryLoad(sit->second);
+        if (!features) {
+          ++skippedSensors;
+          bar.advance();
+          continue;
+        }
+        engine::runtime::PlanRequest r = req;
+        r.seed = static_cast<uint64_t>(seedArg) + j;
+        const engine::runtime::PlanResult plan = planner->plan(planInput(*features), r);
+        if (plan.numPoses != eval::kNumTrajectoryPoses)
+          throw engine::Error(args.get("ckpt") + ": the model plans " +
+                              std::to_string(plan.numPoses) + " poses, the PDM score needs 8");
+        const float* t = plan.trajectory(plan.chosen);
+        for (int p = 0; p < plan.numPoses; ++p)
+          poses.emplace_back(t[3 * p], t[3 * p + 1], t[3 * p + 2]);
+        break;
+      }
+    }
+    const eval::PdmResult r = eval::scoreTrajectory(*cache, poses, plannerName + " plan");
+    EvalRow row;
+    row.token = scene.token;
+    row.logName = scene.log->name;
+    row.scenarioType = scene.log->scenario.empty() ? "unknown" : scene.log->scenario;
+    row.metrics = {r.noAtFaultCollision,
+                   r.drivableAreaCompliance,
+                   r.drivingDirectionCompliance,
+                   r.timeToCollision,
+                   r.egoProgress,
+                   r.comfort,
+                   r.score};
+    rows.push_back(std::move(row));
+    bar.advance();
+  }
+  bar.finish();
+
+  engine::writeFileAtomic(csvPath, csvText(rows));
+  const EvalSummary summary = summarize(rows);
+  if (args.has("json")) {
+    nlohmann::json j;
+    j["planner"] = plannerName;
+    if (kind == PlannerKind::Checkpoint)
+      j["ckpt"] = {{"file", args.get("ckpt")},
+                   {"k", req.k},
+                   {"steps", req.steps},
+                   {"seed", seedArg},
+                   {"device", args.get("device", "cpu")}};
+    j["data"] = dir;
+    j["split"] = split;
+    j["shard"] = std::to_string(shard.index) + "/" + std::to_string(shard.count);
+    j["limit"] = limit > 0 ? nlohmann::json(limit) : nlohmann::json(nullptr);
+    j["scenes_in_shard"] = mine.size();
+    j["scenes_scored"] = rows.size();
+    j["skipped_missing_sensors"] = skippedSensors;
+    j["skipped_unscoreable"] = skippedInvalid;
+    j["csv"] = csvPath;
+    writeSummaryJson(args.get("json"), j, summary);
+  }
+  std::cout << "planner " << plannerName << " on " << dir << " split " << split << " (shard "
+            << shard.index << "/" << shard.count << "): " << rows.size() << " scenes scored, "
+            << skippedSensors << " skipped (missing sensor files), " << skippedInvalid
+            << " skipped (not scoreable)\n";
+  printSummaryTable(std::cout, summary);
+  if (rows.empty()) TD_WARN("no scene was scored");
+  return 0;
+}
+
+int cmdEvalMerge(int argc, char** argv) {
+  Args args(argc, argv, 1);
+  if (args.help()) {
+    std::cout << kMergeHelp;
+    return 0;
+  }
+  args.allowOnly({"csv", "json"});
+  const std::string out = args.require("csv");
+  if (args.positional().empty()) throw UsageError("give at least one input CSV");
+  std::vector<EvalRow> rows;
+  std::unordered_map<std::string, std::string> seen;  // token -> file
+  for (const std::string& file : args.positional()) {
+    for (EvalRow& r : parseCsv(engine::readFile(file), file)) {
+      const auto [it, fresh] = seen.emplace(r.token, file);
+      if (!fresh)
+        throw engine::InputError(
+            file, "token " + r.token + " is already in " + it->second + " (overlapping shards?)");
+      rows.push_back(std::move(r));
+    }
+  }
+  engine::writeFileAtomic(out, csvText(rows));
+  const EvalSummary summary = summarize(rows);
+  if (args.has("json")) {
+    nlohmann::json j;
+    j["merged_from"] = args.positional();
+    j["scenes_scored"] = rows.size();
+    j["csv"] = out;
+    writeSummaryJson(args.get("json"), j, summary);
+  }
+  std::cout << "merged " << args.positional().size() << " files: " << rows.size() << " scenes\n";
+  printSummaryTable(std::cout, summary);
+  return 0;
+}
+
+}  // namespace td::app

@@ -1,0 +1,58 @@
+// Shared by `trajdiff eval` and `trajdiff eval-merge`: per-scene result rows, the NAVSIM-named CSV,
+// the summary (overall and per scenario type) as a table and as JSON, and --shard parsing.
+#pragma once
+#include <array>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace td::app {
+
+// One scored scene. The metric columns carry NAVSIM's pdm_score CSV names (run_pdm_score.py).
+struct EvalRow {
+  std::string token, logName, scenarioType;
+  std::array<double, 7> metrics{};  // in kMetricColumns order
+};
+
+constexpr int kNumMetricColumns = 7;
+extern const std::array<const char*, kNumMetricColumns> kMetricColumns;
+// no_at_fault_collisions, drivable_area_compliance, driving_direction_compliance,
+// time_to_collision_within_bound, ego_progress, comfort, score
+constexpr int kScoreColumn = 6;
+
+// Header line of the CSV: token,log_name,scenario_type,<metric columns>.
+std::string csvHeader();
+// The whole CSV text: header + one line per row, metrics with 17 significant digits so that a
+// merge of shards reproduces the unsharded means exactly.
+std::string csvText(const std::vector<EvalRow>& rows);
+// Parses a CSV written by csvText. Throws InputError(file, "line N: ...") on any problem.
+std::vector<EvalRow> parseCsv(const std::string& text, const std::string& file);
+
+// Means of every metric column over a group of rows.
+struct GroupSummary {
+  size_t scenes = 0;
+  std::array<double, kNumMetricColumns> means{};
+};
+struct EvalSummary {
+  GroupSummary overall;
+  std::map<std::string, GroupSummary> perScenario;  // sorted by scenario type
+};
+EvalSummary summarize(const std::vector<EvalRow>& rows);
+
+// Fixed-width table: one line for all scenes, then one per scenario type.
+void printSummaryTable(std::ostream& os, const EvalSummary& s);
+nlohmann::json summaryJson(const EvalSummary& s);
+
+// "--shard i/n" with 0 <= i < n: scene j of the (limited) scene list belongs to shard j mod n.
+struct Shard {
+  int index = 0, count = 1;
+  bool owns(size_t scene) const {
+    return static_cast<int>(scene % static_cast<size_t>(count)) == index;
+  }
+};
+// Throws UsageError on anything but two integers with 0 <= i < n.
+Shard parseShard(const std::string& text);
+
+}  // namespace td::app
