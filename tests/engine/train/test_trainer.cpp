@@ -40,7 +40,7 @@ train::TrainOptions tinyOptions(const std::string& out) {
   o.warmupSteps = 2;
   o.logEvery = 1;
   o.workers = 2;
-  o.threads = 2;
+  o.threads = 1;  // tiny tensors: a second intra-op thread only adds OpenMP barriers
   o.seed = 11;
   o.progress = false;
   return o;
