@@ -92,6 +92,25 @@ std::string stripTopLevelBuild(const std::string& p) {
   throw Error("pickle: no STOP opcode (truncated)");
 }
 
+// LibTorch's unpickler builds collections.OrderedDict() as None (it expects one only as a tensor's
+// backward_hooks) and knows no POP. So the top-level `GLOBAL OrderedDict, BINPUT 0, EMPTY_TUPLE, REDUCE`
+// becomes `GLOBAL OrderedDict, BINPUT 0, NONE, EMPTY_DICT` (same length; the memoised global stays for
+// the hooks), and the pickle ends with TUPLE3 so the stack holds one (global, None, dict) tuple.
+// Returns false (pickle unchanged) when the pickle does not start with an OrderedDict.
+static bool plainTopLevelDict(std::string& p) {
+  const std::string g = "ccollections\nOrderedDict\n";
+  size_t pos = (!p.empty() && p[0] == '\x80') ? 2 : 0;
+  if (p.compare(pos, g.size(), g) != 0) return false;
+  pos += g.size();
+  if (pos < p.size() && p[pos] == 'q') pos += 2;
+  else if (pos < p.size() && p[pos] == 'r') pos += 5;
+  else if (pos < p.size() && p[pos] == '\x94') pos += 1;
+  if (p.compare(pos, 2, ")R") != 0 || p.empty() || p.back() != '.') return false;
+  p[pos] = 'N', p[pos + 1] = '}';
+  p.insert(p.size() - 1, 1, '\x87');
+  return true;
+}
+
 c10::IValue loadTorchSavedDict(const std::vector<char>& zip) {
   try {
     auto v = torch::pickle_load(zip);
@@ -104,6 +123,7 @@ c10::IValue loadTorchSavedDict(const std::vector<char>& zip) {
   std::istringstream is(in);
   caffe2::serialize::PyTorchStreamReader reader(&is);
   std::string out;
+  bool wrapped = false;
   {
     caffe2::serialize::PyTorchStreamWriter writer([&](const void* d, size_t n) {
       out.append(static_cast<const char*>(d), n);
@@ -114,12 +134,17 @@ c10::IValue loadTorchSavedDict(const std::vector<char>& zip) {
       auto rec = reader.getRecord(name);
       const char* ptr = static_cast<const char*>(std::get<0>(rec).get());
       std::string bytes(ptr, std::get<1>(rec));
-      if (name == "data.pkl") bytes = stripTopLevelBuild(bytes);
+      if (name == "data.pkl") {
+        bytes = stripTopLevelBuild(bytes);
+        wrapped = plainTopLevelDict(bytes);
+      }
       writer.writeRecord(name, bytes.data(), bytes.size());
     }
     writer.writeEndOfFile();
   }
-  return torch::pickle_load(std::vector<char>(out.begin(), out.end()));
+  auto v = torch::pickle_load(std::vector<char>(out.begin(), out.end()));
+  if (wrapped && v.isTuple() && v.toTupleRef().elements().size() == 3) return v.toTupleRef().elements()[2];
+  return v;
 }
 
 }  // namespace td::engine::runtime
