@@ -26,7 +26,7 @@ double evalLoss(model::TrajDiff& net, const diffusion::NoiseScheduler& s, const 
 
 TEST(Overfit, TinyPresetMemorisesOneBatch) {
   torch::manual_seed(0);
-  at::set_num_threads(2);
+  at::set_num_threads(1);  // tiny tensors: intra-op threads only add synchronisation
   auto cfg = model::loadModelConfig("tiny");
   model::TrajDiff net(cfg);
   diffusion::NoiseScheduler sched(cfg.diffusion);
@@ -60,7 +60,11 @@ TEST(Overfit, TinyPresetMemorisesOneBatch) {
   const double before = evalLoss(net, sched, norm, b);
   torch::optim::AdamW opt(net->parameters(), torch::optim::AdamWOptions(2e-3).weight_decay(0.0));
   auto gen = at::detail::createCPUGenerator(1);
-  for (int step = 0; step < 1200; ++step) {
+  const int kSteps = 2000;
+  for (int step = 0; step < kSteps; ++step) {
+    // Cosine decay to zero: the last steps refine ε at small t, which is what the 0.5 m ADE needs.
+    for (auto& g : opt.param_groups())
+      static_cast<torch::optim::AdamWOptions&>(g.options()).lr(2e-3 * 0.5 * (1 + std::cos(M_PI * step / kSteps)));
     auto L = train::trajDiffLoss(net, sched, norm, b, gen);
     opt.zero_grad();
     L.total.backward();
