@@ -8,6 +8,7 @@ namespace td::app {
 int cmdInfo(int argc, char** argv);
 int cmdGen(int argc, char** argv);
 int cmdRender(int argc, char** argv);
+int cmdStudio(int argc, char** argv);
 int cmdTrain(int argc, char** argv);
 int cmdScore(int argc, char** argv);
 int cmdEval(int argc, char** argv);

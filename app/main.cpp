@@ -23,6 +23,7 @@ const Command kCommands[] = {
     {"eval", td::app::cmdEval, "PDM score of a planner over a split (CSV + summary)"},
     {"eval-merge", td::app::cmdEvalMerge, "join eval shards, recompute the summary"},
     {"train", td::app::cmdTrain, "train TrajDiff, an ablation or the Ego-MLP (resumable)"},
+    {"studio", td::app::cmdStudio, "the interactive workstation (window; OSMesa for scripts)"},
 };
 
 void usage(std::ostream& os) {

@@ -9,7 +9,7 @@ PKGS=(
   libimgui-dev libglfw3-dev libosmesa6-dev libgl-dev libstb-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-torch python3-numpy python3-scipy
-  xvfb x11-utils imagemagick
+  xvfb x11-utils imagemagick xdotool
 )
 
 missing=()

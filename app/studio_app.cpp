@@ -1,0 +1,303 @@
+// The studio application and frame loop (see studio_app.hpp).
+#include "app/studio_app.hpp"
+
+#define GLFW_INCLUDE_NONE
+#include <GLFW/glfw3.h>
+#include <backends/imgui_impl_glfw.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "engine/core/atomic_file.hpp"
+#include "engine/core/error.hpp"
+#include "engine/core/log.hpp"
+#include "panels/probe.hpp"
+#include "renderers/figure/figure.hpp"
+#include "renderers/gl/gl_api.hpp"
+#include "renderers/imgui/imgui_gl3.hpp"
+
+namespace td::app {
+
+namespace R = td::render;
+using td::engine::Error;
+
+struct StudioApp::Gl {
+  std::unique_ptr<R::gl::GlContext> context;
+  ImGuiContext* imgui = nullptr;
+  bool glfwBackend = false;
+  std::unique_ptr<R::imgui::GlTexture> camera;
+  const R::figure::SceneVisual* cameraScene = nullptr;
+  std::unique_ptr<R::imgui::OffscreenImGui> offscreen;  // export path (same as trajdiff render)
+};
+
+StudioApp::StudioApp(StudioOptions o) : m_options(std::move(o)), m_gl(std::make_unique<Gl>()) {
+  if (!m_options.settingsDir.empty()) {
+    try {
+      m_settings = loadSettings(m_options.settingsDir);
+    } catch (const std::exception& e) {
+      TD_WARN("studio: " << e.what() << " (using defaults)");
+    }
+  }
+  R::gl::ContextOptions co;
+  co.width = m_options.width;
+  co.height = m_options.height;
+  co.title = "TrajDiff Studio";
+  co.vsync = false;
+  m_gl->context = R::gl::makeContext(m_options.backend, co);
+  m_gl->context->makeCurrent();
+  m_backendName = m_gl->context->kindName();
+  IMGUI_CHECKVERSION();
+  m_gl->imgui = ImGui::CreateContext();
+  ImGui::SetCurrentContext(m_gl->imgui);
+  ImGuiIO& io = ImGui::GetIO();
+  io.IniFilename = nullptr;  // layout written by us, atomically (settings.cpp)
+  io.LogFilename = nullptr;
+  io.Fonts->AddFontDefault();
+  if (!m_options.settingsDir.empty()) loadImGuiLayout(m_options.settingsDir);
+  m_gl->glfwBackend = m_gl->context->kind() == R::gl::ContextKind::kGlfw;
+  if (m_gl->glfwBackend)
+    ImGui_ImplGlfw_InitForOpenGL(static_cast<GLFWwindow*>(m_gl->context->nativeWindow()), true);
+  else
+    setGlfwKeyMap(io);
+  if (!R::imgui::gl3Init("#version 330 core"))
+    throw Error("ImGui OpenGL3 backend failed to initialise");
+  ImGui::StyleColorsDark();
+
+  m_session = std::make_unique<Session>(m_options.session);
+  m_session->exportHook = [this](const std::string& p, const std::vector<std::string>& v) {
+    exportPng(p, v);
+  };
+  m_panels = td::panels::makePanels();
+  for (auto& p : m_panels)
+    if (auto it = m_settings.panelsOpen.find(p->name()); it != m_settings.panelsOpen.end())
+      p->open = it->second;
+  m_ctx.coloring = R::parseSampleColoring(m_settings.colorBy);
+  if (!m_options.script.empty())
+    m_script = ScriptDriver::parse(td::engine::readFile(m_options.script), m_options.script);
+}
+
+StudioApp::~StudioApp() {
+  try {
+    saveState();
+  } catch (const std::exception& e) {
+    TD_WARN("studio: settings not saved: " << e.what());
+  }
+  m_session.reset();  // stops the worker before GL goes away
+  m_gl->context->makeCurrent();
+  ImGui::SetCurrentContext(m_gl->imgui);
+  m_gl->camera.reset();
+  m_gl->offscreen.reset();
+  m_gl->context->makeCurrent();
+  ImGui::SetCurrentContext(m_gl->imgui);
+  R::imgui::gl3Shutdown();
+  if (m_gl->glfwBackend) ImGui_ImplGlfw_Shutdown();
+  ImGui::DestroyContext(m_gl->imgui);
+}
+
+void StudioApp::saveState() {
+  if (!m_options.dumpState.empty())
+    td::engine::writeFileAtomic(m_options.dumpState, stateJson().dump(2) + "\n");
+  if (m_options.settingsDir.empty()) return;
+  StudioSettings s = m_settings;
+  s.dataDir = m_session->dataDir();
+  s.checkpoints.clear();
+  for (const auto& m : m_session->models()) s.checkpoints.push_back(m.source);
+  s.params = m_session->params();
+  for (const auto& p : m_panels) s.panelsOpen[p->name()] = p->open;
+  s.windowWidth = m_gl->context->width();
+  s.windowHeight = m_gl->context->height();
+  const char* colorings[] = {"sample", "step", "score"};
+  s.colorBy = colorings[int(m_ctx.coloring)];
+  ImGui::SetCurrentContext(m_gl->imgui);
+  saveImGuiLayout(m_options.settingsDir);
+  saveSettings(m_options.settingsDir, s);
+}
+
+nlohmann::json StudioApp::stateJson() const {
+  const Session& s = *m_session;
+  nlohmann::json j;
+  j["backend"] = m_backendName;
+  j["frames"] = m_frameCount;
+  j["scene_index"] = s.sceneIndex();
+  j["token"] = s.currentRow() ? s.currentRow()->token : "";
+  j["scenes"] = s.scenes().size();
+  j["step"] = s.step();
+  j["num_steps"] = s.numSteps();
+  j["playing"] = s.playing();
+  j["highlight"] = s.highlightedSample();
+  j["help"] = s.helpVisible();
+  j["k"] = s.params().k;
+  j["seed"] = s.params().seed;
+  j["steps"] = s.params().steps;
+  j["eta"] = s.params().eta;
+  j["command"] = s.params().command;
+  j["errors"] = s.errors();
+  j["cached_plans"] = s.cachedPlans();
+  j["eval_done"] = s.evalDone();
+  j["script_error"] = m_scriptError;
+  j["visible_order"] = s.visibleOrder();
+  nlohmann::json models = nlohmann::json::array();
+  for (int m = 0; m < int(s.models().size()); ++m) {
+    const auto& slot = s.models()[size_t(m)];
+    nlohmann::json mj{{"name", slot.name}, {"error", slot.error}, {"usable", slot.usable()}};
+    if (const auto* p = s.plan(m); p && p->run) {
+      mj["k"] = p->run->plan.k;
+      mj["chosen"] = p->run->plan.chosen;
+      mj["edited"] = s.edit(m).has_value();
+      if (p->scores) mj["scored_samples"] = p->scores->samples.size();
+    }
+    models.push_back(mj);
+  }
+  j["models"] = models;
+  return j;
+}
+
+void StudioApp::exportPng(const std::string& path, const std::vector<std::string>& views) {
+  const Session& s = *m_session;
+  if (!s.scene()) throw Error("export: no scene loaded");
+  std::vector<R::figure::ModelRun> runs;
+  for (int m = 0; m < int(s.models().size()); ++m)
+    if (const auto* p = s.plan(m); p && p->run) runs.push_back(*p->run);
+  if (runs.empty()) throw Error("export: no plan to export yet");
+  R::figure::FigureOptions fo;
+  fo.views = views;
+  fo.width = m_options.width;
+  fo.height = m_options.height;
+  fo.step = s.step() >= s.numSteps() ? -1 : s.step();
+  fo.coloring = m_ctx.coloring == R::SampleColoring::kScore ? R::SampleColoring::kSample
+                                                            : m_ctx.coloring;
+  fo.annotations = m_ctx.annotations;
+  fo.bevSpan = m_ctx.bevSpan;
+  fo.bevCentreX = m_ctx.bevCentreX;
+  fo.bevCentreY = m_ctx.bevCentreY;
+  if (!m_gl->offscreen) m_gl->offscreen = std::make_unique<R::imgui::OffscreenImGui>(fo.width, fo.height);
+  R::Image8 img;
+  try {
+    img = R::figure::renderFigure(*m_gl->offscreen, fo, *s.scene(), runs);
+  } catch (...) {
+    m_gl->context->makeCurrent();
+    ImGui::SetCurrentContext(m_gl->imgui);
+    throw;
+  }
+  m_gl->context->makeCurrent();  // back to the window's GL and ImGui contexts
+  ImGui::SetCurrentContext(m_gl->imgui);
+  R::writePng(path, img);
+}
+
+void StudioApp::updateCameraTexture() {
+  const auto& scene = m_session->scene();
+  if (scene.get() == m_gl->cameraScene) return;
+  m_gl->cameraScene = scene.get();
+  m_gl->camera.reset();
+  if (scene && scene->camera.width > 0) m_gl->camera = std::make_unique<R::imgui::GlTexture>(scene->camera);
+  m_ctx.cameraTexture = m_gl->camera ? m_gl->camera->id() : nullptr;
+}
+
+void StudioApp::handleShortcuts() {
+  const ImGuiIO& io = ImGui::GetIO();
+  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) m_quit = true;
+  for (ImWchar c : io.InputQueueCharacters)
+    if (c == '?' && !io.WantTextInput) m_intents.toggleHelp = true;
+  if (io.WantTextInput) return;
+  auto pressed = [](ImGuiKey k) { return ImGui::IsKeyPressed(ImGui::GetKeyIndex(k), true); };
+  if (pressed(ImGuiKey_LeftArrow)) m_intents.sceneDelta = -1;
+  if (pressed(ImGuiKey_RightArrow)) m_intents.sceneDelta = 1;
+  if (pressed(ImGuiKey_UpArrow)) m_intents.stepDelta = 1;
+  if (pressed(ImGuiKey_DownArrow)) m_intents.stepDelta = -1;
+  if (pressed(ImGuiKey_Home)) m_intents.setStep = 0;
+  if (pressed(ImGuiKey_End)) m_intents.setStep = 1 << 20;
+  if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Space), false)) m_intents.togglePlay = true;
+  if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Escape), false)) m_intents.cancelAll = true;
+  if (ImGui::IsKeyPressed(GLFW_KEY_F1, false)) m_intents.toggleHelp = true;
+}
+
+bool StudioApp::frame() {
+  const auto t0 = std::chrono::steady_clock::now();
+  m_gl->context->makeCurrent();
+  ImGui::SetCurrentContext(m_gl->imgui);
+  m_gl->context->pollEvents();
+  if (m_gl->context->shouldClose()) m_quit = true;
+  ImGuiIO& io = ImGui::GetIO();
+  const double dt = m_options.fixedDeltaTime || m_frameCount == 0 ? 1.0 / 60.0 : std::max(1e-4, m_lastFrameMs / 1000.0);
+  // Frame start: the previous frame's intents.
+  m_session->beginFrame(m_intents, dt);
+  updateCameraTexture();
+  if (m_gl->glfwBackend) {
+    ImGui_ImplGlfw_NewFrame();
+  } else {
+    io.DisplaySize = ImVec2(float(m_gl->context->width()), float(m_gl->context->height()));
+    io.DisplayFramebufferScale = ImVec2(1, 1);
+  }
+  if (m_options.fixedDeltaTime || !m_gl->glfwBackend) io.DeltaTime = 1.0f / 60.0f;
+  bool shotThisFrame = false;
+  if (m_script) {
+    try {
+      ScriptDriver::Hooks hooks;
+      hooks.settle = [this](double s) { return m_session->settle(s); };
+      hooks.screenshot = [this, &shotThisFrame](const std::string& p) {
+        m_shots.push_back(p);
+        shotThisFrame = true;
+      };
+      hooks.quit = [this] { m_quit = true; };
+      m_script->beforeFrame(io, hooks);
+    } catch (const std::exception& e) {
+      m_scriptError = e.what();
+      TD_WARN("studio script: " << e.what());
+      m_script.reset();
+      m_quit = true;
+    }
+  }
+  (void)shotThisFrame;
+  R::imgui::gl3NewFrame();
+  ImGui::NewFrame();
+  handleShortcuts();
+  bool quit = false;
+  td::panels::drawMenuBar(m_panels, *m_session, m_intents, quit);
+  for (auto& p : m_panels)
+    if (p->open) p->draw(*m_session, m_intents, m_ctx);
+  td::panels::drawStatusBar(*m_session, m_ctx);
+  td::panels::drawErrors(*m_session, m_intents);
+  td::panels::drawHelp(*m_session, m_intents);
+  if (quit) m_quit = true;
+  ImGui::Render();
+  glViewport(0, 0, m_gl->context->width(), m_gl->context->height());
+  glClearColor(0.09f, 0.09f, 0.11f, 1.0f);
+  glClear(GL_COLOR_BUFFER_BIT);
+  R::imgui::gl3RenderDrawData(ImGui::GetDrawData());
+  td::panels::swapProbes();
+  const bool lastFrame = m_options.frames > 0 && m_frameCount + 1 >= m_options.frames;
+  if (lastFrame && !m_options.screenshot.empty()) m_shots.push_back(m_options.screenshot);
+  if (!m_shots.empty() || m_keepFrame) {
+    const auto rgba = m_gl->context->readRgba();
+    R::Image8 img;
+    img.width = m_gl->context->width();
+    img.height = m_gl->context->height();
+    img.channels = 3;
+    img.pixels.resize(size_t(img.width) * img.height * 3);
+    for (size_t i = 0, n = size_t(img.width) * img.height; i < n; ++i)
+      for (int c = 0; c < 3; ++c) img.pixels[i * 3 + c] = rgba[i * 4 + c];
+    for (const auto& p : m_shots) R::writePng(p, img);
+    m_shots.clear();
+    m_lastFrame = std::move(img);
+  }
+  m_gl->context->swapBuffers();
+  ++m_frameCount;
+  m_lastFrameMs =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  m_ctx.frameMs = m_lastFrameMs;
+  if (lastFrame) m_quit = true;
+  return !m_quit;
+}
+
+int StudioApp::run() {
+  // With a screenshot and a frame budget but no script, let the work finish first so the picture
+  // shows the plans rather than "planning ...".
+  const bool settleFirst = !m_script && m_options.frames > 0 && !m_options.screenshot.empty();
+  while (true) {
+    if (settleFirst && m_frameCount == std::max(0, m_options.frames - 4)) m_session->settle(120);
+    if (!frame()) break;
+  }
+  return m_scriptError.empty() ? 0 : 1;
+}
+
+}  // namespace td::app

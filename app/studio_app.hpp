@@ -1,0 +1,78 @@
+// The studio application: a GL context (GLFW window or OSMesa off screen), ImGui on our GL loader,
+// the Session, the panels and the frame loop (intents of frame n applied at the start of n+1),
+// scripted input, screenshots, settings persistence.
+#pragma once
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "app/session.hpp"
+#include "app/settings.hpp"
+#include "app/studio_script.hpp"
+#include "panels/panel.hpp"
+#include "renderers/color/png_io.hpp"
+
+namespace td::app {
+
+struct StudioOptions {
+  Session::Options session;
+  std::string backend = "auto";  // glfw | osmesa | auto
+  int width = 1600, height = 900;
+  int frames = -1;               // stop after N frames (-1: until closed or the script quits)
+  std::string script;            // scripted input file
+  std::string screenshot;        // PNG of the last frame
+  std::string dumpState;         // JSON of the session state at exit
+  std::string settingsDir;       // "" : no persistence (tests)
+  bool fixedDeltaTime = false;   // 1/60 s per frame (deterministic playback in tests)
+};
+
+class StudioApp {
+ public:
+  explicit StudioApp(StudioOptions options);
+  ~StudioApp();
+  StudioApp(const StudioApp&) = delete;
+  StudioApp& operator=(const StudioApp&) = delete;
+
+  // One frame; returns false once the app should quit.
+  bool frame();
+  // Frames until quit or --frames; returns the exit code (1 when the script failed).
+  int run();
+
+  Session& session() { return *m_session; }
+  td::panels::PanelContext& context() { return m_ctx; }
+  std::vector<std::unique_ptr<td::panels::Panel>>& panels() { return m_panels; }
+  // The next rendered frame is written to `path` as PNG.
+  void requestScreenshot(const std::string& path) { m_shots.push_back(path); }
+  // Pixels of the last rendered frame (RGB).
+  td::render::Image8 lastFrame() const { return m_lastFrame; }
+  void keepLastFrame(bool keep) { m_keepFrame = keep; }
+  double lastFrameMs() const { return m_lastFrameMs; }
+  nlohmann::json stateJson() const;
+  const std::string& backendName() const { return m_backendName; }
+
+ private:
+  void handleShortcuts();
+  void updateCameraTexture();
+  void exportPng(const std::string& path, const std::vector<std::string>& views);
+  void saveState();
+
+  StudioOptions m_options;
+  struct Gl;
+  std::unique_ptr<Gl> m_gl;
+  std::string m_backendName;
+  std::unique_ptr<Session> m_session;
+  std::vector<std::unique_ptr<td::panels::Panel>> m_panels;
+  td::panels::PanelContext m_ctx;
+  Intents m_intents;
+  std::optional<ScriptDriver> m_script;
+  std::vector<std::string> m_shots;
+  td::render::Image8 m_lastFrame;
+  bool m_keepFrame = false, m_quit = false;
+  int m_frameCount = 0;
+  double m_lastFrameMs = 0;
+  std::string m_scriptError;
+  StudioSettings m_settings;
+};
+
+}  // namespace td::app

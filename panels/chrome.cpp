@@ -1,0 +1,110 @@
+// The always-on parts of the studio window: menu bar (panel toggles), status bar (worker progress,
+// plan latency, frame time), error banner and the help overlay listing the shortcuts.
+#include <string>
+
+#include "panels/panel.hpp"
+#include "panels/probe.hpp"
+
+namespace td::panels {
+
+const std::vector<Shortcut> kShortcuts = {
+    {"Left / Right", "previous / next scene (in the browser's filtered order)"},
+    {"Up / Down", "next / previous denoising step"},
+    {"Home / End", "first (noise) / last (final plan) step"},
+    {"Space", "play / pause the denoising steps"},
+    {"Escape", "cancel running work (plans, evaluation)"},
+    {"?  or F1", "this help"},
+    {"BEV: wheel / right-drag", "zoom about the cursor / pan (linked across BEV views)"},
+    {"BEV: click", "highlight the sample under the cursor"},
+    {"What if: drag a waypoint", "resume denoising from the current step"},
+    {"Ctrl+Q", "quit (layout and settings are saved)"},
+};
+
+void drawMenuBar(std::vector<std::unique_ptr<Panel>>& panels, const Session& s, Intents& in,
+                 bool& quit) {
+  if (!ImGui::BeginMainMenuBar()) return;
+  if (ImGui::BeginMenu("File")) {
+    if (ImGui::MenuItem("Evaluate all scenes")) in.startEval = true;
+    if (ImGui::MenuItem("Cancel work", "Esc")) in.cancelAll = true;
+    if (ImGui::MenuItem("Quit", "Ctrl+Q")) quit = true;
+    ImGui::EndMenu();
+  }
+  if (ImGui::BeginMenu("View")) {
+    for (auto& p : panels) ImGui::MenuItem(p->name(), nullptr, &p->open);
+    ImGui::EndMenu();
+  }
+  if (ImGui::MenuItem("Help (?)")) in.toggleHelp = true;
+  probe("help");
+  if (const auto* row = s.currentRow())
+    ImGui::TextDisabled("  scene %d/%d  %s  %s  step %d/%d", s.sceneIndex() + 1,
+                        int(s.scenes().size()), row->token.c_str(), row->scenario.c_str(), s.step(),
+                        s.numSteps());
+  ImGui::EndMainMenuBar();
+}
+
+void drawStatusBar(const Session& s, const PanelContext& ctx) {
+  const ImGuiIO& io = ImGui::GetIO();
+  const float h = ImGui::GetFrameHeight() + 4;
+  ImGui::SetNextWindowPos({0, io.DisplaySize.y - h});
+  ImGui::SetNextWindowSize({io.DisplaySize.x, h});
+  ImGui::Begin("##status", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove |
+                   ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoFocusOnAppearing |
+                   ImGuiWindowFlags_NoBringToFrontOnFocus);
+  const auto w = s.workerStatus();
+  if (!w.running.empty()) {
+    ImGui::ProgressBar(float(w.progress), ImVec2(120, 0));
+    ImGui::SameLine();
+    ImGui::Text("%s (+%zu queued)", w.running.c_str(), w.queued);
+  } else {
+    ImGui::TextDisabled("idle");
+  }
+  ImGui::SameLine(io.DisplaySize.x * 0.45f);
+  std::string models;
+  for (const auto& m : s.models())
+    models += m.name + (m.loading ? " (loading)" : !m.error.empty() ? " (error)" : "") + "  ";
+  ImGui::Text("%s| plan %.0f ms | frame %.1f ms | cache %zu", models.c_str(),
+              s.lastPlanLatencyMs(), ctx.frameMs, s.cachedPlans());
+  ImGui::End();
+}
+
+void drawErrors(const Session& s, Intents& in) {
+  if (s.errors().empty()) return;
+  const ImGuiIO& io = ImGui::GetIO();
+  ImGui::SetNextWindowPos({io.DisplaySize.x * 0.5f, 40}, ImGuiCond_Always, {0.5f, 0});
+  ImGui::SetNextWindowSize({std::min(900.0f, io.DisplaySize.x - 40), 0});
+  ImGui::PushStyleColor(ImGuiCol_WindowBg, IM_COL32(90, 20, 20, 235));
+  ImGui::Begin("Errors", nullptr,
+               ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings |
+                   ImGuiWindowFlags_AlwaysAutoResize);
+  for (const auto& e : s.errors()) ImGui::TextWrapped("%s", e.c_str());
+  if (ImGui::Button("Dismiss")) in.dismissErrors = true;
+  probe("dismiss");
+  ImGui::End();
+  ImGui::PopStyleColor();
+}
+
+void drawHelp(const Session& s, Intents& in) {
+  if (!s.helpVisible()) return;
+  const ImGuiIO& io = ImGui::GetIO();
+  ImGui::SetNextWindowPos({io.DisplaySize.x * 0.5f, io.DisplaySize.y * 0.5f}, ImGuiCond_Always,
+                          {0.5f, 0.5f});
+  bool open = true;
+  ImGui::Begin("Keyboard shortcuts", &open,
+               ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoSavedSettings |
+                   ImGuiWindowFlags_NoCollapse);
+  if (ImGui::BeginTable("keys", 2, ImGuiTableFlags_RowBg)) {
+    for (const auto& k : kShortcuts) {
+      ImGui::TableNextRow();
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted(k.keys);
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted(k.action);
+    }
+    ImGui::EndTable();
+  }
+  ImGui::End();
+  if (!open) in.toggleHelp = true;
+}
+
+}  // namespace td::panels

@@ -1,0 +1,80 @@
+// Denoising timeline: a slider over the DDIM trace entries (up/down keys, space plays), the
+// filmstrip of the steps, and the "did the denoiser do anything" plot: mean and max waypoint
+// movement per step and the spread between samples per step.
+#include <algorithm>
+
+#include "panels/canvas.hpp"
+#include "panels/panel.hpp"
+#include "panels/plot.hpp"
+#include "panels/probe.hpp"
+#include "panels/view_models.hpp"
+#include "renderers/views/filmstrip_view.hpp"
+
+namespace td::panels {
+
+namespace R = td::render;
+
+namespace {
+class DenoiseTimeline : public Panel {
+ public:
+  const char* name() const override { return "Denoising timeline"; }
+  void draw(const Session& s, Intents& in, PanelContext& ctx) override {
+    ImGui::SetNextWindowPos({850, 580}, ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize({750, 300}, ImGuiCond_FirstUseEver);
+    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+    const int n = s.numSteps();
+    if (ImGui::Button(s.playing() ? "Pause" : "Play")) in.togglePlay = true;
+    probe("play");
+    ImGui::SameLine();
+    int step = s.step();
+    ImGui::SetNextItemWidth(-1);
+    if (ImGui::SliderInt("##step", &step, 0, std::max(n, 1), "step %d")) in.setStep = step;
+    probe("step");
+    const int m = firstPlanModel(s);
+    if (m < 0) {
+      ImGui::TextDisabled("no plan yet");
+      return ImGui::End();
+    }
+    const auto& run = *s.plan(m)->run;
+    const auto& tr = run.plan.trace;
+    const float stripH = std::max(60.0f, ImGui::GetContentRegionAvail().y * 0.5f);
+    Canvas strip = beginCanvas("filmstrip", stripH);
+    R::FilmstripView f;
+    f.trace = tr;
+    f.target = s.scene() ? s.scene()->target : R::Trajectory{};
+    f.chosen = run.plan.chosen;
+    f.title = "filmstrip";
+    R::drawFilmstrip(*strip.dl, strip.rect, f, ctx.style);
+    // Clicking a frame of the filmstrip jumps to its step.
+    const auto frames = R::filmstripSteps(f);
+    if (strip.clicked && !frames.empty()) {
+      const float fw = strip.rect.w / float(frames.size());
+      const int idx = std::clamp(int((strip.mouse.x - strip.rect.x) / fw), 0, int(frames.size()) - 1);
+      in.setStep = frames[size_t(idx)];
+    }
+    Canvas plot = beginCanvas("plot");
+    const StepStats st = stepStats(tr);
+    std::vector<PlotSeries> series(3);
+    series[0] = {"mean movement (m)", {}, IM_COL32(90, 200, 255, 255)};
+    series[1] = {"max movement (m)", {}, IM_COL32(90, 120, 255, 200)};
+    series[2] = {"sample spread (m)", {}, IM_COL32(255, 170, 60, 255)};
+    for (size_t i = 0; i < st.meanMove.size(); ++i) {
+      series[0].points.push_back({double(i + 1), st.meanMove[i]});
+      series[1].points.push_back({double(i + 1), st.maxMove[i]});
+    }
+    for (size_t i = 0; i < st.spread.size(); ++i) series[2].points.push_back({double(i), st.spread[i]});
+    PlotOptions po;
+    po.title = "did the denoiser do anything?";
+    po.xLabel = "step";
+    po.cursorX = s.step();
+    drawPlot(*plot.dl, plot.rect, series, po, ctx.style, plot.mouse);
+    ImGui::End();
+  }
+};
+}  // namespace
+
+std::unique_ptr<Panel> makeDenoiseTimeline() {
+  return std::make_unique<DenoiseTimeline>();
+}
+
+}  // namespace td::panels

@@ -1,0 +1,135 @@
+// Scene browser: every scene of a split with scenario type and, per checkpoint, the chosen plan's
+// PDMS and failed sub-scores; search, filter by type or failure, sort by score or by the score
+// difference of two checkpoints ("regressions first"); the background eval and its progress.
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "panels/panel.hpp"
+#include "panels/probe.hpp"
+#include "panels/scene_order.hpp"
+
+namespace td::panels {
+
+namespace {
+class SceneBrowser : public Panel {
+ public:
+  const char* name() const override { return "Scene browser"; }
+  void draw(const Session& s, Intents& in, PanelContext&) override {
+    ImGui::SetNextWindowPos({0, 20}, ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize({330, 560}, ImGuiCond_FirstUseEver);
+    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+    const auto& rows = s.scenes();
+    if (rows.empty()) {
+      ImGui::TextWrapped(s.dataDir().empty() ? "No dataset: start with --data DIR."
+                                             : "Loading %s ...", s.dataDir().c_str());
+      return ImGui::End();
+    }
+    const char* splits[] = {"all", "train", "val", "test"};
+    ImGui::SetNextItemWidth(70);
+    ImGui::Combo("split", &m_filter.split, splits, 4);
+    probe("split");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(-1);
+    ImGui::InputTextWithHint("##search", "search token / log / type", m_search, sizeof(m_search));
+    probe("search");
+    m_filter.search = m_search;
+    std::set<std::string> typeSet;
+    for (const auto& r : rows) typeSet.insert(r.scenario);
+    std::vector<std::string> types{"all types"};
+    types.insert(types.end(), typeSet.begin(), typeSet.end());
+    m_typeIndex = std::min(m_typeIndex, int(types.size()) - 1);
+    ImGui::SetNextItemWidth(140);
+    if (ImGui::BeginCombo("##type", types[size_t(m_typeIndex)].c_str())) {
+      for (int i = 0; i < int(types.size()); ++i)
+        if (ImGui::Selectable(types[size_t(i)].c_str(), i == m_typeIndex)) m_typeIndex = i;
+      ImGui::EndCombo();
+    }
+    probe("type");
+    m_filter.scenario = m_typeIndex == 0 ? "" : types[size_t(m_typeIndex)];
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(-1);
+    ImGui::Combo("##failure", &m_filter.failure, kFailureNames, kNumFailures);
+    probe("failure");
+    const char* sorts[] = {"dataset order", "score (A) ascending", "B - A (regressions first)"};
+    ImGui::SetNextItemWidth(-1);
+    ImGui::Combo("##sort", &m_filter.sort, sorts, s.models().size() >= 2 ? 3 : 2);
+    probe("sort");
+
+    const auto order = sceneOrder(s.scenes(), m_filter);
+    if (order != s.visibleOrder()) in.visibleOrder = order;
+
+    const int evalDone = s.evalDone(), evalTotal = s.evalTotal();
+    if (evalTotal > 0 && evalDone < evalTotal) {
+      ImGui::ProgressBar(float(evalDone) / float(evalTotal), ImVec2(-60, 0),
+                         (std::to_string(evalDone) + "/" + std::to_string(evalTotal)).c_str());
+      ImGui::SameLine();
+      if (ImGui::Button("Cancel")) in.cancelEval = true;
+      probe("cancel-eval");
+    } else {
+      if (ImGui::Button("Evaluate all scenes")) in.startEval = true;
+      probe("evaluate");
+      if (evalTotal > 0) {
+        ImGui::SameLine();
+        ImGui::TextDisabled("%d scored", evalDone);
+      }
+    }
+    const int nm = int(s.models().size());
+    const int cols = 2 + nm;
+    if (ImGui::BeginTable("scenes", cols,
+                          ImGuiTableFlags_ScrollY | ImGuiTableFlags_RowBg | ImGuiTableFlags_Borders |
+                              ImGuiTableFlags_Resizable)) {
+      ImGui::TableSetupScrollFreeze(0, 1);
+      ImGui::TableSetupColumn("token");
+      ImGui::TableSetupColumn("type");
+      for (const auto& m : s.models()) ImGui::TableSetupColumn(m.name.c_str());
+      ImGui::TableHeadersRow();
+      ImGuiListClipper clip;
+      clip.Begin(int(order.size()));
+      while (clip.Step())
+        for (int v = clip.DisplayStart; v < clip.DisplayEnd; ++v) {
+          const int i = order[size_t(v)];
+          const auto& r = rows[size_t(i)];
+          ImGui::TableNextRow();
+          ImGui::TableNextColumn();
+          const std::string label = r.token.substr(0, 10) + "##scene" + std::to_string(i);
+          if (ImGui::Selectable(label.c_str(), i == s.sceneIndex(),
+                                ImGuiSelectableFlags_SpanAllColumns))
+            in.selectScene = i;
+          probe("scene" + std::to_string(i));
+          if (i == s.sceneIndex() && m_lastScene != i) ImGui::SetScrollHereY(0.5f);
+          ImGui::TableNextColumn();
+          ImGui::TextUnformatted(r.scenario.c_str());
+          for (int m = 0; m < nm; ++m) {
+            ImGui::TableNextColumn();
+            const auto* e = m < int(r.evals.size()) ? &r.evals[size_t(m)] : nullptr;
+            if (!e || !e->done) {
+              ImGui::TextDisabled("-");
+            } else if (!e->error.empty()) {
+              ImGui::TextColored({1, 0.4f, 0.3f, 1}, "err");
+              if (ImGui::IsItemHovered()) ImGui::SetTooltip("%s", e->error.c_str());
+            } else {
+              const std::string fails = failedSubScores(e->scores);
+              ImGui::TextColored(fails.empty() ? ImVec4(0.8f, 0.9f, 0.8f, 1) : ImVec4(1, 0.6f, 0.3f, 1),
+                                 "%.3f %s", e->scores.score, fails.c_str());
+            }
+          }
+        }
+      ImGui::EndTable();
+    }
+    m_lastScene = s.sceneIndex();
+    ImGui::End();
+  }
+
+ private:
+  SceneFilter m_filter;
+  char m_search[128] = "";
+  int m_typeIndex = 0, m_lastScene = -1;
+};
+}  // namespace
+
+std::unique_ptr<Panel> makeSceneBrowser() {
+  return std::make_unique<SceneBrowser>();
+}
+
+}  // namespace td::panels

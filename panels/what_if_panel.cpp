@@ -1,0 +1,148 @@
+// What-if panel: change the driving command, ego speed, seed, K, number of steps or eta and replan;
+// drag a waypoint of the highlighted sample at the current step and resume denoising from there
+// (PlanRequest.initialXt / startStep).
+#include <algorithm>
+#include <cmath>
+
+#include "panels/canvas.hpp"
+#include "panels/panel.hpp"
+#include "panels/probe.hpp"
+#include "panels/view_models.hpp"
+
+namespace td::panels {
+
+namespace R = td::render;
+void bevNavigate(const Canvas& c, PanelContext& ctx);
+ImVec2 bevPoint(const Canvas& c, const PanelContext& ctx);
+
+namespace {
+class WhatIfPanel : public Panel {
+ public:
+  const char* name() const override { return "What if"; }
+  void draw(const Session& s, Intents& in, PanelContext& ctx) override {
+    ImGui::SetNextWindowPos({250, 150}, ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize({560, 620}, ImGuiCond_FirstUseEver);
+    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+    if (!m_synced || (!(m_edit == s.params()) && !m_dirty)) m_edit = s.params(), m_synced = true;
+    const char* commands[] = {"logged", "left", "forward", "right", "unknown"};
+    int cmd = m_edit.command + 1;
+    ImGui::SetNextItemWidth(120);
+    if (ImGui::Combo("command", &cmd, commands, 5)) m_edit.command = cmd - 1, m_dirty = true;
+    probe("command");
+    bool speedOverride = m_edit.speed >= 0;
+    ImGui::SameLine();
+    if (ImGui::Checkbox("speed", &speedOverride)) {
+      m_edit.speed = speedOverride ? 5.0 : -1.0;
+      m_dirty = true;
+    }
+    probe("speed-override");
+    if (speedOverride) {
+      float v = float(m_edit.speed);
+      ImGui::SameLine();
+      ImGui::SetNextItemWidth(120);
+      if (ImGui::SliderFloat("m/s", &v, 0.0f, 30.0f, "%.1f")) m_edit.speed = v, m_dirty = true;
+      probe("speed");
+    }
+    int seed = int(m_edit.seed), k = m_edit.k, steps = m_edit.steps;
+    float eta = float(m_edit.eta);
+    ImGui::SetNextItemWidth(100);
+    if (ImGui::InputInt("seed", &seed)) m_edit.seed = uint64_t(std::max(0, seed)), m_dirty = true;
+    probe("seed");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(100);
+    if (ImGui::SliderInt("K", &k, 1, 32)) m_edit.k = k, m_dirty = true;
+    probe("K");
+    ImGui::SetNextItemWidth(100);
+    if (ImGui::SliderInt("steps (-1 default)", &steps, -1, 50)) m_edit.steps = steps, m_dirty = true;
+    probe("steps");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(100);
+    if (ImGui::SliderFloat("eta (-1 default)", &eta, -1.0f, 1.0f, "%.2f"))
+      m_edit.eta = eta, m_dirty = true;
+    probe("eta");
+    if (ImGui::Button("Replan")) {
+      in.params = m_edit;
+      m_dirty = false;
+    }
+    probe("replan");
+    ImGui::SameLine();
+    if (ImGui::Button("Reset")) m_edit = s.params(), m_dirty = false;
+    probe("reset");
+    const int m = firstPlanModel(s);
+    if (m < 0 || !s.scene()) return ImGui::End();
+    const auto& run = *s.plan(m)->run;
+    const int sample = std::max(0, s.highlightedSample());
+    ImGui::TextWrapped(
+        "Drag a waypoint of sample %d at step %d to resume denoising from there "
+        "(Metrics: click a row to pick the sample).",
+        sample, s.step());
+    if (s.edit(m)) {
+      const auto& e = *s.edit(m);
+      ImGui::Text("resumed: sample %d waypoint %d at step %d -> (%.1f, %.1f)", e.sample, e.pose,
+                  e.step, e.x, e.y);
+      ImGui::SameLine();
+      if (ImGui::SmallButton("clear edit")) in.clearEdit = true;
+      probe("clear-edit");
+    }
+    Canvas cv = beginCanvas("canvas");
+    const int n = run.plan.trace.numSteps;
+    const int step = std::min(s.step(), n);
+    auto bev = makeBevView(*s.scene(), run, step, ctx, nullptr);
+    R::drawBev(*cv.dl, cv.rect, bev, ctx.style);
+    const auto& layer = bev.layers.back();
+    if (sample >= int(layer.samples.size())) return ImGui::End();
+    const auto t = R::bevTransform(cv.rect, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan);
+    const auto& tr = layer.samples[size_t(sample)];
+    drawHighlight(*cv.dl, cv.rect, bev, layer, sample);
+    // Waypoint handles; a drag starts on one and ends with a resume intent.
+    for (int p = 0; p < tr.size(); ++p) {
+      const ImVec2 px = t.toPixel(tr.poses[size_t(3 * p)], tr.poses[size_t(3 * p + 1)]);
+      cv.dl->AddCircle(px, 6, IM_COL32(255, 255, 0, 255), 12, 2.0f);
+      probeRect("waypoint" + std::to_string(p), {px.x - 6, px.y - 6, 12, 12});
+    }
+    if (cv.clicked && step < n) {
+      m_dragPose = -1;
+      float best = 10;
+      for (int p = 0; p < tr.size(); ++p) {
+        const ImVec2 px = t.toPixel(tr.poses[size_t(3 * p)], tr.poses[size_t(3 * p + 1)]);
+        const float d = std::hypot(px.x - cv.mouse.x, px.y - cv.mouse.y);
+        if (d < best) best = d, m_dragPose = p;
+      }
+    }
+    if (m_dragPose >= 0 && cv.active) {
+      const ImVec2 a = t.toPixel(tr.poses[size_t(3 * m_dragPose)], tr.poses[size_t(3 * m_dragPose + 1)]);
+      cv.dl->AddLine(a, cv.mouse, IM_COL32(255, 255, 0, 255), 2.0f);
+      cv.dl->AddCircleFilled(cv.mouse, 5, IM_COL32(255, 255, 0, 255));
+    } else if (m_dragPose >= 0) {
+      const ImVec2 p = bevPoint(cv, ctx);
+      td::app::WaypointEdit e;
+      e.step = step;
+      e.sample = sample;
+      e.pose = m_dragPose;
+      e.x = p.x;
+      e.y = p.y;
+      in.resume = std::make_pair(m, e);
+      m_dragPose = -1;
+    } else {
+      bevNavigate(cv, ctx);
+    }
+    if (step >= n)
+      R::drawText(*cv.dl, ctx.style, {cv.rect.x + 6, cv.rect.y + cv.rect.h - 20}, ctx.style.dimText,
+                  "step back (up/down) to an intermediate step to drag a waypoint");
+    ImGui::End();
+  }
+
+ private:
+  td::app::PlanParams m_edit;
+  bool m_synced = false, m_dirty = false;
+  int m_dragPose = -1;
+};
+}  // namespace
+
+std::unique_ptr<Panel> makeWhatIfPanel() {
+  auto p = std::make_unique<WhatIfPanel>();
+  p->open = false;
+  return p;
+}
+
+}  // namespace td::panels

@@ -1,0 +1,322 @@
+// Panels and the studio, headless: hand-computed denoising statistics, scene filter/sort, script
+// and settings parsing, then the real StudioApp on OSMesa on a generated tiny dataset with an
+// untrained tiny model, driven by scripted keys, clicks and slider drags addressed by widget id;
+// checks the session state after the input and a golden screenshot (TD_UPDATE_GOLDENS=1 rewrites).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
+
+#include "app/commands.hpp"
+#include "app/session.hpp"
+#include "app/settings.hpp"
+#include "app/studio_app.hpp"
+#include "app/studio_script.hpp"
+#include "engine/core/atomic_file.hpp"
+#include "engine/core/error.hpp"
+#include "panels/scene_order.hpp"
+#include "panels/view_models.hpp"
+#include "renderers/color/png_io.hpp"
+#include "renderers/views/filmstrip_view.hpp"
+
+namespace fs = std::filesystem;
+using namespace td;
+
+namespace {
+
+// A trace of 2 samples, 1 pose, 2 steps: sample 0 moves (0,0) -> (3,4) -> (3,4); sample 1 sits at
+// (6,8) -> (6,8) -> (3,4).
+engine::diffusion::StepTrace tinyTrace() {
+  engine::diffusion::StepTrace t;
+  t.numSteps = 2, t.numSamples = 2, t.numPoses = 1;
+  t.xt = {0, 0, 0, 6, 8, 0,   // entry 0
+          3, 4, 0, 6, 8, 0,   // entry 1
+          3, 4, 0, 3, 4, 0};  // entry 2
+  t.x0 = t.xt;
+  t.timesteps = {10, 0};
+  return t;
+}
+
+TEST(StepStats, HandComputed) {
+  const auto st = panels::stepStats(tinyTrace());
+  ASSERT_EQ(st.meanMove.size(), 2u);
+  ASSERT_EQ(st.spread.size(), 3u);
+  EXPECT_FLOAT_EQ(st.meanMove[0], 2.5f);  // (5 + 0) / 2
+  EXPECT_FLOAT_EQ(st.maxMove[0], 5.0f);
+  EXPECT_FLOAT_EQ(st.meanMove[1], 2.5f);  // (0 + 5) / 2
+  EXPECT_FLOAT_EQ(st.spread[0], 10.0f);   // |(6,8) - (0,0)|
+  EXPECT_FLOAT_EQ(st.spread[1], 5.0f);    // |(6,8) - (3,4)|
+  EXPECT_FLOAT_EQ(st.spread[2], 0.0f);
+}
+
+TEST(StepStats, NearestSample) {
+  const auto layer = render::traceLayer(tinyTrace(), 0);
+  EXPECT_EQ(panels::nearestSample(layer, 5.5f, 8.0f, 1.5f), 1);
+  EXPECT_EQ(panels::nearestSample(layer, 0.5f, 0.0f, 1.5f), 0);
+  EXPECT_EQ(panels::nearestSample(layer, 20.0f, 20.0f, 1.5f), -1);
+}
+
+app::SceneRow row(const std::string& token, const std::string& type, double a, double b,
+                  double dac = 1) {
+  app::SceneRow r;
+  r.token = token;
+  r.log = "log";
+  r.scenario = type;
+  r.splits = {token == "c" ? "val" : "train"};
+  r.evals.resize(2);
+  r.evals[0].done = a >= 0;
+  r.evals[0].scores.score = a;
+  r.evals[0].scores.nc = 1;
+  r.evals[0].scores.dac = dac;
+  r.evals[0].scores.ddc = r.evals[0].scores.ttc = 1;
+  r.evals[1].done = b >= 0;
+  r.evals[1].scores.score = b;
+  return r;
+}
+
+TEST(SceneOrder, FilterAndSort) {
+  const std::vector<app::SceneRow> rows = {row("a", "turn", 0.9, 0.5), row("b", "straight", 0.2, 0.8, 0),
+                                           row("c", "turn", 0.5, 0.45), row("d", "turn", -1, -1)};
+  panels::SceneFilter f;
+  EXPECT_EQ(panels::sceneOrder(rows, f), (std::vector<int>{0, 1, 2, 3}));
+  f.sort = 1;  // score of A ascending, unscored last
+  EXPECT_EQ(panels::sceneOrder(rows, f), (std::vector<int>{1, 2, 0, 3}));
+  f.sort = 2;  // B - A: a -0.4, c -0.05, b +0.6: regressions first
+  EXPECT_EQ(panels::sceneOrder(rows, f), (std::vector<int>{0, 2, 1, 3}));
+  f.sort = 0;
+  f.scenario = "turn";
+  EXPECT_EQ(panels::sceneOrder(rows, f), (std::vector<int>{0, 2, 3}));
+  f.scenario.clear();
+  f.failure = 2;  // DAC = 0
+  EXPECT_EQ(panels::sceneOrder(rows, f), (std::vector<int>{1}));
+  f.failure = 0;
+  f.split = 2;  // val
+  EXPECT_EQ(panels::sceneOrder(rows, f), (std::vector<int>{2}));
+  f.split = 0;
+  f.search = "B";
+  EXPECT_EQ(panels::sceneOrder(rows, f), (std::vector<int>{1}));
+  EXPECT_EQ(panels::failedSubScores(rows[1].evals[0].scores), "DAC");
+}
+
+TEST(TrainingLog, ParsesSeriesAndNamesBadLines) {
+  const auto run = app::parseTrainingLog(
+      "{\"step\": 1, \"loss\": 2.5, \"lr\": 0.001}\n\n{\"step\": 2, \"loss\": 2.0, \"tag\": \"x\"}\n"
+      "{\"step\": 2, \"val_loss\": 1.5}\n",
+      "train.jsonl");
+  ASSERT_EQ(run.series.at("loss").size(), 2u);
+  EXPECT_DOUBLE_EQ(run.series.at("loss")[1].second, 2.0);
+  EXPECT_DOUBLE_EQ(run.series.at("val_loss")[0].first, 2.0);
+  EXPECT_EQ(run.series.count("tag"), 0u);
+  try {
+    app::parseTrainingLog("{\"step\": 1}\n{\"loss\": 1}\n", "r.jsonl");
+    FAIL();
+  } catch (const engine::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("r.jsonl: line 2"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Script, ParseErrorsNameTheLine) {
+  EXPECT_EQ(app::ScriptDriver::parse("key Left\n# c\nclick Scene browser/scene1\ndrag 0.5 T/step\n",
+                                     "s.txt")
+                .commands()
+                .size(),
+            3u);
+  try {
+    app::ScriptDriver::parse("wait 2\nfly away\n", "s.txt");
+    FAIL();
+  } catch (const engine::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("s.txt: line 2: unknown command 'fly'"), std::string::npos);
+  }
+  EXPECT_THROW(app::ScriptDriver::parse("key Banana\n", "s.txt"), engine::InputError);
+  EXPECT_THROW(app::ScriptDriver::parse("drag 2 X/y\n", "s.txt"), engine::InputError);
+}
+
+TEST(Settings, RoundTripAndBadFile) {
+  const fs::path dir = fs::temp_directory_path() / "td_studio_settings_test";
+  fs::remove_all(dir);
+  app::StudioSettings s;
+  s.dataDir = "/d";
+  s.checkpoints = {"a.pt"};
+  s.params.k = 7;
+  s.params.eta = 0.5;
+  s.panelsOpen["BEV"] = false;
+  s.windowWidth = 800;
+  app::saveSettings(dir.string(), s);
+  const auto r = app::loadSettings(dir.string());
+  EXPECT_EQ(r.dataDir, "/d");
+  EXPECT_EQ(r.params.k, 7);
+  EXPECT_DOUBLE_EQ(r.params.eta, 0.5);
+  EXPECT_FALSE(r.panelsOpen.at("BEV"));
+  EXPECT_EQ(r.windowWidth, 800);
+  engine::writeFileAtomic((dir / "studio.json").string(), "{\"params\": {\"k\": 0}}");
+  EXPECT_THROW(app::loadSettings(dir.string()), engine::InputError);
+  fs::remove_all(dir);
+}
+
+// ---- the whole studio on OSMesa ----------------------------------------------------------------
+
+class StudioHeadless : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    s_dir = (fs::temp_directory_path() / ("td_studio_panels_" + std::to_string(::getpid()))).string();
+    fs::remove_all(s_dir);
+    std::vector<std::string> a = {"gen", "--out", s_dir + "/data", "--logs", "1", "--seed", "5",
+                                  "--config", "tiny", "--duration", "8", "--split-ratios", "1,0,0",
+                                  "--quiet"};
+    std::vector<char*> argv;
+    for (auto& x : a) argv.push_back(x.data());
+    ASSERT_EQ(app::cmdGen(int(argv.size()), argv.data()), 0);
+  }
+  static void TearDownTestSuite() { fs::remove_all(s_dir); }
+
+  static app::StudioOptions options(const std::string& script) {
+    app::StudioOptions o;
+    o.backend = "osmesa";
+    o.width = 1280;
+    o.height = 720;
+    o.session.dataDir = s_dir + "/data";
+    o.session.checkpoints = {"random-init:tiny"};
+    o.session.params.k = 4;
+    o.session.params.steps = 3;
+    o.session.params.seed = 1;
+    o.fixedDeltaTime = true;
+    const std::string file = s_dir + "/script.txt";
+    engine::writeFileAtomic(file, script);
+    o.script = file;
+    return o;
+  }
+  static int runAll(app::StudioApp& a) {
+    for (int i = 0; i < 2000; ++i)
+      if (!a.frame()) return i;
+    return -1;
+  }
+  static std::string s_dir;
+};
+std::string StudioHeadless::s_dir;
+
+TEST_F(StudioHeadless, KeysClicksAndDragsChangeTheSession) {
+  const std::string shot = s_dir + "/studio.png";
+  app::StudioApp a(options(
+      "settle\n"
+      "key Right\nkey Right\nsettle\n"          // two scenes on
+      "key Left\nsettle\n"                       // one back: scene 1
+      "key Down\nkey Down\n"                     // final step 3 -> 1
+      "click Metrics/sample2\n"                  // highlight sample 2
+      "drag 0 Denoising timeline/step\n"         // slider to step 0
+      "key Up\n"                                 // step 1
+      "char ?\nwait 2\n"                         // help overlay
+      "screenshot " + shot + "\nquit\n"));
+  ASSERT_GE(runAll(a), 0) << "the script never quit";
+  const auto st = a.stateJson();
+  EXPECT_EQ(st["script_error"], "") << st.dump(2);
+  EXPECT_EQ(st["scene_index"], 1);
+  EXPECT_EQ(st["num_steps"], 3);
+  EXPECT_EQ(st["step"], 1);
+  EXPECT_EQ(st["highlight"], 2);
+  EXPECT_EQ(st["help"], true);
+  EXPECT_EQ(st["models"][0]["k"], 4);
+  EXPECT_EQ(st["models"][0]["scored_samples"], 4);
+  EXPECT_TRUE(st["errors"].empty()) << st.dump(2);
+  // Going back to a scene is a cache hit: plans for scenes 0, 2 and 1.
+  EXPECT_GE(int(st["cached_plans"]), 3);
+
+  const auto img = render::readPng(shot);
+  ASSERT_EQ(img.width, 1280);
+  const std::string golden = std::string(TD_SOURCE_DIR) + "/tests/panels/golden/studio_osmesa.png";
+  if (std::getenv("TD_UPDATE_GOLDENS") || !fs::exists(golden)) {
+    fs::copy_file(shot, golden, fs::copy_options::overwrite_existing);
+    GTEST_SKIP() << "golden written: " << golden;
+  }
+  const auto ref = render::readPng(golden);
+  ASSERT_EQ(ref.width, img.width);
+  ASSERT_EQ(ref.height, img.height);
+  size_t differ = 0;
+  for (size_t i = 0; i < img.pixels.size(); i += 3) {
+    int d = 0;
+    for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(img.pixels[i + c]) - int(ref.pixels[i + c])));
+    differ += d > 48;
+  }
+  // Timings in the status bar differ run to run; everything else must match.
+  EXPECT_LT(double(differ) / (img.width * img.height), 0.01) << differ << " pixels differ";
+}
+
+TEST_F(StudioHeadless, WhatIfReplanAndResumeFromDraggedWaypoint) {
+  app::StudioApp a(options("settle\nquit\n"));
+  ASSERT_GE(runAll(a), 0);
+  app::Session& s = a.session();
+  app::Intents in;
+  app::PlanParams p = s.params();
+  p.k = 3;
+  p.seed = 9;
+  p.command = 0;
+  in.params = p;
+  s.beginFrame(in, 0);
+  ASSERT_TRUE(s.settle());
+  ASSERT_TRUE(s.plan(0) && s.plan(0)->run);
+  EXPECT_EQ(s.plan(0)->run->plan.k, 3);
+  const auto base = s.plan(0)->run;
+  // Drag waypoint 7 of sample 1 at step 1 to (30, 5) and resume.
+  app::WaypointEdit e;
+  e.step = 1, e.sample = 1, e.pose = 7, e.x = 30, e.y = 5;
+  in.resume = std::make_pair(0, e);
+  s.beginFrame(in, 0);
+  ASSERT_TRUE(s.settle());
+  ASSERT_TRUE(s.edit(0).has_value());
+  const auto& run = s.plan(0)->run;
+  ASSERT_NE(run, base);
+  const auto& tr = run->plan.trace;
+  EXPECT_EQ(tr.numSteps, base->plan.trace.numSteps);
+  // Entry 0 is the base's; entry 1 carries the edited waypoint.
+  EXPECT_FLOAT_EQ(tr.xtAt(0, 1)[0], base->plan.trace.xtAt(0, 1)[0]);
+  EXPECT_FLOAT_EQ(tr.xtAt(1, 1)[7 * 3], 30.0f);
+  EXPECT_FLOAT_EQ(tr.xtAt(1, 1)[7 * 3 + 1], 5.0f);
+  EXPECT_FLOAT_EQ(tr.xtAt(1, 0)[0], base->plan.trace.xtAt(1, 0)[0]);  // other samples untouched
+}
+
+TEST_F(StudioHeadless, BadInputShowsErrorsAndKeepsRunning) {
+  // A corrupt checkpoint and a config mismatch (small next to tiny), then a scene whose camera
+  // files are gone: errors in the session, the app keeps drawing, nothing crashes.
+  engine::writeFileAtomic(s_dir + "/bad.pt", "not a checkpoint");
+  auto o = options("settle\nwait 2\nquit\n");
+  o.session.checkpoints = {"random-init:tiny", s_dir + "/bad.pt", "random-init:small"};
+  app::StudioApp a(o);
+  ASSERT_GE(runAll(a), 0);
+  const auto st = a.stateJson();
+  std::string all;
+  for (const auto& e : st["errors"]) all += e.get<std::string>() + "\n";
+  EXPECT_NE(all.find("bad.pt' does not load"), std::string::npos) << all;
+  EXPECT_NE(all.find("config mismatch"), std::string::npos) << all;
+  EXPECT_EQ(st["models"][0]["usable"], true);
+  EXPECT_EQ(st["models"][0]["k"], 4);  // the good model still planned
+
+  // Remove the sensor files of every scene but the first, then step to the second scene.
+  app::Session& s = a.session();
+  int removed = 0;
+  for (const auto& f : fs::recursive_directory_iterator(s_dir + "/data"))
+    if (f.is_regular_file() && (f.path().extension() == ".jpg" || f.path().extension() == ".png"))
+      fs::rename(f.path(), f.path().string() + ".gone"), ++removed;
+  ASSERT_GT(removed, 0);
+  app::Intents in;
+  in.selectScene = 3;
+  s.beginFrame(in, 0);
+  s.settle();
+  for (int i = 0; i < 3; ++i) a.frame();
+  EXPECT_FALSE(s.sceneError().empty());
+  EXPECT_EQ(s.scene(), nullptr);
+  for (const auto& f : fs::recursive_directory_iterator(s_dir + "/data"))
+    if (f.path().extension() == ".gone")
+      fs::rename(f.path(), f.path().string().substr(0, f.path().string().size() - 5));
+}
+
+TEST_F(StudioHeadless, UnknownWidgetFailsTheScriptCleanly) {
+  app::StudioApp a(options("settle\nclick Nowhere/button\nquit\n"));
+  ASSERT_GE(runAll(a), 0);
+  EXPECT_NE(std::string(a.stateJson()["script_error"]).find("no widget 'Nowhere/button'"),
+            std::string::npos);
+  EXPECT_EQ(a.run(), 1);
+}
+
+}  // namespace
