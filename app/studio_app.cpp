@@ -228,7 +228,8 @@ bool StudioApp::frame() {
     io.DisplaySize = ImVec2(float(m_gl->context->width()), float(m_gl->context->height()));
     io.DisplayFramebufferScale = ImVec2(1, 1);
   }
-  if (m_options.fixedDeltaTime || !m_gl->glfwBackend) io.DeltaTime = 1.0f / 60.0f;
+  // OSMesa has no clock of its own; GLFW keeps real time so key repeat matches the user's hand.
+  if (!m_gl->glfwBackend) io.DeltaTime = 1.0f / 60.0f;
   bool shotThisFrame = false;
   if (m_script) {
     try {
