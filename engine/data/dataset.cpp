@@ -152,9 +152,12 @@ json logToJson(const Log& log) {
   j["cameras"] = cams;
   j["lidar_to_ego"] = mat(log.lidarToEgo);
   json lanes = json::array();
-  for (const auto& l : log.map.lanes)
+  for (const auto& l : log.map.lanes) {
     lanes.push_back({{"id", l.id}, {"roadblock", l.roadblock}, {"connector", l.connector}, {"width", r4(l.width)},
                      {"centerline", pts(l.centerline)}, {"polygon", pts(l.polygon)}, {"successors", l.successors}});
+    // Optional field: written only when known, so unknown limits round-trip as unknown.
+    if (l.speedLimit > 0.0) lanes.back()["speed_limit"] = r4(l.speedLimit);
+  }
   json drivable = json::array();
   for (const auto& d : log.map.drivable)
     drivable.push_back({{"roadblock", d.roadblock}, {"intersection", d.intersection}, {"polygon", pts(d.polygon)}});
@@ -208,6 +211,10 @@ Log logFromJson(const json& j, const std::string& file) {
     lane.roadblock = static_cast<int>(l["roadblock"].integer());
     lane.connector = l["connector"].boolean();
     lane.width = l["width"].num();
+    if (l.has("speed_limit")) {  // optional: absent in files written before it existed
+      lane.speedLimit = l["speed_limit"].num();
+      if (lane.speedLimit <= 0.0) l["speed_limit"].fail("must be a positive speed in m/s");
+    }
     lane.centerline = l["centerline"].points();
     if (lane.centerline.size() < 2) l["centerline"].fail("needs at least 2 points");
     lane.polygon = l["polygon"].points();

@@ -57,6 +57,8 @@ struct Lane {
   int roadblock = 0;  // the roadblock (road piece or intersection) it belongs to
   bool connector = false;
   double width = 3.5;
+  // nuPlan lane speed_limit_mps; <= 0 = unknown (PDM-Closed then uses its 15 m/s fallback).
+  double speedLimit = 0.0;
   std::vector<Eigen::Vector2d> centerline;  // in driving direction, global frame
   std::vector<Eigen::Vector2d> polygon;     // lane area, counter-clockwise
   std::vector<int> successors;

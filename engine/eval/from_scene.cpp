@@ -217,7 +217,9 @@ PdmScene pdmSceneFromScene(const data::Scene& scene) {
     lane.connector = l.connector;
     lane.polygon = toPolygon(l.polygon);
     lane.centreline = toPolygon(l.centerline);
-    lane.speedLimit = 0.0;  // not in the dataset format: PDM-Closed falls back to 15 m/s
+    // The map's lane speed limit (nuPlan speed_limit_mps); 0 when the log has none, and PDM-Closed
+    // then falls back to 15 m/s.
+    lane.speedLimit = l.speedLimit;
     if (onRoute(l, routeSet)) out.map.routeLaneIds.push_back(lane.id);
     out.map.lanes.push_back(std::move(lane));
   }

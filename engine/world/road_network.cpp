@@ -175,6 +175,7 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
         lane.roadblock = s.roadblock;
         lane.connector = s.junction >= 0;
         lane.width = w;
+        lane.speedLimit = net.speedLimit;
         const double d = net.laneOffset(k, dir);
         lane.centerline = net.route.sampleOffset(s.u0, s.u1, d, 1.0);
         lane.polygon = bandPolygon(net.route, s.u0, s.u1, d - w / 2, d + w / 2);
@@ -215,6 +216,7 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
           lane.id = laneId(dp.roadblock, dir, k);
           lane.roadblock = dp.roadblock;
           lane.width = w;
+          lane.speedLimit = net.speedLimit;
           lane.centerline = j.cross.sampleOffset(u0, u1, net.laneOffset(k, dir), 1.0);
           if (dir < 0) std::reverse(lane.centerline.begin(), lane.centerline.end());
           lane.polygon = bandPolygon(j.cross, u0, u1, net.laneOffset(k, dir) - w / 2, net.laneOffset(k, dir) + w / 2);

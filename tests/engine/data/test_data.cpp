@@ -124,6 +124,29 @@ TEST(Format, RoundTrip) {
   EXPECT_EQ(readDatasetInfo(fx.dir).preset, "tiny");
 }
 
+// Lane speed_limit: written when known, read back, optional for files written before it existed,
+// and a non-positive value is refused with the field path.
+TEST(Format, LaneSpeedLimitIsOptional) {
+  Fixture fx("speed");
+  fx.log.map.lanes[0].speedLimit = 12.5;
+  writeLog(fx.dir, fx.log);
+  nlohmann::json j = nlohmann::json::parse(readFile(fx.logFile()));
+  EXPECT_DOUBLE_EQ(j["map"]["lanes"][0]["speed_limit"].get<double>(), 12.5);
+  EXPECT_DOUBLE_EQ(readLog(fx.dir, fx.log.name)->map.lanes[0].speedLimit, 12.5);
+  j["map"]["lanes"][0].erase("speed_limit");  // an old file
+  writeFileAtomic(fx.logFile(), j.dump());
+  EXPECT_DOUBLE_EQ(readLog(fx.dir, fx.log.name)->map.lanes[0].speedLimit, 0.0);
+  // Unknown (0) is not written at all, so it stays unknown on the way back.
+  fx.log.map.lanes[0].speedLimit = 0.0;
+  writeLog(fx.dir, fx.log);
+  EXPECT_FALSE(nlohmann::json::parse(readFile(fx.logFile()))["map"]["lanes"][0].contains("speed_limit"));
+  j["map"]["lanes"][0]["speed_limit"] = -3.0;
+  writeFileAtomic(fx.logFile(), j.dump());
+  const std::string msg = expectInputError([&] { readLog(fx.dir, fx.log.name); });
+  EXPECT_NE(msg.find("map.lanes[0].speed_limit"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("positive"), std::string::npos) << msg;
+}
+
 TEST(Format, BadInputNamesFileAndField) {
   Fixture fx("bad");
   const std::string good = readFile(fx.logFile());

@@ -89,6 +89,7 @@ TEST(FromScene, RoutePlanFollowsSuccessorsToTheLastRouteRoadblock) {
 TEST(FromScene, CopiesEgoTracksMapAndExpert) {
   auto log = std::make_shared<data::Log>();
   log->map = laneGraph();
+  log->map.lanes[2].speedLimit = 12.5;  // lane 20; the others stay unknown (0)
   log->scenario = "follow";
   for (int i = 0; i < data::kSceneFrames; ++i) {
     data::Frame f;
@@ -150,6 +151,8 @@ TEST(FromScene, CopiesEgoTracksMapAndExpert) {
   ASSERT_EQ(p.map.lanes.size(), 6u);
   EXPECT_EQ(p.map.routeLaneIds, (std::vector<std::string>{"10", "11", "20", "21", "30"}));
   EXPECT_EQ(p.map.routeCentreline.size(), 7u);
+  EXPECT_DOUBLE_EQ(p.map.lanes[2].speedLimit, 12.5);  // copied for PDM-Closed's IDM target
+  EXPECT_DOUBLE_EQ(p.map.lanes[0].speedLimit, 0.0);   // unknown -> its 15 m/s fallback
 
   // Expert: frame 4 is 2 m ahead, heading 0.1; frame 11 is 16 m ahead along x, heading 0.8.
   const auto e = expertPoses(scene);
