@@ -1,4 +1,5 @@
 // trajdiff: the one binary; dispatches to subcommands and maps exceptions to exit codes 1 / 2.
+#include <algorithm>
 #include <cstring>
 #include <exception>
 #include <iostream>
@@ -16,7 +17,9 @@ struct Command {
 
 // Add a subcommand here and declare it in app/commands.hpp.
 const Command kCommands[] = {
+    {"demo", td::app::cmdDemo, "the demo: studio on the demo data (headless: the demo figure)"},
     {"info", td::app::cmdInfo, "model configuration and parameter counts"},
+    {"plan", td::app::cmdPlan, "run the planner on one scene and print the K trajectories"},
     {"gen", td::app::cmdGen, "generate a synthetic NAVSIM-shaped dataset"},
     {"render", td::app::cmdRender, "figures (PNG) and videos (MP4) of views, off screen"},
     {"score", td::app::cmdScore, "PDM score of one trajectory file on one scene"},
@@ -28,7 +31,7 @@ const Command kCommands[] = {
 
 void usage(std::ostream& os) {
   os << "usage: trajdiff <command> [options]   (trajdiff <command> --help for details)\n\ncommands:\n";
-  for (const auto& c : kCommands) os << "  " << c.name << std::string(10 - std::strlen(c.name), ' ') << c.summary << "\n";
+  for (const auto& c : kCommands) os << "  " << c.name << std::string(std::max<size_t>(1, 11 - std::strlen(c.name)), ' ') << c.summary << "\n";
 }
 }  // namespace
 
