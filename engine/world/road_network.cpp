@@ -23,11 +23,27 @@ struct Builder {
     const int n = std::max(1, static_cast<int>(std::round(len / kStep)));
     for (int i = 0; i < n; ++i) forward(len / n);
   }
-  void arc(double radius, double angle) {
-    const double len = radius * std::abs(angle);
+  // A turn by `angle` whose curvature ramps linearly from 0 to 1/radius over `spiral` metres,
+  // holds, and ramps back (clothoid - arc - clothoid). Roads are laid out with such transition
+  // curves so the wheel never has to jump: a curvature step is a steering step no driver (and no
+  // LQR tracker with actuator lag, as NAVSIM's) can follow. The spirals turn spiral / radius in
+  // total, so spiral <= radius * |angle|; spiral = 0 is a plain arc.
+  void arc(double radius, double angle, double spiral = 0.0) {
+    const double arcLen = radius * std::abs(angle);
+    spiral = std::clamp(spiral, 0.0, arcLen);
+    const double len = arcLen + spiral;  // two spirals of `spiral` m replace `spiral` m of arc
     const int n = std::max(1, static_cast<int>(std::round(len / kStep)));
-    const double dh = angle / n, ds = len / n;
+    const double ds = len / n;
+    auto kappaAt = [&](double s) {  // |curvature| * radius, in [0, 1]
+      if (spiral <= 0.0) return 1.0;
+      return std::clamp(std::min(s, len - s) / spiral, 0.0, 1.0);
+    };
+    double total = 0.0;
+    for (int i = 0; i < n; ++i) total += kappaAt((i + 0.5) * ds);
+    // Sampled at step midpoints; rescaled so the turn is exactly `angle`.
+    const double scale = angle / total;
     for (int i = 0; i < n; ++i) {
+      const double dh = scale * kappaAt((i + 0.5) * ds);
       heading += 0.5 * dh;  // midpoint rule keeps the chord on the arc
       forward(ds);
       heading += 0.5 * dh;
@@ -35,11 +51,31 @@ struct Builder {
   }
 };
 
+// Spiral length of a road curve: half of the turn in transitions, at most 40 m per spiral
+// (transition lengths of urban road design, a few seconds of steering at the curve speed).
+double roadSpiral(double radius, double angle) {
+  return std::min(0.5 * radius * std::abs(angle), 40.0);
+}
+
+// A junction turn of 90 degrees with spirals taking kTurnSpiralShare of it, scaled to start on the
+// entry edge and end on the exit edge of a junction of half size `halfSize` (the tangents meet at
+// the junction centre). The shape is self-similar in the radius, so one finely sampled run gives
+// the tangent length per metre of radius. Returns the middle radius.
+constexpr double kTurnSpiralShare = 0.7;
+constexpr double kMinTurnRadius = 10.0;
+double junctionTurnRadius(double halfSize) {
+  constexpr double kProbeRadius = 100.0;  // finely sampled at kStep: tangent length per radius
+  Builder probe;
+  probe.arc(kProbeRadius, kPi / 2, kTurnSpiralShare * kProbeRadius * kPi / 2);
+  return halfSize * kProbeRadius / probe.pts.back().x();
+}
+
 Rgb pick(Rng& rng, const std::vector<Rgb>& palette) {
   return palette[static_cast<size_t>(rng.uniformInt(0, static_cast<int64_t>(palette.size()) - 1))];
 }
 
-std::vector<Vec2> bandPolygon(const Polyline& ref, double u0, double u1, double dRight, double dLeft) {
+std::vector<Vec2> bandPolygon(const Polyline& ref, double u0, double u1, double dRight,
+                              double dLeft) {
   auto right = ref.sampleOffset(u0, u1, dRight, 1.0);
   auto left = ref.sampleOffset(u0, u1, dLeft, 1.0);
   std::vector<Vec2> poly = right;
@@ -50,8 +86,9 @@ std::vector<Vec2> bandPolygon(const Polyline& ref, double u0, double u1, double 
 }  // namespace
 
 const char* scenarioName(Scenario s) {
-  static const char* const kNames[] = {"follow",     "stopped_vehicle", "curve",      "s_bend",        "turn_left",
-                                       "turn_right", "junction_straight", "pedestrian", "parked_blockage"};
+  static const char* const kNames[] = {
+      "follow",     "stopped_vehicle",   "curve",      "s_bend",         "turn_left",
+      "turn_right", "junction_straight", "pedestrian", "parked_blockage"};
   return kNames[static_cast<int>(s)];
 }
 
@@ -80,7 +117,7 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
   net.lanes = pLanes < 0.4 ? 1 : (pLanes < 0.8 ? 2 : 3);
   net.laneWidth = rng.uniform(3.3, 3.7);
   net.speedLimit = rng.uniform(11.0, 14.0);
-  const double hw = net.halfWidth();
+  const double hw = net.halfWidth(), kb = net.kerbOffset();
 
   // ---- route reference -------------------------------------------------------------------------
   Builder b;
@@ -97,26 +134,42 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
   };
   auto arc = [&](double radius, double angle) {
     const double u0 = b.length;
-    b.arc(radius, angle);
+    b.arc(radius, angle, roadSpiral(radius, angle));
     mark(u0, -1);
   };
   auto junction = [&](int turn, bool tee) {
     Junction j;
     j.halfSize = hw + 6.0;
+    if (turn != 0) {
+      // Corner radii suited to the turn: the innermost lane of a right turn (the outermost forward
+      // lane, offset (lanes - 0.5) w inside the route reference) keeps a middle radius of at least
+      // kMinTurnRadius, so the expert turns at a walking-pace-plus speed without cutting the kerb.
+      const double innerOffset = (net.lanes - 0.5) * net.laneWidth;
+      const double perRadius = j.halfSize / junctionTurnRadius(j.halfSize);  // tangent per radius
+      j.halfSize = std::max(j.halfSize, perRadius * (kMinTurnRadius + innerOffset));
+    }
     j.heading = b.heading;
     j.turn = turn;
     j.center = b.pts.back() + j.halfSize * Vec2(std::cos(b.heading), std::sin(b.heading));
     if (tee) {
       // A T-junction lacks one arm the route does not use.
-      if (turn == 0) j.arms[rng.bernoulli(0.5) ? 0 : 2] = false;
-      else if (rng.bernoulli(0.5)) j.arms[1] = false;
-      else j.arms[turn > 0 ? 2 : 0] = false;
+      if (turn == 0)
+        j.arms[rng.bernoulli(0.5) ? 0 : 2] = false;
+      else if (rng.bernoulli(0.5))
+        j.arms[1] = false;
+      else
+        j.arms[turn > 0 ? 2 : 0] = false;
     }
     j.uEntry = b.length;
-    if (turn == 0) b.straight(2 * j.halfSize);
-    else b.arc(j.halfSize, turn * kPi / 2);
+    if (turn == 0) {
+      b.straight(2 * j.halfSize);
+    } else {
+      const double r = junctionTurnRadius(j.halfSize);
+      b.arc(r, turn * kPi / 2, kTurnSpiralShare * r * kPi / 2);
+    }
     j.uExit = b.length;
-    const Vec2 e(std::cos(j.heading - kPi / 2), std::sin(j.heading - kPi / 2));  // toward the right arm
+    const Vec2 e(std::cos(j.heading - kPi / 2),
+                 std::sin(j.heading - kPi / 2));  // toward the right arm
     const double L = j.crossArmLength + j.halfSize;
     j.cross = Polyline({j.center - L * e, j.center, j.center + L * e});
     j.crossArmOpen[0] = j.arms[0] && turn != 1;
@@ -140,7 +193,9 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
     case Scenario::kTurnLeft:
     case Scenario::kTurnRight:
     case Scenario::kJunctionStraight: {
-      const int turn = params.scenario == Scenario::kTurnLeft ? 1 : params.scenario == Scenario::kTurnRight ? -1 : 0;
+      const int turn = params.scenario == Scenario::kTurnLeft    ? 1
+                       : params.scenario == Scenario::kTurnRight ? -1
+                                                                 : 0;
       straight(rng.uniform(80, 120));
       junction(turn, rng.bernoulli(0.4));
       straight(100);
@@ -153,8 +208,10 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
   }
   while (b.length < params.minLength) {
     const double r = rng.uniform();
-    if (r < 0.5) straight(rng.uniform(60, 150));
-    else arc(rng.uniform(60, 300), (rng.bernoulli(0.5) ? 1 : -1) * rng.uniform(0.3, 1.0));
+    if (r < 0.5)
+      straight(rng.uniform(60, 150));
+    else
+      arc(rng.uniform(60, 300), (rng.bernoulli(0.5) ? 1 : -1) * rng.uniform(0.3, 1.0));
   }
   straight(60);  // lookahead margin past the end of the drive
   net.route = Polyline(b.pts);
@@ -163,9 +220,12 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
   for (auto& s : net.spans)
     if (s.junction >= 0) net.junctions[static_cast<size_t>(s.junction)].roadblock = s.roadblock;
 
-  // ---- annotations: lanes, drivable polygons, curbs ----------------------------------------------
+  // ---- annotations: lanes, drivable polygons, curbs
+  // ----------------------------------------------
   const double w = net.laneWidth;
-  auto laneId = [](int roadblock, int dir, int k) { return roadblock * 100 + (dir > 0 ? k : 50 + k); };
+  auto laneId = [](int roadblock, int dir, int k) {
+    return roadblock * 100 + (dir > 0 ? k : 50 + k);
+  };
   for (size_t si = 0; si < net.spans.size(); ++si) {
     const auto& s = net.spans[si];
     for (int dir : {1, -1})
@@ -182,8 +242,10 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
         if (dir < 0) {
           std::reverse(lane.centerline.begin(), lane.centerline.end());
         }
-        if (dir > 0 && si + 1 < net.spans.size()) lane.successors.push_back(laneId(net.spans[si + 1].roadblock, 1, k));
-        if (dir < 0 && si > 0) lane.successors.push_back(laneId(net.spans[si - 1].roadblock, -1, k));
+        if (dir > 0 && si + 1 < net.spans.size())
+          lane.successors.push_back(laneId(net.spans[si + 1].roadblock, 1, k));
+        if (dir < 0 && si > 0)
+          lane.successors.push_back(laneId(net.spans[si - 1].roadblock, -1, k));
         net.map.lanes.push_back(std::move(lane));
       }
     data::DrivablePolygon dp;
@@ -196,9 +258,9 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
       dp.polygon = {c.apply({-h, -h}), c.apply({h, -h}), c.apply({h, h}), c.apply({-h, h})};
     } else {
       // 0.5 m overlap with the neighbours so no boundary seam is "off road".
-      dp.polygon = bandPolygon(net.route, s.u0 - 0.5, s.u1 + 0.5, -hw, hw);
-      net.map.curbs.push_back(net.route.sampleOffset(s.u0, s.u1, -hw, 2.0));
-      net.map.curbs.push_back(net.route.sampleOffset(s.u0, s.u1, hw, 2.0));
+      dp.polygon = bandPolygon(net.route, s.u0 - 0.5, s.u1 + 0.5, -kb, kb);
+      net.map.curbs.push_back(net.route.sampleOffset(s.u0, s.u1, -kb, 2.0));
+      net.map.curbs.push_back(net.route.sampleOffset(s.u0, s.u1, kb, 2.0));
     }
     net.map.drivable.push_back(std::move(dp));
   }
@@ -209,7 +271,7 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
       const double u0 = arm == 0 ? 0.0 : L + 2 * h - 0.5, u1 = arm == 0 ? L + 0.5 : 2 * L + 2 * h;
       data::DrivablePolygon dp;
       dp.roadblock = nextRoadblock++;
-      dp.polygon = bandPolygon(j.cross, u0, u1, -hw, hw);
+      dp.polygon = bandPolygon(j.cross, u0, u1, -kb, kb);
       for (int dir : {1, -1})
         for (int k = 0; k < net.lanes; ++k) {
           data::Lane lane;
@@ -219,27 +281,29 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
           lane.speedLimit = net.speedLimit;
           lane.centerline = j.cross.sampleOffset(u0, u1, net.laneOffset(k, dir), 1.0);
           if (dir < 0) std::reverse(lane.centerline.begin(), lane.centerline.end());
-          lane.polygon = bandPolygon(j.cross, u0, u1, net.laneOffset(k, dir) - w / 2, net.laneOffset(k, dir) + w / 2);
+          lane.polygon = bandPolygon(j.cross, u0, u1, net.laneOffset(k, dir) - w / 2,
+                                     net.laneOffset(k, dir) + w / 2);
           net.map.lanes.push_back(std::move(lane));
         }
-      net.map.curbs.push_back(j.cross.sampleOffset(u0, u1, -hw, 2.0));
-      net.map.curbs.push_back(j.cross.sampleOffset(u0, u1, hw, 2.0));
+      net.map.curbs.push_back(j.cross.sampleOffset(u0, u1, -kb, 2.0));
+      net.map.curbs.push_back(j.cross.sampleOffset(u0, u1, kb, 2.0));
       net.map.drivable.push_back(std::move(dp));
     }
   }
 
-  // ---- scenery: ground, markings, curbs ------------------------------------------------------------
+  // ---- scenery: ground, markings, curbs
+  // ------------------------------------------------------------
   WorldSnapshot& sc = net.scenery;
   const Rgb asphalt{58, 60, 64}, sidewalk{150, 148, 140}, curb{185, 185, 180};
   auto addRoadSurface = [&](const Polyline& ref, double u0, double u1, bool markings) {
-    sc.ground.push_back({bandPolygon(ref, u0, u1, -hw, hw), asphalt, 2});
-    sc.ground.push_back({bandPolygon(ref, u0, u1, -hw - kSidewalk, -hw), sidewalk, 1});
-    sc.ground.push_back({bandPolygon(ref, u0, u1, hw, hw + kSidewalk), sidewalk, 1});
+    sc.ground.push_back({bandPolygon(ref, u0, u1, -kb, kb), asphalt, 2});
+    sc.ground.push_back({bandPolygon(ref, u0, u1, -kb - kSidewalk, -kb), sidewalk, 1});
+    sc.ground.push_back({bandPolygon(ref, u0, u1, kb, kb + kSidewalk), sidewalk, 1});
     for (double side : {-1.0, 1.0})
       for (double u = u0; u < u1 - 0.1; u += 3.0) {
         const double um = std::min(u + 1.5, u1);
         Box box;
-        const Vec2 p = ref.offsetPoint(um, side * (hw + 0.125));
+        const Vec2 p = ref.offsetPoint(um, side * (kb + 0.125));
         box.pose = Pose2(p.x(), p.y(), ref.heading(um));
         box.length = std::min(3.0, u1 - u), box.width = 0.25, box.height = 0.15;
         box.color = curb, box.kind = BoxKind::kCurb, box.lidarIntensity = 0.4f;
@@ -249,9 +313,11 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
     sc.lines.push_back({ref.sampleOffset(u0, u1, 0.12, 1.0), 0.12, {230, 190, 50}, 0, 0, 10});
     sc.lines.push_back({ref.sampleOffset(u0, u1, -0.12, 1.0), 0.12, {230, 190, 50}, 0, 0, 10});
     for (double side : {-1.0, 1.0}) {
-      sc.lines.push_back({ref.sampleOffset(u0, u1, side * (hw - 0.3), 1.0), 0.15, {235, 235, 235}, 0, 0, 10});
+      sc.lines.push_back(
+          {ref.sampleOffset(u0, u1, side * (hw - 0.3), 1.0), 0.15, {235, 235, 235}, 0, 0, 10});
       for (int k = 1; k < net.lanes; ++k)
-        sc.lines.push_back({ref.sampleOffset(u0, u1, side * k * w, 1.0), 0.15, {235, 235, 235}, 3.0, 6.0, 10});
+        sc.lines.push_back(
+            {ref.sampleOffset(u0, u1, side * k * w, 1.0), 0.15, {235, 235, 235}, 3.0, 6.0, 10});
     }
   };
   for (const auto& s : net.spans) {
@@ -259,19 +325,28 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
       const auto& j = net.junctions[static_cast<size_t>(s.junction)];
       const Pose2 c(j.center.x(), j.center.y(), j.heading);
       const double h = j.halfSize;
-      sc.ground.push_back({{c.apply({-h, -h}), c.apply({h, -h}), c.apply({h, h}), c.apply({-h, h})}, {62, 63, 67}, 2});
+      sc.ground.push_back({{c.apply({-h, -h}), c.apply({h, -h}), c.apply({h, h}), c.apply({-h, h})},
+                           {62, 63, 67},
+                           2});
       // Corner sidewalk squares where no arm runs.
       for (double sx : {-1.0, 1.0})
         for (double sy : {-1.0, 1.0}) {
-          const Vec2 a = c.apply({sx * (hw + kSidewalk), sy * (hw + kSidewalk)}), o = c.apply({sx * hw, sy * hw});
-          const Vec2 p1 = c.apply({sx * hw, sy * (hw + kSidewalk)}), p2 = c.apply({sx * (hw + kSidewalk), sy * hw});
+          const Vec2 a = c.apply({sx * (kb + kSidewalk), sy * (kb + kSidewalk)}),
+                     o = c.apply({sx * kb, sy * kb});
+          const Vec2 p1 = c.apply({sx * kb, sy * (kb + kSidewalk)}),
+                     p2 = c.apply({sx * (kb + kSidewalk), sy * kb});
           std::vector<Vec2> poly = {o, p1, a, p2};
           if (sx * sy < 0) std::reverse(poly.begin(), poly.end());
           sc.ground.push_back({poly, sidewalk, 3});
         }
       // Stop line across the incoming forward lanes.
-      sc.lines.push_back({{net.route.offsetPoint(j.uEntry - 1.0, -0.2), net.route.offsetPoint(j.uEntry - 1.0, -hw + 0.3)},
-                          0.4, {240, 240, 240}, 0, 0, 11});
+      sc.lines.push_back({{net.route.offsetPoint(j.uEntry - 1.0, -0.2),
+                           net.route.offsetPoint(j.uEntry - 1.0, -hw + 0.3)},
+                          0.4,
+                          {240, 240, 240},
+                          0,
+                          0,
+                          11});
     } else {
       addRoadSurface(net.route, s.u0, s.u1, true);
     }
@@ -283,21 +358,23 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
         addRoadSurface(j.cross, arm == 0 ? 0.0 : L + 2 * h, arm == 0 ? L : 2 * L + 2 * h, true);
       }
 
-  // ---- off-road scenery: buildings, trees, poles ----------------------------------------------------
+  // ---- off-road scenery: buildings, trees, poles
+  // ----------------------------------------------------
   auto clearOfRoads = [&](const Vec2& p, double margin) {
     const auto pr = net.route.project(p);
-    if (std::abs(pr.second) < hw + margin) return false;
+    if (std::abs(pr.second) < kb + margin) return false;
     for (const auto& j : net.junctions) {
       const auto pc = j.cross.project(p);
       const double L = j.crossArmLength, h = j.halfSize;
       const bool inLeft = pc.first <= L + h && j.arms[0], inRight = pc.first >= L + h && j.arms[2];
-      if ((inLeft || inRight) && std::abs(pc.second) < hw + margin) return false;
+      if ((inLeft || inRight) && std::abs(pc.second) < kb + margin) return false;
       if ((p - j.center).norm() < h + margin) return false;
     }
     return !net.drivable(p);
   };
-  const std::vector<Rgb> buildingColors = {{170, 120, 90}, {200, 190, 170}, {120, 130, 150}, {180, 170, 140},
-                                           {150, 90, 80},  {210, 210, 200}, {100, 110, 120}};
+  const std::vector<Rgb> buildingColors = {{170, 120, 90},  {200, 190, 170}, {120, 130, 150},
+                                           {180, 170, 140}, {150, 90, 80},   {210, 210, 200},
+                                           {100, 110, 120}};
   for (int side : {-1, 1}) {
     double u = rng.uniform(0, 8);
     while (u < net.route.length()) {
@@ -305,29 +382,34 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
       const double hd = net.route.heading(u);
       if (r < 0.45) {
         const double len = rng.uniform(8, 22), depth = rng.uniform(8, 16);
-        const double lat = side * (hw + kSidewalk + rng.uniform(1.5, 6.0) + depth / 2);
+        const double lat = side * (kb + kSidewalk + rng.uniform(1.5, 6.0) + depth / 2);
         const Vec2 p = net.route.offsetPoint(u + len / 2, lat);
         Box box;
         box.pose = Pose2(p.x(), p.y(), hd);
         box.length = len, box.width = depth, box.height = rng.uniform(5, 22);
-        box.color = pick(rng, buildingColors), box.kind = BoxKind::kBuilding, box.lidarIntensity = 0.25f;
+        box.color = pick(rng, buildingColors), box.kind = BoxKind::kBuilding,
+        box.lidarIntensity = 0.25f;
         bool ok = true;
-        for (const auto& c : boxCorners(box.pose, len + 2, depth + 2)) ok = ok && clearOfRoads(c, kSidewalk + 1.0);
+        for (const auto& c : boxCorners(box.pose, len + 2, depth + 2))
+          ok = ok && clearOfRoads(c, kSidewalk + 1.0);
         if (ok) sc.boxes.push_back(box);
         u += len + rng.uniform(2, 8);
       } else if (r < 0.8) {
-        const Vec2 p = net.route.offsetPoint(u, side * (hw + kSidewalk + rng.uniform(1.5, 4.0)));
+        const Vec2 p = net.route.offsetPoint(u, side * (kb + kSidewalk + rng.uniform(1.5, 4.0)));
         if (clearOfRoads(p, kSidewalk + 1.0)) {
           const double h = rng.uniform(2.0, 3.5), cr = rng.uniform(1.5, 2.8);
           sc.cylinders.push_back({p, 0.25, h + 0.5, 0.0, {95, 70, 45}, 0.3f});
-          sc.spheres.push_back({Eigen::Vector3d(p.x(), p.y(), h + cr * 0.8), cr,
-                                {static_cast<uint8_t>(rng.uniformInt(40, 80)), static_cast<uint8_t>(rng.uniformInt(100, 140)), 50},
+          sc.spheres.push_back({Eigen::Vector3d(p.x(), p.y(), h + cr * 0.8),
+                                cr,
+                                {static_cast<uint8_t>(rng.uniformInt(40, 80)),
+                                 static_cast<uint8_t>(rng.uniformInt(100, 140)), 50},
                                 0.15f});
         }
         u += rng.uniform(5, 12);
       } else {
-        const Vec2 p = net.route.offsetPoint(u, side * (hw + 0.7));
-        if (clearOfRoads(p, 0.5)) sc.cylinders.push_back({p, 0.12, rng.uniform(6, 8), 0.0, {110, 110, 115}, 0.6f});
+        const Vec2 p = net.route.offsetPoint(u, side * (kb + 0.7));
+        if (clearOfRoads(p, 0.5))
+          sc.cylinders.push_back({p, 0.12, rng.uniform(6, 8), 0.0, {110, 110, 115}, 0.6f});
         u += rng.uniform(10, 25);
       }
     }

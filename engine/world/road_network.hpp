@@ -12,8 +12,17 @@
 namespace td::engine::world {
 
 // What a log is built around; the mix makes plans that ignore the sensors fail.
-enum class Scenario { kFollow, kStoppedVehicle, kCurve, kSBend, kTurnLeft, kTurnRight, kJunctionStraight,
-                      kPedestrian, kParkedBlockage };
+enum class Scenario {
+  kFollow,
+  kStoppedVehicle,
+  kCurve,
+  kSBend,
+  kTurnLeft,
+  kTurnRight,
+  kJunctionStraight,
+  kPedestrian,
+  kParkedBlockage
+};
 constexpr int kNumScenarios = 9;
 const char* scenarioName(Scenario s);
 
@@ -26,8 +35,9 @@ struct Junction {
   bool arms[3] = {true, true, true};
   double uEntry = 0, uExit = 0;  // route reference arc length at the junction edges
   int roadblock = 0;
-  // The cross road: a straight reference from the left arm's far end through the centre to the right
-  // arm's far end; vehicles on it wait at the stop line until the ego has cleared the junction.
+  // The cross road: a straight reference from the left arm's far end through the centre to the
+  // right arm's far end; vehicles on it wait at the stop line until the ego has cleared the
+  // junction.
   Polyline cross;
   double crossArmLength = 80;
   bool crossArmOpen[2] = {false, false};  // left arm / right arm exists and is not the route's exit
@@ -49,8 +59,16 @@ struct RoadNetwork {
   data::MapAnnotations map;
   WorldSnapshot scenery;  // static geometry (ground, markings, curbs, buildings, trees, poles)
 
-  double halfWidth() const { return lanes * laneWidth; }
-  // Lateral offset of lane k (0 = innermost) for the forward (dir = +1) or oncoming (dir = -1) side.
+  // Paved shoulder between the outer lane edge and the kerb. A real roadblock is the whole paved
+  // surface (nuPlan drivable area), not just the lanes: the shoulder gives a car in the outer lane
+  // the half-metre-plus of slack a kerbside lane has, which a tracked trajectory uses in turns.
+  double shoulder = kShoulder;
+  static constexpr double kShoulder = 1.0;
+
+  double halfWidth() const { return lanes * laneWidth; }        // lanes only
+  double kerbOffset() const { return halfWidth() + shoulder; }  // paved surface (drivable area)
+  // Lateral offset of lane k (0 = innermost) for the forward (dir = +1) or oncoming (dir = -1)
+  // side.
   double laneOffset(int k, int dir) const { return -dir * (k + 0.5) * laneWidth; }
   bool drivable(const Vec2& p) const;
   const RouteSpan& spanAt(double u) const;

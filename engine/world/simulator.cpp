@@ -1,9 +1,11 @@
 // IDM traffic + expert ego simulation (10 Hz) recorded at 2 Hz. Every road user that moves does so
-// along a reference polyline (route road or a junction's cross road) at a lateral offset; leaders are
-// found by projecting every other object (now and constant-velocity predicted) onto that reference.
+// along a reference polyline (route road or a junction's cross road) at a lateral offset; leaders
+// are found by projecting every other object (now and constant-velocity predicted) onto that
+// reference.
 #include "engine/world/simulator.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -22,8 +24,8 @@ struct Vehicle {
   double d = 0, u = 0, v = 0, a = 0, vDesired = 10;
   double length = 4.6, width = 1.9, height = 1.6;
   Rgb color;
-  bool parked = false;     // parked or broken down: never moves
-  int waitJunction = -1;   // waits at the stop line until the ego has cleared this junction
+  bool parked = false;    // parked or broken down: never moves
+  int waitJunction = -1;  // waits at the stop line until the ego has cleared this junction
   double stopU = 0;
   bool alive = true;
   Pose2 pose() const {
@@ -36,7 +38,8 @@ struct Pedestrian {
   std::string track;
   Vec2 pos{0, 0}, target{0, 0}, afterTarget{0, 0};
   double speed = 1.3;
-  double triggerU = -1;  // starts crossing when the ego's route position passes this (<0: walks now)
+  double triggerU =
+      -1;  // starts crossing when the ego's route position passes this (<0: walks now)
   double crossU = 0;
   int phase = 0;  // 0 waiting, 1 walking to target, 2 walking to afterTarget, 3 standing
   Vec2 vel{0, 0};
@@ -55,9 +58,14 @@ struct Obstacle {
   Pose2 pose;
   double length, width;
   Vec2 vel;
-  bool isStatic;    // parked vehicle / cone / barrier: the ego may change lane around it
+  bool isStatic;  // parked vehicle / cone / barrier: the ego may change lane around it
   bool pedestrian;
   const void* self;
+  // Where it will be 1, 2, 3 s from now. Road users follow their lane (a vehicle on a curve stays
+  // on the curve), so vehicles are predicted along their reference; a straight-line prediction of
+  // oncoming traffic in a bend or junction cuts across the ego's lane and made it brake for nobody.
+  // Pedestrians walk straight: constant velocity.
+  std::array<Pose2, 3> predicted{};
 };
 
 struct Ego {
@@ -68,7 +76,8 @@ struct Ego {
     if (lcU1 < 0 || uu >= lcU1) return d1;
     if (uu <= lcU0) return d0;
     const double t = (uu - lcU0) / (lcU1 - lcU0);
-    return d0 + (d1 - d0) * t * t * t * (10 - 15 * t + 6 * t * t);  // smootherstep: continuous curvature
+    return d0 +
+           (d1 - d0) * t * t * t * (10 - 15 * t + 6 * t * t);  // smootherstep: continuous curvature
   }
 };
 
@@ -79,15 +88,16 @@ struct IdmParams {
 double idm(double v, double v0, double gap, double vLead, const IdmParams& p) {
   double acc = p.aMax * (1.0 - std::pow(std::max(v, 0.0) / std::max(v0, 0.1), 4));
   if (gap < 1e8) {
-    const double sStar = p.s0 + std::max(0.0, v * p.T + v * (v - vLead) / (2 * std::sqrt(p.aMax * p.b)));
+    const double sStar =
+        p.s0 + std::max(0.0, v * p.T + v * (v - vLead) / (2 * std::sqrt(p.aMax * p.b)));
     acc -= p.aMax * std::pow(sStar / std::max(gap, 0.05), 2);
   }
   return std::clamp(acc, p.aMin, p.aMax);
 }
 
-// Longitudinal / lateral half extents of a box seen from direction `h`.
-void extents(const Obstacle& o, double h, double& lon, double& lat) {
-  const double phi = o.pose.heading - h;
+// Longitudinal / lateral half extents of a box with heading `heading` seen from direction `h`.
+void extents(const Obstacle& o, double heading, double h, double& lon, double& lat) {
+  const double phi = heading - h;
   lon = std::abs(o.length / 2 * std::cos(phi)) + std::abs(o.width / 2 * std::sin(phi));
   lat = std::abs(o.length / 2 * std::sin(phi)) + std::abs(o.width / 2 * std::cos(phi));
 }
@@ -100,8 +110,9 @@ struct Leader {
 // The closest obstacle whose (current or predicted) footprint enters the follower's corridor.
 // offsetAt(u) gives the follower's lateral offset on `ref`; front/halfWidth its own extents.
 template <class OffsetFn>
-Leader findLeader(const Polyline& ref, int dir, double u, OffsetFn offsetAt, double front, double halfWidth,
-                  double horizon, const std::vector<Obstacle>& obstacles, const void* self) {
+Leader findLeader(const Polyline& ref, int dir, double u, OffsetFn offsetAt, double front,
+                  double halfWidth, double horizon, const std::vector<Obstacle>& obstacles,
+                  const void* self) {
   Leader best;
   const double hDir = dir < 0 ? kPi : 0.0;
   const double uLo = dir > 0 ? u - 2 : u - horizon, uHi = dir > 0 ? u + horizon : u + 2;
@@ -110,14 +121,16 @@ Leader findLeader(const Polyline& ref, int dir, double u, OffsetFn offsetAt, dou
     if (o.self == self) continue;
     if ((o.pose.position() - here).squaredNorm() > (horizon + 10) * (horizon + 10)) continue;
     const bool moving = o.vel.squaredNorm() > 0.04;
-    for (double tau : {0.0, 1.0, 2.0, 3.0}) {
+    for (int k = 0; k <= 3; ++k) {
+      const double tau = k;
       if (tau > 0 && !moving) break;
-      const Vec2 p = o.pose.position() + tau * o.vel;
+      const Pose2& pose = k == 0 ? o.pose : o.predicted[static_cast<size_t>(k - 1)];
+      const Vec2 p = pose.position();
       const auto pr = ref.project(p, uLo, uHi);
       const double ahead = (pr.first - u) * dir;
       if (ahead < 0 || ahead > horizon) continue;
       double lon, lat;
-      extents(o, ref.heading(pr.first) + hDir, lon, lat);
+      extents(o, pose.heading, ref.heading(pr.first) + hDir, lon, lat);
       const double latOff = std::abs(pr.second - offsetAt(pr.first));
       if (latOff > halfWidth + lat + 0.35) continue;
       const double gap = ahead - front - lon;
@@ -141,7 +154,8 @@ data::DrivingCommand commandFromLateral(double lat) {
 
 Scenario drawScenario(Rng& rng) {
   // Weights: the perception-critical cases (stop, turn, pedestrian, blockage) dominate.
-  static const double kWeights[kNumScenarios] = {0.12, 0.14, 0.11, 0.08, 0.11, 0.11, 0.08, 0.13, 0.12};
+  static const double kWeights[kNumScenarios] = {0.12, 0.14, 0.11, 0.08, 0.11,
+                                                 0.11, 0.08, 0.13, 0.12};
   double r = rng.uniform(), acc = 0;
   for (int i = 0; i < kNumScenarios; ++i) {
     acc += kWeights[i];
@@ -158,7 +172,8 @@ WorldSnapshot SimulatedLog::snapshot(size_t frame) const {
   return s;
 }
 
-SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t seed, const std::string& name) {
+SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t seed,
+                         const std::string& name) {
   Rng rng(seed);
   SimulatedLog out;
   RoadParams rp;
@@ -167,7 +182,7 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
   out.net = generateRoadNetwork(rp, rng);
   RoadNetwork& net = out.net;
   const Polyline& route = net.route;
-  const double hw = net.halfWidth(), w = net.laneWidth;
+  const double hw = net.halfWidth(), w = net.laneWidth, kb = net.kerbOffset();
 
   std::vector<Vehicle> vehicles;
   std::vector<Pedestrian> peds;
@@ -178,8 +193,9 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     std::snprintf(buf, sizeof buf, "%s_%s_%03d", name.c_str(), kind, nextTrack++);
     return std::string(buf);
   };
-  const std::vector<Rgb> carColors = {{200, 30, 30}, {30, 60, 160}, {230, 230, 230}, {30, 30, 30}, {130, 130, 135},
-                                      {200, 170, 40}, {40, 120, 60}, {170, 90, 30}, {90, 150, 200}};
+  const std::vector<Rgb> carColors = {{200, 30, 30}, {30, 60, 160},   {230, 230, 230},
+                                      {30, 30, 30},  {130, 130, 135}, {200, 170, 40},
+                                      {40, 120, 60}, {170, 90, 30},   {90, 150, 200}};
   auto newCar = [&](const Polyline* ref, int dir, int lane, double u, double v) {
     Vehicle c;
     c.track = trackId("veh");
@@ -188,7 +204,8 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     c.length = truck ? rng.uniform(7, 10) : rng.uniform(4.2, 5.0);
     c.width = truck ? 2.5 : rng.uniform(1.8, 2.0);
     c.height = truck ? rng.uniform(3.0, 3.6) : rng.uniform(1.45, 1.8);
-    c.color = carColors[static_cast<size_t>(rng.uniformInt(0, static_cast<int64_t>(carColors.size()) - 1))];
+    c.color = carColors[static_cast<size_t>(
+        rng.uniformInt(0, static_cast<int64_t>(carColors.size()) - 1))];
     c.vDesired = rng.uniform(0.7, 1.05) * net.speedLimit;
     c.v = v;
     return c;
@@ -200,14 +217,16 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     return true;
   };
 
-  // ---- the ego and the scenario's key actors ---------------------------------------------------------
+  // ---- the ego and the scenario's key actors
+  // ---------------------------------------------------------
   Ego ego;
   ego.lane = static_cast<int>(rng.uniformInt(0, net.lanes - 1));
   ego.v = rng.uniform(6.0, 10.0);
   const double egoU0 = 15.0;
   ego.u = egoU0;
   const Pose2 egoStart(route.offsetPoint(egoU0, net.laneOffset(ego.lane, 1)).x(),
-                       route.offsetPoint(egoU0, net.laneOffset(ego.lane, 1)).y(), route.heading(egoU0));
+                       route.offsetPoint(egoU0, net.laneOffset(ego.lane, 1)).y(),
+                       route.heading(egoU0));
   (void)egoStart;
 
   if (scenario == Scenario::kFollow) {
@@ -235,7 +254,7 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     for (int i = 0; i < n; ++i) {
       auto car = newCar(&route, 1, net.lanes - 1, u, 0.0);
       car.parked = true;
-      car.d = -(hw - car.width / 2 - 0.15);  // against the curb, sticking ~1.2 m into the lane
+      car.d = -(kb - car.width / 2 - 0.15);  // against the kerb, sticking ~1 m into the lane
       vehicles.push_back(car);
       u += car.length + rng.uniform(1.0, 3.0);
     }
@@ -246,7 +265,8 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     const Vec2 p = route.offsetPoint(ub, -(hw - 0.5));
     barrier.pose = Pose2(p.x(), p.y(), route.heading(ub) + kPi / 2);
     barrier.length = 1.5, barrier.width = 0.4, barrier.height = 1.0;
-    (void)barrier;  // a barrier at the curb would block the whole lane on narrow roads: cones instead
+    (void)
+        barrier;  // a barrier at the curb would block the whole lane on narrow roads: cones instead
     for (int i = 0; i < 3; ++i) {
       StaticObject cone;
       cone.track = trackId("cone");
@@ -260,22 +280,26 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     p.track = trackId("ped");
     p.crossU = egoU0 + rng.uniform(50, 75);
     const double side = rng.bernoulli(0.5) ? -1.0 : 1.0;
-    p.pos = route.offsetPoint(p.crossU, side * (hw + 1.2));
-    p.target = route.offsetPoint(p.crossU, -side * (hw + 1.2));
-    p.afterTarget = route.offsetPoint(p.crossU + 30, -side * (hw + 1.5));
+    p.pos = route.offsetPoint(p.crossU, side * (kb + 1.2));
+    p.target = route.offsetPoint(p.crossU, -side * (kb + 1.2));
+    p.afterTarget = route.offsetPoint(p.crossU + 30, -side * (kb + 1.5));
     p.speed = rng.uniform(1.1, 1.6);
     p.triggerU = p.crossU - rng.uniform(28, 42);
     p.heading = route.heading(p.crossU) - side * kPi / 2;
     peds.push_back(p);
     // Zebra stripes.
-    for (double lat = -hw + 0.5; lat < hw - 0.4; lat += 1.0) {
-      const Pose2 c(route.offsetPoint(p.crossU, lat).x(), route.offsetPoint(p.crossU, lat).y(), route.heading(p.crossU));
-      net.scenery.ground.push_back({{c.apply({-1.5, -0.25}), c.apply({1.5, -0.25}), c.apply({1.5, 0.25}), c.apply({-1.5, 0.25})},
-                                    {235, 235, 235}, 4});
+    for (double lat = -kb + 0.5; lat < kb - 0.4; lat += 1.0) {
+      const Pose2 c(route.offsetPoint(p.crossU, lat).x(), route.offsetPoint(p.crossU, lat).y(),
+                    route.heading(p.crossU));
+      net.scenery.ground.push_back({{c.apply({-1.5, -0.25}), c.apply({1.5, -0.25}),
+                                     c.apply({1.5, 0.25}), c.apply({-1.5, 0.25})},
+                                    {235, 235, 235},
+                                    4});
     }
   }
 
-  // ---- background traffic ---------------------------------------------------------------------------
+  // ---- background traffic
+  // ---------------------------------------------------------------------------
   for (int k = 0; k < net.lanes; ++k) {
     double u = egoU0 + rng.uniform(25, 60);
     while (u < route.length() - 40) {
@@ -299,14 +323,16 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     }
   }
   // Stationary vehicles parked at the curb further along (visual structure, sometimes intruding).
-  for (double u = egoU0 + rng.uniform(90, 150); u < route.length() - 60; u += rng.uniform(60, 160)) {
+  for (double u = egoU0 + rng.uniform(90, 150); u < route.length() - 60;
+       u += rng.uniform(60, 160)) {
     const auto& span = net.spanAt(u);
     bool nearJunction = false;
-    for (const auto& j : net.junctions) nearJunction = nearJunction || (u > j.uEntry - 25 && u < j.uExit + 25);
+    for (const auto& j : net.junctions)
+      nearJunction = nearJunction || (u > j.uEntry - 25 && u < j.uExit + 25);
     if (span.junction >= 0 || nearJunction) continue;
     auto car = newCar(&route, 1, net.lanes - 1, u, 0.0);
     car.parked = true;
-    car.d = -(hw - car.width / 2 - 0.15);
+    car.d = -(kb - car.width / 2 - 0.15);
     if (farFromOthers(car.pose(), 12)) vehicles.push_back(car);
   }
   // Cross traffic waiting at junction stop lines.
@@ -335,9 +361,10 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     Pedestrian p;
     p.track = trackId("ped");
     const double u = rng.uniform(20, route.length() - 40), side = rng.bernoulli(0.5) ? -1.0 : 1.0;
-    const double lat = side * (hw + rng.uniform(0.8, 2.2));
+    const double lat = side * (kb + rng.uniform(0.8, 2.2));
     bool nearJunction = false;
-    for (const auto& j : net.junctions) nearJunction = nearJunction || (u > j.uEntry - 40 && u < j.uExit + 40);
+    for (const auto& j : net.junctions)
+      nearJunction = nearJunction || (u > j.uEntry - 40 && u < j.uExit + 40);
     if (nearJunction) continue;
     p.pos = route.offsetPoint(u, lat);
     p.target = route.offsetPoint(u + (rng.bernoulli(0.5) ? 30 : -30), lat);
@@ -347,7 +374,8 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     peds.push_back(p);
   }
 
-  // ---- simulation ---------------------------------------------------------------------------------
+  // ---- simulation
+  // ---------------------------------------------------------------------------------
   const double dt = 1.0 / params.simRate;
   const int steps = static_cast<int>(std::round(params.duration * params.simRate));
   const int keepEvery = static_cast<int>(std::round(params.simRate / params.frameRate));
@@ -363,7 +391,9 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     const double k = route.curvature(ego.u);
     return Pose2(p.x(), p.y(), wrapAngle(route.heading(ego.u) + std::atan2(dd, 1 - k * d)));
   };
-  auto egoCleared = [&](int ji) { return ego.u > net.junctions[static_cast<size_t>(ji)].uExit + 6.0; };
+  auto egoCleared = [&](int ji) {
+    return ego.u > net.junctions[static_cast<size_t>(ji)].uExit + 6.0;
+  };
 
   uint64_t tokenState = seed * 0x9E3779B97F4A7C15ULL + 0x1234567ULL;
   out.log.name = name;
@@ -376,16 +406,45 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     // Obstacles as everyone sees them this step.
     std::vector<Obstacle> obstacles;
     Ego* egoSelf = &ego;
-    obstacles.push_back({EgoVehicle::center(ep), EgoVehicle::kLength, EgoVehicle::kWidth,
-                         Vec2(std::cos(ep.heading), std::sin(ep.heading)) * ego.v, false, false, egoSelf});
+    auto straightAhead = [](const Pose2& p, const Vec2& vel) {
+      std::array<Pose2, 3> out;
+      for (int k = 1; k <= 3; ++k)
+        out[static_cast<size_t>(k - 1)] = Pose2(p.x + k * vel.x(), p.y + k * vel.y(), p.heading);
+      return out;
+    };
+    {
+      // The ego on its own path (its lane offset along the route).
+      std::array<Pose2, 3> pred;
+      for (int k = 1; k <= 3; ++k) {
+        const double uu = ego.u + ego.v * k;
+        const Vec2 p = route.offsetPoint(uu, ego.offset(uu));
+        pred[static_cast<size_t>(k - 1)] =
+            EgoVehicle::center(Pose2(p.x(), p.y(), route.heading(uu)));
+      }
+      obstacles.push_back({EgoVehicle::center(ep), EgoVehicle::kLength, EgoVehicle::kWidth,
+                           Vec2(std::cos(ep.heading), std::sin(ep.heading)) * ego.v, false, false,
+                           egoSelf, pred});
+    }
     for (const auto& v : vehicles)
       if (v.alive) {
         const Pose2 p = v.pose();
-        obstacles.push_back({p, v.length, v.width, Vec2(std::cos(p.heading), std::sin(p.heading)) * v.v, v.parked, false, &v});
+        std::array<Pose2, 3> pred;
+        for (int k = 1; k <= 3; ++k) {
+          const double uu = v.u + v.dir * v.v * k;
+          const Vec2 q = v.ref->offsetPoint(uu, v.d);
+          pred[static_cast<size_t>(k - 1)] =
+              Pose2(q.x(), q.y(), wrapAngle(v.ref->heading(uu) + (v.dir < 0 ? kPi : 0.0)));
+        }
+        obstacles.push_back({p, v.length, v.width,
+                             Vec2(std::cos(p.heading), std::sin(p.heading)) * v.v, v.parked, false,
+                             &v, pred});
       }
     for (const auto& p : peds)
-      obstacles.push_back({Pose2(p.pos.x(), p.pos.y(), p.heading), 0.6, 0.6, p.vel, false, true, &p});
-    for (const auto& s : statics) obstacles.push_back({s.pose, s.length, s.width, Vec2(0, 0), true, false, &s});
+      obstacles.push_back({Pose2(p.pos.x(), p.pos.y(), p.heading), 0.6, 0.6, p.vel, false, true, &p,
+                           straightAhead(Pose2(p.pos.x(), p.pos.y(), p.heading), p.vel)});
+    for (const auto& s : statics)
+      obstacles.push_back({s.pose, s.length, s.width, Vec2(0, 0), true, false, &s,
+                           straightAhead(s.pose, Vec2(0, 0))});
 
     // ---- record a frame ----
     if (step % keepEvery == 0) {
@@ -437,23 +496,29 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
         const Pose2 p = v.pose();
         if ((p.position() - ep.position()).norm() > 150) continue;
         Box body;
-        body.pose = p, body.length = v.length, body.width = v.width, body.height = v.height * 0.6, body.z0 = 0.25;
+        body.pose = p, body.length = v.length, body.width = v.width, body.height = v.height * 0.6,
+        body.z0 = 0.25;
         body.color = v.color, body.kind = BoxKind::kVehicle, body.lidarIntensity = 0.7f;
         Box cabin = body;
-        cabin.length = v.length * 0.55, cabin.width = v.width * 0.92, cabin.z0 = 0.25 + v.height * 0.6;
-        cabin.height = v.height * 0.4 - 0.25, cabin.color = {40, 50, 60}, cabin.lidarIntensity = 0.2f;
+        cabin.length = v.length * 0.55, cabin.width = v.width * 0.92,
+        cabin.z0 = 0.25 + v.height * 0.6;
+        cabin.height = v.height * 0.4 - 0.25, cabin.color = {40, 50, 60},
+        cabin.lidarIntensity = 0.2f;
         cabin.pose = p.compose(Pose2(-v.length * 0.08, 0, 0));
         Box under = body;
-        under.z0 = 0.0, under.height = 0.25, under.length = v.length * 0.9, under.color = {20, 20, 20};
+        under.z0 = 0.0, under.height = 0.25, under.length = v.length * 0.9,
+        under.color = {20, 20, 20};
         dyn.boxes.push_back(body), dyn.boxes.push_back(cabin), dyn.boxes.push_back(under);
       }
       for (const auto& p : peds) {
         Box b;
-        b.pose = Pose2(p.pos.x(), p.pos.y(), p.heading), b.length = 0.35, b.width = 0.5, b.height = 1.5;
+        b.pose = Pose2(p.pos.x(), p.pos.y(), p.heading), b.length = 0.35, b.width = 0.5,
+        b.height = 1.5;
         b.color = {static_cast<uint8_t>(60 + (p.track.size() * 37) % 150), 60, 120};
         b.kind = BoxKind::kPedestrian, b.lidarIntensity = 0.5f;
         dyn.boxes.push_back(b);
-        dyn.spheres.push_back({Eigen::Vector3d(p.pos.x(), p.pos.y(), 1.62), 0.13, {220, 180, 150}, 0.4f});
+        dyn.spheres.push_back(
+            {Eigen::Vector3d(p.pos.x(), p.pos.y(), 1.62), 0.13, {220, 180, 150}, 0.4f});
       }
       for (const auto& s : statics) {
         Box b;
@@ -471,21 +536,23 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     // ---- expert ego ----
     const double horizon = std::max(60.0, ego.v * 6.0);
     auto egoOffset = [&](double uu) { return ego.offset(uu); };
-    Leader lead = findLeader(route, 1, ego.u, egoOffset, EgoVehicle::kFrontLength, EgoVehicle::kWidth / 2, horizon,
-                             obstacles, egoSelf);
+    Leader lead = findLeader(route, 1, ego.u, egoOffset, EgoVehicle::kFrontLength,
+                             EgoVehicle::kWidth / 2, horizon, obstacles, egoSelf);
     // Lane change around a static blockage when the neighbouring lane is free (checked box by box
     // along the planned manoeuvre against every object, now and predicted).
     const bool inLaneChange = ego.lcU1 > ego.u;
     if (!inLaneChange && lead.obs && lead.obs->isStatic && lead.gap < 55) {
       bool nearJunction = false;
-      for (const auto& j : net.junctions) nearJunction = nearJunction || (ego.u > j.uEntry - 45 && ego.u < j.uExit + 5);
+      for (const auto& j : net.junctions)
+        nearJunction = nearJunction || (ego.u > j.uEntry - 45 && ego.u < j.uExit + 5);
       for (int side : {1, -1}) {
         const int k = ego.lane + side;
         if (nearJunction || k < 0 || k >= net.lanes) continue;
         const double len = std::clamp(2.8 * ego.v, 12.0, 32.0);
         if (lead.gap < 0.45 * len) continue;
         Ego trial = ego;
-        trial.d0 = ego.d1, trial.d1 = net.laneOffset(k, 1), trial.lcU0 = ego.u, trial.lcU1 = ego.u + len;
+        trial.d0 = ego.d1, trial.d1 = net.laneOffset(k, 1), trial.lcU0 = ego.u,
+        trial.lcU1 = ego.u + len;
         bool free = true;
         for (double du = 0; du <= len + 30 && free; du += 1.0) {
           const double uu = ego.u + du, d = trial.offset(uu);
@@ -497,7 +564,8 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
             const Vec2 op = o.pose.position() + std::min(tArrive, 4.0) * o.vel;
             if ((op - c.position()).norm() > 12) continue;
             const Pose2 opose(op.x(), op.y(), o.pose.heading);
-            if (boxesOverlap(c, EgoVehicle::kLength + 3.0, EgoVehicle::kWidth + 0.6, opose, o.length, o.width)) {
+            if (boxesOverlap(c, EgoVehicle::kLength + 3.0, EgoVehicle::kWidth + 0.6, opose,
+                             o.length, o.width)) {
               free = false;
               break;
             }
@@ -507,14 +575,15 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
         for (const auto& o : obstacles) {
           if (!free || o.self == egoSelf || o.isStatic) continue;
           const auto pr = route.project(o.pose.position(), ego.u - 30, ego.u);
-          if (std::abs(pr.second - trial.d1) < w / 2 && pr.first > ego.u - 30 && pr.first <= ego.u) free = false;
+          if (std::abs(pr.second - trial.d1) < w / 2 && pr.first > ego.u - 30 && pr.first <= ego.u)
+            free = false;
         }
         if (free) {
           ego = trial;
           ego.lane = k;
           ++out.laneChanges;
-          lead = findLeader(route, 1, ego.u, egoOffset, EgoVehicle::kFrontLength, EgoVehicle::kWidth / 2, horizon,
-                            obstacles, egoSelf);
+          lead = findLeader(route, 1, ego.u, egoOffset, EgoVehicle::kFrontLength,
+                            EgoVehicle::kWidth / 2, horizon, obstacles, egoSelf);
           break;
         }
       }
@@ -529,7 +598,8 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
       v0 = std::min(v0, std::sqrt(vCurve * vCurve + 2 * 1.5 * ds));
     }
     double aCmd = idm(ego.v, v0, lead.gap, lead.vLead, egoIdm);
-    // Jerk limits keep the expert inside NAVSIM's comfort bounds (lon jerk < 4.13 m/s^3) unless braking.
+    // Jerk limits keep the expert inside NAVSIM's comfort bounds (lon jerk < 4.13 m/s^3) unless
+    // braking.
     const double jerkUp = 3.0 * dt, jerkDown = (aCmd < -2.5 ? 12.0 : 4.0) * dt;
     ego.a = std::clamp(aCmd, ego.a - jerkDown, ego.a + jerkUp);
     const double vNew = std::max(0.0, ego.v + ego.a * dt);
@@ -549,8 +619,9 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
     for (auto& v : vehicles) {
       if (!v.alive || v.parked) continue;
       const double uBefore = v.u;
-      Leader l = findLeader(*v.ref, v.dir, v.u, [&](double) { return v.d; }, v.length / 2, v.width / 2,
-                            std::max(40.0, v.v * 5.0), obstacles, &v);
+      Leader l = findLeader(
+          *v.ref, v.dir, v.u, [&](double) { return v.d; }, v.length / 2, v.width / 2,
+          std::max(40.0, v.v * 5.0), obstacles, &v);
       if (v.waitJunction >= 0 && !egoCleared(v.waitJunction)) {
         const double g = (v.stopU - v.u) * v.dir - v.length / 2;
         if (g > -1.0 && g < l.gap) l = {std::max(g, 0.05), 0.0, nullptr};
@@ -558,7 +629,8 @@ SimulatedLog simulateLog(const WorldParams& params, Scenario scenario, uint64_t 
       double vd = v.vDesired;
       for (double ds2 = 0; ds2 < 50; ds2 += 2.5) {
         const double k = std::abs(v.ref->curvature(v.u + v.dir * ds2));
-        if (k > 1e-4) vd = std::min(vd, std::sqrt(std::sqrt(2.5 / k) * std::sqrt(2.5 / k) + 2 * 2.0 * ds2));
+        if (k > 1e-4)
+          vd = std::min(vd, std::sqrt(std::sqrt(2.5 / k) * std::sqrt(2.5 / k) + 2 * 2.0 * ds2));
       }
       v.a = idm(v.v, vd, l.gap, l.vLead, carIdm);
       const double vn = std::max(0.0, v.v + v.a * dt);

@@ -1,4 +1,5 @@
-// World tests: determinism, the command rule, scene slicing, and the expert's safety over many logs.
+// World tests: determinism, the command rule, scene slicing, and the expert's safety over many
+// logs.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -75,12 +76,16 @@ TEST(World, ExpertStaysOnRoadAndNeverCollides) {
       const Pose2 c = EgoVehicle::center(f.ego.pose);
       for (const auto& corner : boxCorners(c, EgoVehicle::kLength, EgoVehicle::kWidth)) {
         bool inside = false;
-        for (const auto& d : sim.log.map.drivable) inside = inside || pointInPolygon(corner, d.polygon);
-        EXPECT_TRUE(inside) << scenarioName(sc) << " seed " << seed << " frame " << fi << " corner off road";
+        for (const auto& d : sim.log.map.drivable)
+          inside = inside || pointInPolygon(corner, d.polygon);
+        EXPECT_TRUE(inside) << scenarioName(sc) << " seed " << seed << " frame " << fi
+                            << " corner off road";
       }
       for (const auto& a : f.annotations.agents)
-        EXPECT_FALSE(boxesOverlap(c, EgoVehicle::kLength, EgoVehicle::kWidth, a.pose, a.length, a.width))
-            << scenarioName(sc) << " seed " << seed << " frame " << fi << " collides with " << a.track;
+        EXPECT_FALSE(
+            boxesOverlap(c, EgoVehicle::kLength, EgoVehicle::kWidth, a.pose, a.length, a.width))
+            << scenarioName(sc) << " seed " << seed << " frame " << fi << " collides with "
+            << a.track;
       // Comfort: NAVSIM bounds on the expert's recorded dynamics.
       EXPECT_LT(f.ego.ax, 2.40);
       EXPECT_GT(f.ego.ax, -4.05);
@@ -90,4 +95,65 @@ TEST(World, ExpertStaysOnRoadAndNeverCollides) {
   }
   EXPECT_EQ(logs, 45);
   EXPECT_GT(moving, 45 * 41 / 2);  // the expert mostly drives
+}
+
+// Roads are laid out with transition curves: along every scenario's route the curvature changes
+// gradually (a plain arc joined to a straight steps by 1/R, >= 0.014 for R <= 70 m; a 90 degree
+// junction arc by ~0.1), and even the innermost lane of a turn keeps a turnable radius.
+TEST(World, RouteCurvatureHasNoSteps) {
+  for (int s = 0; s < kNumScenarios; ++s) {
+    Rng rng(77 + s);
+    RoadParams rp;
+    rp.scenario = static_cast<Scenario>(s);
+    const RoadNetwork net = generateRoadNetwork(rp, rng);
+    double worstStep = 0.0, worstKappa = 0.0;
+    for (double u = 1.0; u < net.route.length() - 1.0; u += 0.5) {
+      worstStep =
+          std::max(worstStep, std::abs(net.route.curvature(u + 0.5) - net.route.curvature(u)));
+      // The tightest lane: a right turn's outermost forward lane, (lanes - 0.5) w inside.
+      const double k = std::abs(net.route.curvature(u));
+      worstKappa =
+          std::max(worstKappa, k / std::max(1e-9, 1.0 - k * (net.lanes - 0.5) * net.laneWidth));
+    }
+    EXPECT_LT(worstStep, 0.006) << scenarioName(rp.scenario);
+    EXPECT_LT(worstKappa, 1.0 / 9.5)
+        << scenarioName(rp.scenario);  // kMinTurnRadius = 10 m, sampled
+  }
+}
+
+// A junction turn starts on the entry edge and ends on the exit arm: centre + halfSize along the
+// exit direction, heading turned by exactly 90 degrees, whatever the corner radius scaling.
+TEST(World, JunctionTurnEndsOnTheExitArm) {
+  for (Scenario sc : {Scenario::kTurnLeft, Scenario::kTurnRight}) {
+    for (uint64_t seed : {3u, 4u, 5u}) {
+      Rng rng(seed);
+      RoadParams rp;
+      rp.scenario = sc;
+      const RoadNetwork net = generateRoadNetwork(rp, rng);
+      ASSERT_EQ(net.junctions.size(), 1u);
+      const Junction& j = net.junctions[0];
+      const double exitHeading = j.heading + j.turn * kPi / 2;
+      const Vec2 expected =
+          j.center + j.halfSize * Vec2(std::cos(exitHeading), std::sin(exitHeading));
+      EXPECT_LT((net.route.point(j.uExit) - expected).norm(), 0.05)
+          << scenarioName(sc) << " seed " << seed;
+      EXPECT_NEAR(wrapAngle(net.route.heading(j.uExit + 1.0) - exitHeading), 0.0, 0.01);
+      EXPECT_GE(j.halfSize, net.halfWidth() + 6.0);
+    }
+  }
+}
+
+// The drivable area is the paved surface: lanes plus the shoulder up to the kerb, not beyond.
+TEST(World, DrivableAreaIncludesTheShoulder) {
+  Rng rng(11);
+  RoadParams rp;
+  rp.scenario = Scenario::kFollow;
+  const RoadNetwork net = generateRoadNetwork(rp, rng);
+  ASSERT_GT(net.shoulder, 0.5);
+  EXPECT_DOUBLE_EQ(net.kerbOffset(), net.halfWidth() + net.shoulder);
+  for (double side : {-1.0, 1.0}) {
+    EXPECT_TRUE(
+        net.drivable(net.route.offsetPoint(30.0, side * (net.halfWidth() + net.shoulder - 0.1))));
+    EXPECT_FALSE(net.drivable(net.route.offsetPoint(30.0, side * (net.kerbOffset() + 0.3))));
+  }
 }
