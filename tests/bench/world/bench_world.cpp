@@ -52,3 +52,4 @@ static void BM_LidarPaper(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * cfg.beams * cfg.azimuthSteps);
 }
 BENCHMARK(BM_LidarPaper)->Unit(benchmark::kMillisecond);
+BENCHMARK_MAIN();
