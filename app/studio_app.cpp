@@ -2,6 +2,9 @@
 #include "app/studio_app.hpp"
 
 #define GLFW_INCLUDE_NONE
+#include <deque>
+#include <mutex>
+#include <optional>
 #include <GLFW/glfw3.h>
 #include <backends/imgui_impl_glfw.h>
 
@@ -30,6 +33,26 @@ struct StudioApp::Gl {
   std::unique_ptr<R::imgui::OffscreenImGui> offscreen;  // export path (same as trajdiff render)
 };
 
+namespace {
+// ImGui 1.86 polls key state once per frame, so a press and release inside one slow frame (llvmpipe,
+// a busy machine) is lost. GLFW's key callback sees every press: navigation keys go through this queue
+// and are applied one per frame. ImGui's GLFW backend chains to this callback (installed before it).
+std::mutex g_keyMutex;
+std::deque<int> g_keyQueue;
+void queueKey(GLFWwindow*, int key, int, int action, int) {
+  if (action != GLFW_PRESS && action != GLFW_REPEAT) return;
+  std::lock_guard<std::mutex> lock(g_keyMutex);
+  if (g_keyQueue.size() < 64) g_keyQueue.push_back(key);
+}
+std::optional<int> popKey() {
+  std::lock_guard<std::mutex> lock(g_keyMutex);
+  if (g_keyQueue.empty()) return std::nullopt;
+  int k = g_keyQueue.front();
+  g_keyQueue.pop_front();
+  return k;
+}
+}  // namespace
+
 StudioApp::StudioApp(StudioOptions o) : m_options(std::move(o)), m_gl(std::make_unique<Gl>()) {
   if (!m_options.settingsDir.empty()) {
     try {
@@ -55,8 +78,11 @@ StudioApp::StudioApp(StudioOptions o) : m_options(std::move(o)), m_gl(std::make_
   io.Fonts->AddFontDefault();
   if (!m_options.settingsDir.empty()) loadImGuiLayout(m_options.settingsDir);
   m_gl->glfwBackend = m_gl->context->kind() == R::gl::ContextKind::kGlfw;
-  if (m_gl->glfwBackend)
-    ImGui_ImplGlfw_InitForOpenGL(static_cast<GLFWwindow*>(m_gl->context->nativeWindow()), true);
+  if (m_gl->glfwBackend) {
+    auto* win = static_cast<GLFWwindow*>(m_gl->context->nativeWindow());
+    glfwSetKeyCallback(win, queueKey);  // before ImGui's backend, which chains to it
+    ImGui_ImplGlfw_InitForOpenGL(win, true);
+  }
   else
     setGlfwKeyMap(io);
   if (!R::imgui::gl3Init("#version 330 core"))
@@ -198,7 +224,29 @@ void StudioApp::handleShortcuts() {
   if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) m_quit = true;
   for (ImWchar c : io.InputQueueCharacters)
     if (c == '?' && !io.WantTextInput) m_intents.toggleHelp = true;
-  if (io.WantTextInput) return;
+  if (io.WantTextInput) {  // typing: navigation keys belong to the text field
+    if (m_gl->glfwBackend)
+      while (popKey()) {
+      }
+    return;
+  }
+  if (m_gl->glfwBackend) {  // every press counts, one per frame (see queueKey)
+    if (auto k = popKey()) {
+      switch (*k) {
+        case GLFW_KEY_LEFT: m_intents.sceneDelta = -1; break;
+        case GLFW_KEY_RIGHT: m_intents.sceneDelta = 1; break;
+        case GLFW_KEY_UP: m_intents.stepDelta = 1; break;
+        case GLFW_KEY_DOWN: m_intents.stepDelta = -1; break;
+        case GLFW_KEY_HOME: m_intents.setStep = 0; break;
+        case GLFW_KEY_END: m_intents.setStep = 1 << 20; break;
+        case GLFW_KEY_SPACE: m_intents.togglePlay = true; break;
+        case GLFW_KEY_ESCAPE: m_intents.cancelAll = true; break;
+        case GLFW_KEY_F1: m_intents.toggleHelp = true; break;
+        default: break;
+      }
+    }
+    return;
+  }
   auto pressed = [](ImGuiKey k) { return ImGui::IsKeyPressed(ImGui::GetKeyIndex(k), true); };
   if (pressed(ImGuiKey_LeftArrow)) m_intents.sceneDelta = -1;
   if (pressed(ImGuiKey_RightArrow)) m_intents.sceneDelta = 1;
