@@ -19,6 +19,7 @@
 #include "engine/eval/pdm_closed.hpp"
 #include "engine/eval/pdm_score.hpp"
 #include "engine/eval/trajectory.hpp"
+#include "engine/runtime/plan_input.hpp"
 #include "engine/runtime/planner.hpp"
 
 namespace td::app {
@@ -77,17 +78,6 @@ PlannerKind plannerKind(const std::string& name) {
   if (name == "ckpt") return PlannerKind::Checkpoint;
   throw UsageError("--planner must be expert, constant-velocity, pdm-closed or ckpt, got '" + name +
                    "'");
-}
-
-engine::runtime::PlanInput planInput(const data::SceneFeatures& f) {
-  engine::runtime::PlanInput in;
-  in.camWidth = f.camera.width;
-  in.camHeight = f.camera.height;
-  in.cameraRgb = f.camera.rgb;
-  in.lidarSize = f.lidar.bins;
-  in.lidarBev = f.lidar.data;
-  in.status = f.status;
-  return in;
 }
 
 void writeSummaryJson(const std::string& path, nlohmann::json j, const EvalSummary& s) {
@@ -186,7 +176,7 @@ int cmdEval(int argc, char** argv) {
         }
         engine::runtime::PlanRequest r = req;
         r.seed = static_cast<uint64_t>(seedArg) + j;
-        const engine::runtime::PlanResult plan = planner->plan(planInput(*features), r);
+        const engine::runtime::PlanResult plan = planner->plan(engine::runtime::planInputFrom(*features), r);
         if (plan.numPoses != eval::kNumTrajectoryPoses)
           throw engine::Error(args.get("ckpt") + ": the model plans " +
                               std::to_string(plan.numPoses) + " poses, the PDM score needs 8");
