@@ -44,4 +44,6 @@ target_sources(td_renderers PRIVATE
 target_include_directories(td_renderers PUBLIC /usr/include/imgui)
 set_source_files_properties(imgui/imgui_impl_gl3_custom.cpp PROPERTIES
   INCLUDE_DIRECTORIES "/usr/include/imgui/backends;${TD_IMGUI_BACKEND_SRC}")
-target_link_libraries(td_renderers PUBLIC td_engine_runtime td_engine_data imgui stb opencv_videoio)
+# td_engine_eval (torch-free): the BEV colours samples by their PDM score against eval annotations.
+target_link_libraries(td_renderers PUBLIC td_engine_runtime td_engine_data td_engine_eval imgui stb
+                      opencv_videoio)

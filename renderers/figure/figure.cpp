@@ -140,19 +140,15 @@ BevView makeBev(const FigureOptions& o, const SceneVisual& s, const ModelRun& ru
   else
     b.layers.push_back(layerAt(run.plan, step));
   if (o.coloring == SampleColoring::kScore) {
-    // Score = closeness to the target (negative final displacement error), as no simulator runs
-    // here.
-    const auto& last = b.layers.back();
-    for (const auto& tr : last.samples) {
-      const int n = std::min(tr.size(), s.target.size());
-      const float dx = n ? tr.poses[3 * (n - 1)] - s.target.poses[3 * (n - 1)] : 0;
-      const float dy = n ? tr.poses[3 * (n - 1) + 1] - s.target.poses[3 * (n - 1) + 1] : 0;
-      b.scores.push_back(-std::hypot(dx, dy));
-    }
-    if (!b.scores.empty()) {
-      b.scoreMin = *std::min_element(b.scores.begin(), b.scores.end());
-      b.scoreMax = *std::max_element(b.scores.begin(), b.scores.end());
-    }
+    // The real NAVSIM PDM score of every drawn sample (at the final step: the K planned
+    // trajectories), against the scene's eval-only annotations; never a model input.
+    if (!s.pdm)
+      throw Error("scene '" + s.token +
+                  "': colouring by score needs its PDM scorer cache (SceneSource::pdmCache)");
+    b.scores = pdmScores(*s.pdm, b.layers.back().samples, run.name);
+    b.scoreMin = 0;
+    b.scoreMax = 1;
+    b.scoreLabel = "PDMS (eval only)";
   }
   b.chosen = step == finalStep(run.plan) ? run.plan.chosen : -1;
   b.title = "BEV  " + s.token;
@@ -504,6 +500,19 @@ std::vector<std::string> runRecipe(const Recipe& r) {
   }
   if (tokens.empty()) throw Error("no scene given (--token T, --worst N --eval-csv FILE)");
 
+  // Colouring by PDMS: every scene's scorer cache is built before any model runs or file is
+  // written, so a scene that cannot be scored fails the whole call with one line naming it.
+  std::vector<std::shared_ptr<const td::engine::eval::MetricCache>> pdm(tokens.size());
+  if (r.figure.coloring == SampleColoring::kScore) {
+    for (size_t i = 0; i < tokens.size(); ++i) {
+      try {
+        pdm[i] = source.pdmCache(tokens[i]);
+      } catch (const Error& e) {
+        throw Error(std::string("colour by score (PDMS): ") + e.what());
+      }
+    }
+  }
+
   const auto views = expandViews(r.figure.views);
   const bool wantAttention = std::find(views.begin(), views.end(), "attention") != views.end() ||
                              std::find(views.begin(), views.end(), "bev+attention") != views.end();
@@ -520,8 +529,10 @@ std::vector<std::string> runRecipe(const Recipe& r) {
   if (!r.video.empty())
     video = std::make_unique<VideoWriter>(r.video, r.figure.width, r.figure.height, r.fps);
   const bool batch = tokens.size() > 1;
-  for (const auto& token : tokens) {
-    const SceneVisual scene = source.load(token);
+  for (size_t ti = 0; ti < tokens.size(); ++ti) {
+    const std::string& token = tokens[ti];
+    SceneVisual scene = source.load(token);
+    scene.pdm = pdm[ti];
     std::vector<ModelRun> runs;
     for (const auto& m : models) runs.push_back(runModel(*m.second, m.first, scene, req));
     if (!r.out.empty()) {

@@ -6,6 +6,8 @@
 #include "engine/core/error.hpp"
 #include "engine/data/dataset.hpp"
 #include "engine/data/sensor_preset.hpp"
+#include "engine/eval/from_scene.hpp"
+#include "engine/eval/trajectory.hpp"
 #include "engine/train/heatmap_target.hpp"
 #include "renderers/views/heatmap_view.hpp"
 
@@ -13,6 +15,7 @@ namespace td::render::figure {
 
 namespace data = td::engine::data;
 namespace rt = td::engine::runtime;
+namespace eval = td::engine::eval;
 using td::engine::Error;
 
 struct SceneSource::Impl {
@@ -27,6 +30,12 @@ SceneSource::SceneSource(const std::string& dataDir, const std::string& preset)
 
 const data::EvalSet& SceneSource::evalSet() const {
   return m->eval;
+}
+
+std::shared_ptr<const eval::MetricCache> SceneSource::pdmCache(const std::string& token) const {
+  const long evalIndex = m->eval.find(token);
+  if (evalIndex < 0) throw Error("token '" + token + "' is not in " + m->dir);
+  return pdmCacheOf(m->eval.scene(size_t(evalIndex)));
 }
 
 std::vector<std::string> SceneSource::tokens() const {
@@ -107,6 +116,41 @@ std::string presetForModel(const td::engine::model::ModelConfig& cfg) {
   throw Error("no sensor preset matches the model's inputs (camera " +
               std::to_string(cfg.camWidth) + "x" + std::to_string(cfg.camHeight) + ", LiDAR " +
               std::to_string(cfg.lidarSize) + ")");
+}
+
+std::shared_ptr<const eval::MetricCache> pdmCacheOf(const data::Scene& scene) {
+  const std::string what = "scene '" + scene.token + "' cannot be PDM-scored";
+  // Without lanes there is no route centreline and no drivable area: every sample would score 0
+  // (DAC) and EP would have no reference, so refuse rather than draw a meaningless colour scale.
+  if (scene.log->map.lanes.empty() || scene.log->map.drivable.empty())
+    throw Error(what +
+                ": it has no map annotations (lanes and drivable area; NAVSIM logs imported "
+                "without a map have none)");
+  try {
+    return std::make_shared<const eval::MetricCache>(
+        eval::buildMetricCache(eval::pdmSceneFromScene(scene)));
+  } catch (const td::engine::InputError& e) {
+    throw Error(what + " (" + e.what() + ")");
+  }
+}
+
+std::vector<float> pdmScores(const eval::MetricCache& cache,
+                             const std::vector<Trajectory>& trajectories,
+                             const std::string& source) {
+  std::vector<float> out;
+  out.reserve(trajectories.size());
+  for (size_t k = 0; k < trajectories.size(); ++k) {
+    const Trajectory& t = trajectories[k];
+    if (t.size() != eval::kNumTrajectoryPoses)
+      throw Error(source + " sample " + std::to_string(k) + " has " + std::to_string(t.size()) +
+                  " poses, the PDM score needs " + std::to_string(eval::kNumTrajectoryPoses));
+    std::vector<td::engine::Pose2> poses;
+    for (int i = 0; i < t.size(); ++i)
+      poses.emplace_back(t.poses[3 * i], t.poses[3 * i + 1], t.poses[3 * i + 2]);
+    out.push_back(
+        float(eval::scoreTrajectory(cache, poses, source + " sample " + std::to_string(k)).score));
+  }
+  return out;
 }
 
 ModelRun runModel(const rt::Planner& planner, const std::string& name, const SceneVisual& scene,

@@ -125,13 +125,16 @@ void drawBev(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
         ImU32 c = categoricalColor(int(k), 210);
         if (v.coloring == SampleColoring::kScore && k < v.scores.size()) {
           const float span = std::max(v.scoreMax - v.scoreMin, 1e-6f);
-          c = colormapU32(s.sequential, (v.scores[k] - v.scoreMin) / span, 220);
+          c = colormapU32(s.sequential, std::clamp((v.scores[k] - v.scoreMin) / span, 0.0f, 1.0f),
+                          220);
         }
         drawTrajectory(dl, t, last.samples[k], c, s.sampleLineWidth, true, v.showWaypoints);
       }
-      legend.push_back({categoricalColor(0), std::to_string(last.samples.size()) +
-                                                 " samples, step " + std::to_string(last.step) +
-                                                 "/" + std::to_string(v.numSteps)});
+      const bool byScore = v.coloring == SampleColoring::kScore && !v.scores.empty();
+      legend.push_back({byScore ? colormapU32(s.sequential, 1.0) : categoricalColor(0),
+                        std::to_string(last.samples.size()) + " samples, step " +
+                            std::to_string(last.step) + "/" + std::to_string(v.numSteps) +
+                            (byScore ? " (colour bar)" : "")});
     }
     if (v.chosen >= 0 && v.chosen < int(last.samples.size())) {
       drawTrajectory(dl, t, last.samples[size_t(v.chosen)], s.chosen, s.lineWidth + 1.0f, true,
@@ -141,15 +144,16 @@ void drawBev(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
   }
   drawEgoBox(dl, t, s);
 
-  if (v.coloring == SampleColoring::kStep && !v.layers.empty()) {
-    ColorBar bar{s.sequential, 0.0, double(v.numSteps), "step"};
-    const float w = colorBarWidth(s, bar);
+  // The bar sits at the right edge, far enough in that its title (drawn left-aligned above it,
+  // e.g. "PDMS (eval only)") stays inside the view.
+  auto placeBar = [&](const ColorBar& bar) {
+    const float w = std::max(colorBarWidth(s, bar), textSize(s, bar.label).x + 2.0f);
     drawColorBar(dl, s, Rect{r.x + r.w - w - 6, r.y + r.h * 0.45f, w, r.h * 0.4f}, bar);
-  } else if (v.coloring == SampleColoring::kScore && !v.scores.empty()) {
-    ColorBar bar{s.sequential, v.scoreMin, v.scoreMax, "score"};
-    const float w = colorBarWidth(s, bar);
-    drawColorBar(dl, s, Rect{r.x + r.w - w - 6, r.y + r.h * 0.45f, w, r.h * 0.4f}, bar);
-  }
+  };
+  if (v.coloring == SampleColoring::kStep && !v.layers.empty())
+    placeBar(ColorBar{s.sequential, 0.0, double(v.numSteps), "step"});
+  else if (v.coloring == SampleColoring::kScore && !v.scores.empty())
+    placeBar(ColorBar{s.sequential, v.scoreMin, v.scoreMax, v.scoreLabel});
   if (v.showLegend) drawLegend(dl, s, r, legend);
   if (v.showScaleBar) drawScaleBar(dl, s, r, t.pixelsPerMetre);
   if (!v.title.empty()) drawTitle(dl, s, r, v.title);

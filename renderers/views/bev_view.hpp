@@ -51,9 +51,10 @@ struct BevView {
   std::vector<SampleLayer> layers;
   int numSteps = 1;
   SampleColoring coloring = SampleColoring::kSample;
-  std::vector<float> scores;  // per sample of the last layer (kScore); higher is better
-  float scoreMin = 0, scoreMax = 1;
-  int chosen = -1;  // index into the last layer's samples; -1: none
+  std::vector<float> scores;         // per sample of the last layer (kScore); higher is better
+  float scoreMin = 0, scoreMax = 1;  // colour-bar range; scores outside it are clamped
+  std::string scoreLabel = "PDMS (eval only)";  // the colour bar's title
+  int chosen = -1;                              // index into the last layer's samples; -1: none
   bool showLegend = true, showScaleBar = true, showWaypoints = true;
   std::string title;
 };

@@ -1,5 +1,6 @@
 // View tests: golden PNGs of every view on the fixed tiny scene/model/seed, BEV pixel placement,
-// camera near-plane and border clipping, colour bar ends, focal loss, recipes and the video writer.
+// camera near-plane and border clipping, colour bar ends, focal loss, recipes, the video writer,
+// and BEV samples coloured by their real PDM score on a hand-built scored scene.
 //
 // Goldens: tests/renderers/golden/views/<view>.png. A pixel differs when any channel differs by
 // more than kChannelTolerance; a view fails when more than kMaxDifferingShare of its pixels differ.
@@ -9,12 +10,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/videoio.hpp>
 
 #include "engine/core/error.hpp"
+#include "engine/data/scene.hpp"
 #include "engine/model/config.hpp"
 #include "renderers/figure/figure.hpp"
 #include "renderers/views/attention_view.hpp"
@@ -302,4 +305,136 @@ TEST(Figure, VideoHasOneFramePerStep) {
   while (cap.read(m)) ++n;
   EXPECT_EQ(n, 3);
   fs::remove(out);
+}
+
+namespace {
+// A straight two-lane road along +x (lanes y = 0 and y = 3.5, drivable y in [-1.75, 5.25]) with a
+// 4 m/s speed limit, no other road users, and an ego driving lane y = 0 at 4 m/s (2 m per frame):
+// the current frame (3) has the ego at x = 6. With `withMap` false the log has no map at all, as
+// NAVSIM logs imported without one.
+td::engine::data::Scene scoredScene(bool withMap) {
+  namespace data = td::engine::data;
+  auto log = std::make_shared<data::Log>();
+  log->name = "hand-built";
+  if (withMap) {
+    for (int i = 0; i < 2; ++i) {
+      data::Lane l;
+      l.id = 10 + i;
+      l.roadblock = 1;
+      l.speedLimit =
+          4.0;  // PDM-Closed keeps 4 m/s: the expert-like sample's progress is the EP max
+      const double y = 3.5 * i;
+      l.centerline = {{-20, y}, {50, y}, {120, y}};
+      l.polygon = {{-20, y - 1.75}, {120, y - 1.75}, {120, y + 1.75}, {-20, y + 1.75}};
+      log->map.lanes.push_back(l);
+    }
+    log->map.drivable.push_back({1, false, {{-20, -1.75}, {120, -1.75}, {120, 5.25}, {-20, 5.25}}});
+  }
+  for (int i = 0; i < data::kSceneFrames; ++i) {
+    data::Frame f;
+    char tok[17];
+    std::snprintf(tok, sizeof tok, "00000000000000%02d", i);
+    f.token = tok;
+    f.ego.pose = td::engine::Pose2(2.0 * i, 0.0, 0.0);
+    f.ego.vx = 4.0;
+    f.annotations.routeRoadblocks = {1};
+    log->frames.push_back(f);
+  }
+  data::Scene scene;
+  scene.log = log;
+  scene.firstFrame = 0;
+  scene.token = scene.current().token;
+  return scene;
+}
+
+// Two hand-made samples in the ego frame: 0 follows the lane at the logged 4 m/s (the expert's
+// own future: x = 2, 4, ..., 16 m), 1 veers right to y = -12.8 m, far off the drivable area.
+std::vector<Trajectory> onAndOffRoad() {
+  Trajectory on, off;
+  for (int i = 1; i <= 8; ++i) {
+    on.poses.insert(on.poses.end(), {2.0f * i, 0.0f, 0.0f});
+    off.poses.insert(off.poses.end(), {2.0f * i, -0.2f * i * i, std::atan(-0.2f * i)});
+  }
+  return {on, off};
+}
+}  // namespace
+
+TEST(BevScore, OffRoadSampleScoresZeroExpertLikeScoresHigh) {
+  const auto cache = figure::pdmCacheOf(scoredScene(true));
+  const auto scores = figure::pdmScores(*cache, onAndOffRoad(), "hand-made");
+  ASSERT_EQ(scores.size(), 2u);
+  // PDMS = NC * DAC * DDC * (5 TTC + 2 C + 5 EP) / 12: leaving the drivable area makes DAC 0.
+  EXPECT_EQ(scores[1], 0.0f);
+  // No road users (NC = TTC = 1), on the road (DAC = DDC = 1), constant speed (C = 1), and as far
+  // as PDM-Closed at the 4 m/s limit (EP ~ 1): close to the maximum of 1.
+  EXPECT_GE(scores[0], 0.95f);
+  EXPECT_LE(scores[0], 1.0f);
+  // A sample of the wrong length is refused, naming it.
+  Trajectory shortOne;
+  shortOne.poses = {1, 0, 0};
+  try {
+    figure::pdmScores(*cache, {shortOne}, "hand-made");
+    FAIL() << "a 1-pose sample was scored";
+  } catch (const td::engine::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("hand-made sample 0 has 1 poses"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(BevScore, FigureColoursSamplesByPdmsOnAZeroToOneBar) {
+  const auto& f = fixture();
+  figure::SceneVisual scene = f.scene;  // the view tests' scene, scored on the hand-built road
+  scene.pdm = figure::pdmCacheOf(scoredScene(true));
+  figure::ModelRun run;
+  run.name = "hand-made";
+  const auto samples = onAndOffRoad();
+  run.plan.k = 2;
+  run.plan.numPoses = 8;
+  for (const auto& s : samples)
+    run.plan.trajectories.insert(run.plan.trajectories.end(), s.poses.begin(), s.poses.end());
+  run.plan.chosen = -1;  // no chosen-plan overlay on top of the sample colours
+
+  figure::FigureOptions o;
+  o.views = {"bev"};
+  o.width = 320;
+  o.height = 240;
+  o.coloring = SampleColoring::kScore;
+  const Image8 im = figure::renderFigure(renderer(), o, scene, {run});
+  const auto panels = figure::layoutFigure(o, 1, 4.0);
+  ASSERT_EQ(panels.size(), 1u);
+  const auto t = bevTransform(panels[0].rect, o.bevCentreX, o.bevCentreY, o.bevSpan);
+  const auto scores = figure::pdmScores(*scene.pdm, samples, "hand-made");
+  // The final waypoint markers carry the colour of their PDMS on [0, 1]: the off-road sample the
+  // colour map's low end, the expert-like one (near) its high end.
+  const ImVec2 onPx = t.toPixel(16, 0), offPx = t.toPixel(16, -12.8f);
+  // Samples are drawn with alpha 220 over the BEV background.
+  auto drawn = [&](double pdms) {
+    const ImU32 c = colormapU32(o.style.sequential, pdms), bg = o.style.background;
+    ImU32 out = 0xFF000000u;
+    for (int sh = 0; sh < 24; sh += 8) {
+      const double v = (220.0 * ((c >> sh) & 0xFF) + 35.0 * ((bg >> sh) & 0xFF)) / 255.0;
+      out |= ImU32(std::lround(v)) << sh;
+    }
+    return out;
+  };
+  EXPECT_TRUE(near(im, int(offPx.x), int(offPx.y), drawn(0.0), 12));
+  EXPECT_TRUE(near(im, int(onPx.x), int(onPx.y), drawn(scores[0]), 12));
+  EXPECT_FALSE(near(im, int(offPx.x), int(offPx.y), drawn(1.0), 60));
+  EXPECT_FALSE(near(im, int(onPx.x), int(onPx.y), drawn(0.0), 60));
+
+  // Without the scorer cache the figure refuses to colour by score rather than invent one.
+  figure::SceneVisual unscored = f.scene;
+  EXPECT_THROW(figure::renderFigure(renderer(), o, unscored, {run}), td::engine::Error);
+}
+
+TEST(BevScore, MaplessSceneFailsWithOneLineNamingTheToken) {
+  try {
+    figure::pdmCacheOf(scoredScene(false));
+    FAIL() << "a scene without a map was scored";
+  } catch (const td::engine::Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("scene '0000000000000003' cannot be PDM-scored"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("no map annotations"), std::string::npos) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  }
 }
