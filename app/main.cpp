@@ -6,6 +6,7 @@
 #include <string>
 
 #include "app/commands.hpp"
+#include "engine/core/blas_threads.hpp"
 #include "engine/core/error.hpp"
 
 namespace {
@@ -36,6 +37,7 @@ void usage(std::ostream& os) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  td::engine::configureBlasThreads();
   if (argc < 2) {
     usage(std::cerr);
     return 2;

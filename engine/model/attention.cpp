@@ -33,11 +33,30 @@ torch::Tensor MultiheadAttentionImpl::forward(const torch::Tensor& query, const 
                   value.size(0) == B && value.size(1) == Lk,
               "attention ", options.tag(), ": shape mismatch, query ", query.sizes(), " key ",
               key.sizes(), " value ", value.sizes(), " (dim ", C, ")");
+  auto kv = projectKeyValue(key, value);
+  return attendProjected(query, kv.first, kv.second, ctx);
+}
+
+std::pair<torch::Tensor, torch::Tensor> MultiheadAttentionImpl::projectKeyValue(
+    const torch::Tensor& key, const torch::Tensor& value) {
+  const int64_t B = key.size(0), Lk = key.size(1), C = options.dim();
+  const int64_t H = options.heads(), d = C / H;
+  auto w = in_proj_weight.chunk(3, 0);
+  auto b = in_proj_bias.chunk(3, 0);
+  auto k = torch::nn::functional::linear(key, w[1], b[1]).view({B, Lk, H, d}).transpose(1, 2);
+  auto v = torch::nn::functional::linear(value, w[2], b[2]).view({B, Lk, H, d}).transpose(1, 2);
+  return {k, v};
+}
+
+torch::Tensor MultiheadAttentionImpl::attendProjected(const torch::Tensor& query, const torch::Tensor& k,
+                                                      const torch::Tensor& v, const ForwardContext* ctx) {
+  const int64_t B = query.size(0), Lq = query.size(1), C = options.dim();
+  const int64_t H = options.heads(), d = C / H;
+  TORCH_CHECK(k.dim() == 4 && k.size(1) == H && k.size(3) == d && (k.size(0) == B || k.size(0) == 1),
+              "attention ", options.tag(), ": projected keys ", k.sizes(), " do not fit query ", query.sizes());
   auto w = in_proj_weight.chunk(3, 0);
   auto b = in_proj_bias.chunk(3, 0);
   auto q = torch::nn::functional::linear(query, w[0], b[0]).view({B, Lq, H, d}).transpose(1, 2);
-  auto k = torch::nn::functional::linear(key, w[1], b[1]).view({B, Lk, H, d}).transpose(1, 2);
-  auto v = torch::nn::functional::linear(value, w[2], b[2]).view({B, Lk, H, d}).transpose(1, 2);
   auto attn = torch::softmax(torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(double(d))), -1);
   if (ctx && ctx->capture) ctx->capture->record(options.tag(), options.layer(), attn);
   auto out = torch::matmul(attn, v).transpose(1, 2).reshape({B, Lq, C});

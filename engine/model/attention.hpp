@@ -47,6 +47,13 @@ class MultiheadAttentionImpl : public torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& key,
                         const torch::Tensor& value, const ForwardContext* ctx = nullptr);
   void reset_parameters();
+  // The key/value projections alone, [B, heads, Lk, d]: a caller whose keys do not change between
+  // calls (the DiT's Q_BEV across denoising steps and samples) computes them once.
+  std::pair<torch::Tensor, torch::Tensor> projectKeyValue(const torch::Tensor& key,
+                                                          const torch::Tensor& value);
+  // Attention onto projected keys/values; their batch may be 1 (broadcast over the query batch).
+  torch::Tensor attendProjected(const torch::Tensor& query, const torch::Tensor& k,
+                                const torch::Tensor& v, const ForwardContext* ctx = nullptr);
 
   AttentionOptions options;
   torch::Tensor in_proj_weight, in_proj_bias;

@@ -70,7 +70,8 @@ DitBlockImpl::DitBlockImpl(int64_t dim, int64_t heads, int64_t ffn, bool crossAt
 }
 
 torch::Tensor DitBlockImpl::forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& c,
-                                    const ForwardContext* ctx) {
+                                    const ForwardContext* ctx, const torch::Tensor& crossK,
+                                    const torch::Tensor& crossV) {
   auto m = adaLN_modulation(torch::silu(c)).chunk(9, 1);
   // Eq. 8: temporal self-attention over the T_f waypoint tokens.
   auto h = modulate(norm1(z), m[0], m[1]);
@@ -78,7 +79,9 @@ torch::Tensor DitBlockImpl::forward(torch::Tensor z, const torch::Tensor& qbev, 
   // Eq. 9: BEV cross-attention onto the Q-former queries.
   if (hasCross) {
     h = modulate(norm2(z), m[3], m[4]);
-    z = z + m[5].unsqueeze(1) * cross_attn(h, qbev, qbev, ctx);
+    auto ca = crossK.defined() ? cross_attn->attendProjected(h, crossK, crossV, ctx)
+                               : cross_attn(h, qbev, qbev, ctx);
+    z = z + m[5].unsqueeze(1) * ca;
   }
   // Eq. 10: MLP.
   h = modulate(norm3(z), m[6], m[7]);
@@ -89,6 +92,9 @@ DitCondition DitCondition::repeat(int64_t k) const {
   DitCondition r;
   r.ego = ego.repeat_interleave(k, 0);
   if (qbev.defined()) r.qbev = qbev.repeat_interleave(k, 0);
+  // One scene: broadcast (no copy); several: each scene's keys k times.
+  for (const auto& t : crossK) r.crossK.push_back(t.size(0) == 1 ? t : t.repeat_interleave(k, 0));
+  for (const auto& t : crossV) r.crossV.push_back(t.size(0) == 1 ? t : t.repeat_interleave(k, 0));
   return r;
 }
 
@@ -142,6 +148,11 @@ DitCondition TbDitImpl::condition(const torch::Tensor& trajBev, const torch::Ten
     auto qb = qformer_queries.unsqueeze(0).expand({B, -1, -1});
     for (auto& l : *qformer) qb = l->as<DecoderLayer>()->forward(qb, memory, ctx);
     out.qbev = qb;
+    for (auto& b : *blocks) {
+      auto kv = b->as<DitBlock>()->cross_attn->projectKeyValue(qb, qb);
+      out.crossK.push_back(kv.first);
+      out.crossV.push_back(kv.second);
+    }
   }
   return out;
 }
@@ -155,7 +166,10 @@ torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t
               " != x_t batch ", xt.size(0), " (repeat the condition K times)");
   auto c = t_embedder(t) + cond.ego;  // Eq. 7
   auto z = traj_fc2(torch::silu(traj_fc1(xt))) + traj_pos;
-  for (auto& b : *blocks) z = b->as<DitBlock>()->forward(z, cond.qbev, c, ctx);
+  const bool cached = cond.crossK.size() == blocks->size();
+  for (size_t i = 0; i < blocks->size(); ++i)
+    z = blocks[i]->as<DitBlock>()->forward(z, cond.qbev, c, ctx, cached ? cond.crossK[i] : torch::Tensor(),
+                                           cached ? cond.crossV[i] : torch::Tensor());
   auto m = final_adaLN(torch::silu(c)).chunk(2, 1);
   return final_linear(modulate(final_norm(z), m[0], m[1]));
 }

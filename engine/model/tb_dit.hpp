@@ -4,6 +4,8 @@
 #pragma once
 #include <torch/torch.h>
 
+#include <vector>
+
 #include "engine/model/attention.hpp"
 #include "engine/model/config.hpp"
 
@@ -36,8 +38,11 @@ class DitBlockImpl : public torch::nn::Module {
  public:
   DitBlockImpl(int64_t dim, int64_t heads, int64_t ffn, bool crossAttn, int layer);
   // z [B, T, C], qbev [B, M, C] (undefined when crossAttn is off), c [B, C].
+  // crossK/crossV: this block's cross-attention keys/values of Q_BEV, precomputed once per plan
+  // (undefined: projected here from qbev).
   torch::Tensor forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& c,
-                        const ForwardContext* ctx);
+                        const ForwardContext* ctx, const torch::Tensor& crossK = {},
+                        const torch::Tensor& crossV = {});
   bool hasCross;
   torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
   MultiheadAttention self_attn{nullptr}, cross_attn{nullptr};
@@ -50,6 +55,9 @@ TORCH_MODULE(DitBlock);
 struct DitCondition {
   torch::Tensor ego;   // Q̂_ego [B, C]
   torch::Tensor qbev;  // Q_BEV [B, M, C] (undefined without BEV cross-attention)
+  // Per DiT block: Q_BEV's cross-attention keys and values [B, heads, M, d]. They do not depend on the
+  // step or the sample, so they are projected once per plan instead of K × steps times.
+  std::vector<torch::Tensor> crossK, crossV;
   // Repeats each scene k times along the batch (K rollouts as one batch).
   DitCondition repeat(int64_t k) const;
 };

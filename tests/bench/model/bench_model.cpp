@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 
+#include "engine/core/blas_threads.hpp"
 #include "engine/diffusion/sampler.hpp"
 #include "engine/model/trajdiff.hpp"
 
@@ -39,6 +40,7 @@ Bundle& bundle(const std::string& preset) {
   static std::map<std::string, std::unique_ptr<Bundle>> cache;
   auto& b = cache[preset];
   if (!b) {
+    td::engine::configureBlasThreads();  // as the trajdiff binary does
     at::set_num_threads(2);
     torch::manual_seed(0);
     b = std::make_unique<Bundle>();
@@ -131,7 +133,7 @@ void BM_DenoiseLoop(benchmark::State& st, const std::string& preset) {
 
 // The machine's matrix-multiply peak (what GFLOP/s above is compared against).
 void BM_Sgemm(benchmark::State& st) {
-  at::set_num_threads(2);
+  at::set_num_threads(2);  // OpenBLAS still at its default thread count here: the machine's peak
   const int64_t n = st.range(0);
   auto a = torch::randn({n, n}), b = torch::randn({n, n});
   c10::InferenceMode im;
