@@ -59,6 +59,20 @@ Bundle& bundle(const std::string& preset) {
   return *b;
 }
 
+// 20 DDIM steps with K rollouts as one batch, recording the trace as the planner does.
+torch::Tensor denoise(Bundle& b, const model::DitCondition& cond, int k) {
+  diffusion::SampleOptions o;
+  o.k = k;
+  o.steps = 20;
+  o.recordTrace = true;
+  return diffusion::sample(*b.sched, *b.norm,
+                           [&](const torch::Tensor& xt, const torch::Tensor& t, int) {
+                             return b.net->denoise(xt, t, cond);
+                           },
+                           o)
+      .trajectories;
+}
+
 void report(benchmark::State& st, uint64_t flops) {
   st.counters["FLOP"] = benchmark::Counter(double(flops));
   st.counters["FLOPS"] = benchmark::Counter(double(flops), benchmark::Counter::kIsIterationInvariantRate);
@@ -91,20 +105,7 @@ void BM_Plan(benchmark::State& st, const std::string& preset) {
   auto& b = bundle(preset);
   const int k = static_cast<int>(st.range(0));
   c10::InferenceMode im;
-  auto fn = [&] {
-    auto enc = b.net->encode(b.in);
-    auto cond = enc.cond.repeat(k);
-    diffusion::SampleOptions o;
-    o.k = k;
-    o.steps = 20;
-    o.recordTrace = true;
-    auto r = diffusion::sample(*b.sched, *b.norm,
-                               [&](const torch::Tensor& xt, const torch::Tensor& t, int) {
-                                 return b.net->denoise(xt, t, cond);
-                               },
-                               o);
-    benchmark::DoNotOptimize(r.trajectories);
-  };
+  auto fn = [&] { benchmark::DoNotOptimize(denoise(b, b.net->encode(b.in).cond.repeat(k), k)); };
   const uint64_t flops = countFlops(fn);
   for (auto _ : st) fn();
   report(st, flops);
@@ -116,16 +117,7 @@ void BM_DenoiseLoop(benchmark::State& st, const std::string& preset) {
   const int k = static_cast<int>(st.range(0));
   c10::InferenceMode im;
   auto cond = b.net->encode(b.in).cond.repeat(k);
-  auto fn = [&] {
-    diffusion::SampleOptions o;
-    o.k = k;
-    auto r = diffusion::sample(*b.sched, *b.norm,
-                               [&](const torch::Tensor& xt, const torch::Tensor& t, int) {
-                                 return b.net->denoise(xt, t, cond);
-                               },
-                               o);
-    benchmark::DoNotOptimize(r.trajectories);
-  };
+  auto fn = [&] { benchmark::DoNotOptimize(denoise(b, cond, k)); };
   const uint64_t flops = countFlops(fn);
   for (auto _ : st) fn();
   report(st, flops);
