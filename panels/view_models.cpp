@@ -11,34 +11,9 @@ namespace td::panels {
 namespace R = td::render;
 namespace rt = td::engine::runtime;
 
-R::Trajectory planTrajectory(const rt::PlanResult& p, int i) {
-  const float* t = p.trajectory(i);
-  return R::Trajectory{std::vector<float>(t, t + size_t(p.numPoses) * 3)};
-}
-
-R::SampleLayer layerAt(const rt::PlanResult& p, int step) {
-  const int n = p.trace.numSteps;
-  if (step >= n || p.trace.xt.empty()) {
-    R::SampleLayer L;
-    L.step = n;
-    for (int i = 0; i < p.k; ++i) L.samples.push_back(planTrajectory(p, i));
-    return L;
-  }
-  return R::traceLayer(p.trace, std::max(0, step));
-}
-
 R::BevView makeBevView(const R::figure::SceneVisual& s, const R::figure::ModelRun& run, int step,
                        const PanelContext& ctx, const td::app::SampleScores* scores) {
-  R::BevView b;
-  b.centreX = ctx.bevCentreX;
-  b.centreY = ctx.bevCentreY;
-  b.spanMetres = ctx.bevSpan;
-  b.lidarBins = s.lidarBins;
-  b.lidarRange = s.lidarRange;
-  b.lidar = s.lidar;
-  b.annotations = s.annotations;
-  b.annotations.show = ctx.annotations;
-  b.target = s.target;
+  R::BevView b = R::figure::sceneBev(s, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan, ctx.annotations);
   const int n = run.plan.trace.numSteps;
   step = std::clamp(step, 0, n);
   b.numSteps = std::max(1, n);

@@ -5,15 +5,15 @@
 
 #include "app/session.hpp"
 #include "panels/panel.hpp"
+#include "renderers/figure/figure.hpp"
 #include "renderers/views/bev_view.hpp"
 #include "renderers/views/camera_view.hpp"
 
 namespace td::panels {
 
-// Sample `i` of the final plan as a BEV trajectory.
-td::render::Trajectory planTrajectory(const td::engine::runtime::PlanResult& p, int i);
-// The K samples at trace entry `step` (entry numSteps is the plan's own output).
-td::render::SampleLayer layerAt(const td::engine::runtime::PlanResult& p, int step);
+// The plan's samples as trajectories, shared with exported figures (renderers/figure/figure.hpp).
+using td::render::figure::layerAt;
+using td::render::figure::planTrajectory;
 
 // A BEV of one model run at `step`, with the linked camera and styling of `ctx`; scores (if any)
 // colour samples in kScore mode. `highlight` >= 0 draws that sample on top, thick.

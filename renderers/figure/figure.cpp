@@ -94,11 +94,38 @@ std::vector<PanelRect> layoutFigure(const FigureOptions& opt, int columns, doubl
   return out;
 }
 
-namespace {
-Trajectory trajectoryOf(const rt::PlanResult& p, int i) {
+Trajectory planTrajectory(const rt::PlanResult& p, int i) {
   const float* t = p.trajectory(i);
   return Trajectory{std::vector<float>(t, t + size_t(p.numPoses) * 3)};
 }
+
+SampleLayer layerAt(const rt::PlanResult& p, int step) {
+  const int n = p.trace.numSteps;
+  if (step >= n || p.trace.xt.empty()) {  // the final set is the plan's own output
+    SampleLayer L;
+    L.step = n;
+    for (int i = 0; i < p.k; ++i) L.samples.push_back(planTrajectory(p, i));
+    return L;
+  }
+  return traceLayer(p.trace, std::max(0, step));
+}
+
+BevView sceneBev(const SceneVisual& s, double centreX, double centreY, double spanMetres,
+                 bool showAnnotations) {
+  BevView b;
+  b.centreX = centreX;
+  b.centreY = centreY;
+  b.spanMetres = spanMetres;
+  b.lidarBins = s.lidarBins;
+  b.lidarRange = s.lidarRange;
+  b.lidar = s.lidar;
+  b.annotations = s.annotations;
+  b.annotations.show = showAnnotations;
+  b.target = s.target;
+  return b;
+}
+
+namespace {
 
 int finalStep(const rt::PlanResult& p) {
   return p.trace.numSteps;
@@ -111,27 +138,9 @@ int shownStep(const FigureOptions& o, const rt::PlanResult& p) {
   return o.step;
 }
 
-SampleLayer layerAt(const rt::PlanResult& p, int step) {
-  if (step == finalStep(p) || p.trace.xt.empty()) {  // the final set is the plan's own output
-    SampleLayer L;
-    L.step = finalStep(p);
-    for (int i = 0; i < p.k; ++i) L.samples.push_back(trajectoryOf(p, i));
-    return L;
-  }
-  return traceLayer(p.trace, step);
-}
 
 BevView makeBev(const FigureOptions& o, const SceneVisual& s, const ModelRun& run) {
-  BevView b;
-  b.centreX = o.bevCentreX;
-  b.centreY = o.bevCentreY;
-  b.spanMetres = o.bevSpan;
-  b.lidarBins = s.lidarBins;
-  b.lidarRange = s.lidarRange;
-  b.lidar = s.lidar;
-  b.annotations = s.annotations;
-  b.annotations.show = o.annotations;
-  b.target = s.target;
+  BevView b = sceneBev(s, o.bevCentreX, o.bevCentreY, o.bevSpan, o.annotations);
   b.coloring = o.coloring;
   const int step = shownStep(o, run.plan);
   b.numSteps = std::max(1, finalStep(run.plan));

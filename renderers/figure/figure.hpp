@@ -7,9 +7,19 @@
 
 #include "renderers/figure/scene_visual.hpp"
 #include "renderers/imgui/imgui_gl3.hpp"
+#include "renderers/views/bev_view.hpp"
 #include "renderers/views/view_common.hpp"
 
 namespace td::render::figure {
+
+// Sample `i` of a plan's final output as a trajectory.
+Trajectory planTrajectory(const engine::runtime::PlanResult& p, int i);
+// The samples at trace entry `step` (clamped at 0; entry numSteps and beyond is the plan's own output).
+SampleLayer layerAt(const engine::runtime::PlanResult& p, int step);
+// The scene half of a BEV view model (framing, LiDAR underlay, eval-only annotations, target), shared
+// by exported figures and the studio's BEV panels; callers add the samples and colouring.
+BevView sceneBev(const SceneVisual& s, double centreX, double centreY, double spanMetres,
+                 bool showAnnotations);
 
 // bev | cameras | heatmap | attention | filmstrip | panel-grid (expands to cameras, bev +
 // attention, heatmap, filmstrip). Throws Error naming an unknown view (the CLI maps it to exit 1).
