@@ -69,17 +69,6 @@ constexpr const char* kMergeHelp =
     "  that no token appears twice, writes the joined CSV and recomputes the summary (table on\n"
     "  stdout, JSON with --json).\n";
 
-enum class PlannerKind { Expert, ConstantVelocity, PdmClosed, Checkpoint };
-
-PlannerKind plannerKind(const std::string& name) {
-  if (name == "expert") return PlannerKind::Expert;
-  if (name == "constant-velocity") return PlannerKind::ConstantVelocity;
-  if (name == "pdm-closed") return PlannerKind::PdmClosed;
-  if (name == "ckpt") return PlannerKind::Checkpoint;
-  throw UsageError("--planner must be expert, constant-velocity, pdm-closed or ckpt, got '" + name +
-                   "'");
-}
-
 void writeSummaryJson(const std::string& path, nlohmann::json j, const EvalSummary& s) {
   j["summary"] = summaryJson(s);
   engine::writeFileAtomic(path, j.dump(2) + "\n");
@@ -120,88 +109,20 @@ int cmdEval(int argc, char** argv) {
   const int seedArg = args.getInt("seed", 0);
   if (seedArg < 0) throw UsageError("--seed must be a non-negative integer");
 
-  const data::EvalSet set = data::EvalSet::open(dir, split);
-  // The training-safe view decides which scenes have usable sensors (and loads them for ckpt).
-  const data::TrainingSet sensors = data::TrainingSet::open(dir, split);
-  std::unordered_map<std::string, size_t> sensorIndex;
-  for (size_t i = 0; i < sensors.size(); ++i) sensorIndex[sensors.token(i)] = i;
   std::unique_ptr<engine::runtime::Planner> planner;
   if (kind == PlannerKind::Checkpoint)
     planner = engine::runtime::Planner::load(args.get("ckpt"), args.get("device", "cpu"));
-
-  const size_t total = limit > 0 ? std::min(set.size(), static_cast<size_t>(limit)) : set.size();
-  std::vector<size_t> mine;
-  for (size_t j = 0; j < total; ++j)
-    if (shard.owns(j)) mine.push_back(j);
-
-  std::vector<EvalRow> rows;
-  size_t skippedSensors = 0, skippedInvalid = 0;
-  engine::ProgressBar bar(static_cast<int64_t>(mine.size()), "eval " + plannerName,
-                          !args.has("quiet"));
-  for (size_t j : mine) {
-    const data::Scene& scene = set.scene(j);
-    bar.advance(0, scene.token);
-    const auto sit = sensorIndex.find(scene.token);
-    if (sit == sensorIndex.end()) {
-      ++skippedSensors;  // TrainingSet::open already warned with the file and problem
-      bar.advance();
-      continue;
-    }
-    std::optional<eval::MetricCache> cache;
-    try {
-      cache = eval::buildMetricCache(eval::pdmSceneFromScene(scene));
-    } catch (const engine::InputError& e) {
-      TD_WARN("scene " << scene.token << " cannot be scored, skipped: " << e.what());
-      ++skippedInvalid;
-      bar.advance();
-      continue;
-    }
-    std::vector<Pose2> poses;
-    switch (kind) {
-      case PlannerKind::Expert:
-        poses = eval::expertPoses(scene);
-        break;
-      case PlannerKind::ConstantVelocity:
-        poses = eval::constantVelocityPoses(cache->ego);
-        break;
-      case PlannerKind::PdmClosed:
-        poses = eval::posesFromStates(cache->ego, cache->pdmClosed.states);
-        break;
-      case PlannerKind::Checkpoint: {
-        const auto features = sensors.tryLoad(sit->second);
-        if (!features) {
-          ++skippedSensors;
-          bar.advance();
-          continue;
-        }
-        engine::runtime::PlanRequest r = req;
-        r.seed = static_cast<uint64_t>(seedArg) + j;
-        const engine::runtime::PlanResult plan = planner->plan(engine::runtime::planInputFrom(*features), r);
-        if (plan.numPoses != eval::kNumTrajectoryPoses)
-          throw engine::Error(args.get("ckpt") + ": the model plans " +
-                              std::to_string(plan.numPoses) + " poses, the PDM score needs 8");
-        const float* t = plan.trajectory(plan.chosen);
-        for (int p = 0; p < plan.numPoses; ++p)
-          poses.emplace_back(t[3 * p], t[3 * p + 1], t[3 * p + 2]);
-        break;
-      }
-    }
-    const eval::PdmResult r = eval::scoreTrajectory(*cache, poses, plannerName + " plan");
-    EvalRow row;
-    row.token = scene.token;
-    row.logName = scene.log->name;
-    row.scenarioType = scene.log->scenario.empty() ? "unknown" : scene.log->scenario;
-    row.metrics = {r.noAtFaultCollision,
-                   r.drivableAreaCompliance,
-                   r.drivingDirectionCompliance,
-                   r.timeToCollision,
-                   r.egoProgress,
-                   r.comfort,
-                   r.score};
-    rows.push_back(std::move(row));
-    bar.advance();
-  }
-  bar.finish();
+  EvalJob job;
+  job.dataDir = dir, job.split = split, job.plannerName = plannerName;
+  job.planner = planner.get();
+  job.request = &req;
+  job.seed = static_cast<uint64_t>(seedArg);
+  job.limit = limit > 0 ? static_cast<size_t>(limit) : 0;
+  job.shard = shard;
+  job.progress = !args.has("quiet");
+  const EvalOutcome out = runEval(job);
+  const std::vector<EvalRow>& rows = out.rows;
+  const size_t skippedSensors = out.skippedSensors, skippedInvalid = out.skippedInvalid;
 
   engine::writeFileAtomic(csvPath, csvText(rows));
   const EvalSummary summary = summarize(rows);
@@ -218,7 +139,7 @@ int cmdEval(int argc, char** argv) {
     j["split"] = split;
     j["shard"] = std::to_string(shard.index) + "/" + std::to_string(shard.count);
     j["limit"] = limit > 0 ? nlohmann::json(limit) : nlohmann::json(nullptr);
-    j["scenes_in_shard"] = mine.size();
+    j["scenes_in_shard"] = out.scenesInShard;
     j["scenes_scored"] = rows.size();
     j["skipped_missing_sensors"] = skippedSensors;
     j["skipped_unscoreable"] = skippedInvalid;

@@ -4,11 +4,16 @@
 #include <filesystem>
 #include <iostream>
 #include <sstream>
+#include <thread>
 
 #include "app/args.hpp"
 #include "app/commands.hpp"
+#include "app/lib_eval.hpp"
+#include "app/lib_launch.hpp"
 #include "engine/core/error.hpp"
 #include "engine/model/config.hpp"
+#include "engine/runtime/planner.hpp"
+#include "engine/train/distributed.hpp"
 #include "engine/train/trainer.hpp"
 
 namespace td::app {
@@ -58,6 +63,27 @@ int64_t getInt64(const Args& a, const std::string& name, int64_t def) {
 }
 }  // namespace
 
+// The trainer's per-epoch validation PDMS: the checkpoint's chosen plan (K samples) on the first
+// `scenes` scenes of the validation split.
+train::ValidationScorer validationScorer(const std::string& dataDir, const std::string& split, int k,
+                                         const std::string& device) {
+  return [=](const std::string& ckpt, int scenes) {
+    auto planner = engine::runtime::Planner::load(ckpt, device);
+    engine::runtime::PlanRequest req;
+    req.k = k;
+    EvalJob job;
+    job.dataDir = dataDir, job.split = split, job.plannerName = "ckpt";
+    job.planner = planner.get();
+    job.request = &req;
+    job.limit = size_t(scenes);
+    job.progress = false;
+    const EvalSummary s = summarize(runEval(job).rows);
+    const auto& m = s.overall.means;
+    return nlohmann::json{{"pdms", m[6]}, {"nc", m[0]}, {"dac", m[1]}, {"ttc", m[3]},
+                          {"ep", m[4]},   {"comfort", m[5]}, {"scenes", s.overall.scenes}};
+  };
+}
+
 int cmdTrain(int argc, char** argv) {
   Args args(argc, argv, 1, {"resume", "quiet"});
   if (args.help()) {
@@ -72,6 +98,13 @@ int cmdTrain(int argc, char** argv) {
            "  --clip G (1.0, 0 = off)  --ckpt-every N (0 = off)  --max-steps N (0 = all epochs)\n"
            "  --log-every N (10)  --val-split val|none  --val-batches N (0 = whole split)  --seed S (0)\n"
            "  --device cpu|cuda  --workers N (2)  --threads N (LibTorch default)  --resume  --quiet\n"
+           "  --val-pdms N (0)  each epoch, PDMS of the chosen plan on the first N validation scenes\n"
+           "      --val-k K (10) samples per plan for it\n"
+           "distributed data parallel (c10d Gloo; docs/training.md):\n"
+           "  --nproc N   start N ranks on this machine (--batch stays the global batch, split evenly;\n"
+           "              each rank gets --threads max(1, cores/N) unless --threads is given)\n"
+           "  torchrun-style: with RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT set in the environment this\n"
+           "              process is that rank (one per machine or per core; same command on every one)\n"
            "  --variant trajdiff|ego_mlp  --ablation no-trajbev|no-ego-bev|no-bev-cross-attn|const-radius\n"
            "      (repeatable)  --const-sigma M (2.0, for const-radius)\n"
            "  --cache DIR|none (default DATA/.cache/<preset>)\n"
@@ -83,7 +116,33 @@ int cmdTrain(int argc, char** argv) {
   args.allowOnly({"config", "data", "out", "epochs", "batch", "lr", "warmup", "weight-decay", "clip", "ckpt-every",
                   "max-steps", "log-every", "val-split", "val-batches", "seed", "device", "workers", "threads",
                   "resume", "quiet", "variant", "ablation", "const-sigma", "cache", "resample", "resample-shift",
-                  "resample-lateral", "resample-heading", "noise-inject", "noise-sigma", "help", "h"});
+                  "resample-lateral", "resample-heading", "noise-inject", "noise-sigma", "val-pdms", "val-k", "nproc",
+                  "help", "h"});
+  const int nproc = args.getInt("nproc", 1);
+  if (nproc < 1 || nproc > 256) throw engine::UsageError("--nproc must be in [1, 256]");
+  engine::train::DistributedOptions dopt;
+  const bool isRank = train::distributedOptionsFromEnvironment(dopt);
+  if (nproc > 1) {
+    if (isRank) throw engine::UsageError("--nproc cannot be used inside a launched rank (WORLD_SIZE is set)");
+    if (!train::distributedAvailable())
+      throw engine::Error("--nproc: this build has no c10d Gloo (install libgloo-dev and rebuild)");
+    std::vector<std::string> child;
+    for (int i = 0; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--nproc") {
+        ++i;
+        continue;
+      }
+      if (a.rfind("--nproc=", 0) == 0) continue;
+      child.push_back(a);
+    }
+    if (!args.has("threads")) {
+      const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+      child.push_back("--threads");
+      child.push_back(std::to_string(std::max(1u, cores / unsigned(nproc))));
+    }
+    return launchLocalRanks(nproc, child);
+  }
   train::TrainOptions o;
   o.dataDir = args.require("data");
   o.outDir = args.require("out");
@@ -129,6 +188,9 @@ int cmdTrain(int argc, char** argv) {
   o.augment.headingJitter = args.getDouble("resample-heading", o.augment.headingJitter);
   o.augment.noiseProb = args.getDouble("noise-inject", 0.0);
   o.augment.noiseSigma = args.getDouble("noise-sigma", o.augment.noiseSigma);
+  o.valPdms = args.getInt("val-pdms", 0);
+  const int valK = args.getInt("val-k", 10);
+  if (valK < 1) throw engine::UsageError("--val-k must be >= 1");
   o.commandLine = joinCommand(argc, argv);
   if (o.resume && haveRun && (args.has("config") || args.has("variant") || args.has("ablation")))
     std::cerr << "trajdiff train: --resume uses the model config saved in " << train::lastCheckpointPath(o.outDir)
@@ -136,7 +198,14 @@ int cmdTrain(int argc, char** argv) {
 
   g_stop.store(false);
   o.stop = &g_stop;
+  std::unique_ptr<train::Distributed> dist;
+  if (isRank && dopt.world > 1) {
+    dist = std::make_unique<train::Distributed>(dopt);
+    o.dist = dist.get();
+    if (dist->rank() != 0) o.progress = false;
+  }
   train::Trainer trainer(o);
+  if (o.valPdms > 0) trainer.setValidationScorer(validationScorer(o.dataDir, o.valSplit, valK, o.device));
   auto previous = std::signal(SIGINT, onSigint);
   train::TrainSummary s;
   try {
@@ -146,6 +215,7 @@ int cmdTrain(int argc, char** argv) {
     throw;
   }
   std::signal(SIGINT, previous);
+  if (dist && dist->rank() != 0) return 0;  // rank 0 reports for the launch
   std::cout << (s.interrupted ? "interrupted" : "finished") << " at step " << s.steps << " (" << s.stepsThisRun
             << " this run, " << s.epochsDone << " epochs), last loss " << s.lastLoss << ", "
             << s.samplesPerSecond << " samples/s\n"

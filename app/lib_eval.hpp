@@ -1,4 +1,4 @@
-// Shared by `trajdiff eval` and `trajdiff eval-merge`: per-scene result rows, the NAVSIM-named CSV,
+// Shared by `trajdiff eval`, `trajdiff eval-merge` and the trainer's validation PDMS: per-scene result rows, the NAVSIM-named CSV,
 // the summary (overall and per scenario type) as a table and as JSON, and --shard parsing.
 #pragma once
 #include <array>
@@ -7,6 +7,11 @@
 #include <ostream>
 #include <string>
 #include <vector>
+
+namespace td::engine::runtime {
+class Planner;
+struct PlanRequest;
+}  // namespace td::engine::runtime
 
 namespace td::app {
 
@@ -54,5 +59,28 @@ struct Shard {
 };
 // Throws UsageError on anything but two integers with 0 <= i < n.
 Shard parseShard(const std::string& text);
+
+enum class PlannerKind { Expert, ConstantVelocity, PdmClosed, Checkpoint };
+// expert | constant-velocity | pdm-closed | ckpt; throws UsageError otherwise.
+PlannerKind plannerKind(const std::string& name);
+
+// One evaluation: a planner over (a shard of) a split.
+struct EvalJob {
+  std::string dataDir, split;
+  std::string plannerName = "ckpt";           // as plannerKind() reads it
+  const engine::runtime::Planner* planner = nullptr;  // for ckpt
+  const engine::runtime::PlanRequest* request = nullptr;  // for ckpt (k, steps, eta); seed set per scene
+  uint64_t seed = 0;                          // scene j of the split list plans with seed + j
+  size_t limit = 0;                           // only the first `limit` scenes (0: all), before sharding
+  Shard shard;
+  bool progress = true;
+};
+struct EvalOutcome {
+  std::vector<EvalRow> rows;
+  size_t scenesInShard = 0, skippedSensors = 0, skippedInvalid = 0;
+};
+// Scores every scene of the job (NAVSIM v1.1 PDM score). Scenes with missing sensor files or that
+// cannot be scored are skipped with a warning and counted.
+EvalOutcome runEval(const EvalJob& job);
 
 }  // namespace td::app

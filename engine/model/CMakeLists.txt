@@ -3,6 +3,7 @@ add_library(td_engine_model STATIC
   config.cpp
   attention.cpp
   backbone.cpp
+  batch_norm.cpp
   trajbev.cpp
   tb_dit.cpp
   trajdiff.cpp

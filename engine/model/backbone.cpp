@@ -1,6 +1,8 @@
 // Transfuser backbone: two ResNets, GPT fusion after each stage, FPN, F_bev; ego status MLP.
 #include "engine/model/backbone.hpp"
 
+#include "engine/model/batch_norm.hpp"
+
 namespace td::engine::model {
 namespace F = torch::nn::functional;
 
@@ -21,9 +23,12 @@ BasicBlockImpl::BasicBlockImpl(int64_t in, int64_t out, int64_t stride) {
 }
 
 torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
-  auto y = torch::relu(bn1(conv1(x)));
-  y = bn2(conv2(y));
-  return torch::relu(y + (downsample ? downsample->forward(x) : x));
+  auto y = torch::relu(batchNorm(*bn1, conv1(x)));
+  y = batchNorm(*bn2, conv2(y));
+  if (!downsample) return torch::relu(y + x);
+  // downsample.0 (1x1 conv) then downsample.1 (batch norm), called one by one so the norm can sync.
+  auto sc = downsample->ptr(0)->as<torch::nn::Conv2dImpl>()->forward(x);
+  return torch::relu(y + batchNorm(*downsample->ptr(1)->as<torch::nn::BatchNorm2dImpl>(), sc));
 }
 
 ResNetImpl::ResNetImpl(int64_t inChannels, const BackboneConfig& cfg) {
@@ -43,7 +48,7 @@ ResNetImpl::ResNetImpl(int64_t inChannels, const BackboneConfig& cfg) {
 }
 
 torch::Tensor ResNetImpl::stem(const torch::Tensor& x) {
-  return F::max_pool2d(torch::relu(bn1(conv1(x))), F::MaxPool2dFuncOptions(3).stride(2).padding(1));
+  return F::max_pool2d(torch::relu(batchNorm(*bn1, conv1(x))), F::MaxPool2dFuncOptions(3).stride(2).padding(1));
 }
 
 torch::Tensor ResNetImpl::stage(int i, const torch::Tensor& x) {

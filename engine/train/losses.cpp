@@ -4,7 +4,7 @@
 namespace td::engine::train {
 
 torch::Tensor gaussianFocalLoss(const torch::Tensor& logits, const torch::Tensor& target, double alpha,
-                                double gamma) {
+                                double gamma, double normalizer) {
   TORCH_CHECK(logits.sizes() == target.sizes(), "focal loss: logits ", logits.sizes(),
               " and target ", target.sizes(), " differ");
   auto p = torch::sigmoid(logits).clamp(1e-4, 1 - 1e-4);
@@ -12,26 +12,38 @@ torch::Tensor gaussianFocalLoss(const torch::Tensor& logits, const torch::Tensor
   auto neg = 1.0 - pos;
   auto posLoss = torch::log(p) * torch::pow(1 - p, alpha) * pos;
   auto negLoss = torch::log(1 - p) * torch::pow(p, alpha) * torch::pow(1 - target, gamma) * neg;
+  if (normalizer > 0) return -(posLoss.sum() + negLoss.sum()) / normalizer;
   auto numPos = pos.sum().clamp_min(1.0);
   return -(posLoss.sum() + negLoss.sum()) / numPos;
 }
 
+double focalPositives(const torch::Tensor& target) { return target.ge(1.0 - 1e-6).sum().item<double>(); }
+
 LossTerms trajDiffLoss(model::TrajDiff& net, const diffusion::NoiseScheduler& sched,
                        const diffusion::TrajectoryNormalizer& norm, const TrainBatch& b,
-                       at::Generator& gen) {
+                       at::Generator& gen, const LossShard* shard) {
   const auto& cfg = net->cfg;
   const int64_t B = b.trajectory.size(0);
   auto dev = b.trajectory.device();
   auto enc = net->encode(b.inputs);
   auto x0 = norm.normalize(b.trajectory);
-  auto t = at::randint(sched.trainSteps(), {B}, gen, torch::TensorOptions().dtype(torch::kLong)).to(dev);
-  auto eps = at::randn(x0.sizes(), gen).to(dev);
+  // Draw for the global batch (== B in one process) and keep this rank's rows.
+  const int64_t G = shard ? shard->globalBatch : B, off = shard ? shard->offset : 0;
+  TORCH_CHECK(off >= 0 && off + B <= G, "loss shard [", off, ", ", off + B, ") outside the global batch ", G);
+  auto t = at::randint(sched.trainSteps(), {G}, gen, torch::TensorOptions().dtype(torch::kLong))
+               .narrow(0, off, B)
+               .to(dev);
+  auto eps = at::randn({G, x0.size(1), x0.size(2)}, gen).narrow(0, off, B).to(dev);
   auto xt = sched.qSample(x0, eps, t);
   auto pred = net->denoise(xt, t, enc.cond);
   LossTerms L;
   L.diffusion = torch::mse_loss(pred, eps);  // Eq. 13
   if (enc.heatmap_logits.defined()) {
-    L.bev = gaussianFocalLoss(enc.heatmap_logits, b.heatmap, cfg.target.focalAlpha, cfg.target.focalGamma);
+    double normalizer = 0.0;  // one process: this batch's positive count
+    if (shard && shard->world > 1)
+      normalizer = std::max(1.0, shard->sumOverRanks(focalPositives(b.heatmap))) / double(shard->world);
+    L.bev = gaussianFocalLoss(enc.heatmap_logits, b.heatmap, cfg.target.focalAlpha, cfg.target.focalGamma,
+                              normalizer);
     L.total = cfg.target.wBev * L.bev + cfg.target.wDiff * L.diffusion;  // Eq. 14
   } else {
     L.bev = torch::zeros({}, pred.options());

@@ -3,6 +3,8 @@
 #pragma once
 #include <torch/torch.h>
 
+#include <functional>
+
 #include "engine/diffusion/normalization.hpp"
 #include "engine/diffusion/scheduler.hpp"
 #include "engine/model/trajdiff.hpp"
@@ -11,8 +13,11 @@ namespace td::engine::train {
 
 // Eq. 12 on logits [B, 1, H, W] vs target in [0, 1]; normalised by the number of positives (cells
 // with target == 1), summed over the batch. Probabilities are clamped to [1e-4, 1 - 1e-4].
+// normalizer > 0 replaces the positive count (data-parallel training: the global count / world).
 torch::Tensor gaussianFocalLoss(const torch::Tensor& logits, const torch::Tensor& target,
-                                double alpha = 2.0, double gamma = 4.0);
+                                double alpha = 2.0, double gamma = 4.0, double normalizer = 0.0);
+// Cells with target == 1 (the focal loss's positives).
+double focalPositives(const torch::Tensor& target);
 
 struct TrainBatch {
   model::SceneBatch inputs;
@@ -24,9 +29,19 @@ struct LossTerms {
   torch::Tensor total, bev, diffusion;
 };
 
+// This rank's slice of a data-parallel step: the (t, ε) draws are made for the whole global batch on
+// every rank and sliced, and the focal loss is normalised by the global positive count, so that the
+// mean over ranks of the per-rank losses (and gradients) equals the single-process loss.
+struct LossShard {
+  int world = 1;
+  int64_t globalBatch = 0;  // samples in the step over all ranks
+  int64_t offset = 0;       // this rank's first sample in the global batch
+  std::function<double(double)> sumOverRanks;  // plain (non-differentiable) sum of a scalar
+};
+
 // Samples t ~ U{0..T-1} and ε ~ N(0, I) from `gen`, noises the normalised target (Eq. 3), predicts ε.
 LossTerms trajDiffLoss(model::TrajDiff& net, const diffusion::NoiseScheduler& sched,
                        const diffusion::TrajectoryNormalizer& norm, const TrainBatch& batch,
-                       at::Generator& gen);
+                       at::Generator& gen, const LossShard* shard = nullptr);
 
 }  // namespace td::engine::train

@@ -16,6 +16,7 @@
 #include "engine/data/dataset.hpp"
 #include "engine/diffusion/normalization.hpp"
 #include "engine/diffusion/scheduler.hpp"
+#include "engine/model/batch_norm.hpp"
 #include "engine/model/trajdiff.hpp"
 #include "engine/runtime/checkpoint.hpp"
 #include "engine/train/data_loader.hpp"
@@ -49,10 +50,12 @@ nlohmann::json optionsJson(const TrainOptions& o) {
           {"max_steps", o.maxSteps},
           {"log_every", o.logEvery},
           {"val_batches", o.valBatches},
+          {"val_pdms", o.valPdms},
           {"seed", o.seed},
           {"workers", o.workers},
           {"threads", o.threads},
           {"device", o.device},
+          {"world", o.dist ? o.dist->world() : 1},
           {"augment",
            {{"resample_p", o.augment.resampleProb},
             {"resample_max_time_shift_s", o.augment.maxTimeShift},
@@ -92,6 +95,7 @@ struct Trainer::Impl {
   std::unique_ptr<DataLoader> loader;
   GradientSync sync;
   StepCallback callback;
+  ValidationScorer scorer;
   int rank = 0, world = 1;
   std::string datasetId;
   // Progress, all saved in the training state.
@@ -100,6 +104,7 @@ struct Trainer::Impl {
   double elapsed = 0.0;  // seconds of training over all runs
 
   bool writer() const { return rank == 0; }
+  int64_t rankBatch() const { return opt.batchSize / world; }
   torch::nn::Module& module() {
     return net ? static_cast<torch::nn::Module&>(*net) : static_cast<torch::nn::Module&>(*mlp);
   }
@@ -119,6 +124,10 @@ struct Trainer::Impl {
     if (opt.workers < 0 || opt.workers > 64) throw UsageError("--workers must be in [0, 64]");
     if (opt.model.variant != "trajdiff" && opt.model.variant != "ego_mlp")
       throw UsageError("--variant must be trajdiff or ego_mlp");
+    if (opt.valPdms < 0) throw UsageError("--val-pdms must be >= 0");
+    if (opt.dist && opt.batchSize % opt.dist->world() != 0)
+      throw UsageError("--batch " + std::to_string(opt.batchSize) + " (the global batch) must be a multiple of the " +
+                       std::to_string(opt.dist->world()) + " ranks");
     opt.augment.validate();
   }
 
@@ -137,6 +146,13 @@ struct Trainer::Impl {
     optim = std::make_unique<torch::optim::AdamW>(
         module().parameters(), torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weightDecay));
     lossGen = at::detail::createCPUGenerator(opt.seed ^ 0x7d1ff00dULL);
+    if (world > 1) {
+      // Same seed gives the same weights everywhere; broadcasting rank 0's makes it a guarantee.
+      std::vector<torch::Tensor> state;
+      for (const auto& p : module().parameters()) state.push_back(p);
+      for (const auto& b : module().buffers()) state.push_back(b);
+      opt.dist->broadcast(state);
+    }
   }
 
   std::string cacheFor(const data::TrainingSet& set) const {
@@ -194,7 +210,7 @@ struct Trainer::Impl {
       datasetId = opt.dataDir;
     }
     LoaderOptions lo;
-    lo.batchSize = opt.batchSize;
+    lo.batchSize = int(rankBatch());
     lo.seed = opt.seed;
     lo.workers = opt.workers;
     lo.prefetch = opt.prefetch;
@@ -205,7 +221,7 @@ struct Trainer::Impl {
     if (loader->batchesPerEpoch() == 0)
       throw InputError(opt.dataDir, "split '" + opt.trainSplit + "' has " + std::to_string(trainStore->size()) +
                                         " scenes, fewer than one batch of " + std::to_string(opt.batchSize) +
-                                        (world > 1 ? " per rank" : ""));
+                                        (world > 1 ? " (over " + std::to_string(world) + " ranks)" : ""));
   }
 
   // ---- checkpoints and state ----
@@ -235,7 +251,7 @@ struct Trainer::Impl {
     ar.write("elapsed", c10::IValue(elapsed));
     ar.write("seed", c10::IValue(static_cast<int64_t>(opt.seed)));
     ar.write("batch", c10::IValue(static_cast<int64_t>(opt.batchSize)));
-    ar.write("world", c10::IValue(static_cast<int64_t>(world)));
+    ar.write("world", c10::IValue(static_cast<int64_t>(world)));  // resume needs the same world
     torch::serialize::OutputArchive optAr;
     optim->save(optAr);
     ar.write("optimizer", optAr);
@@ -282,6 +298,9 @@ struct Trainer::Impl {
       throw UsageError("--resume needs the run's own --seed and --batch (" + state + " has seed " +
                        std::to_string(readValue(ar, "seed", state).toInt()) + ", batch " +
                        std::to_string(readValue(ar, "batch", state).toInt()) + ")");
+    if (const int64_t w = readValue(ar, "world", state).toInt(); w != world)
+      throw UsageError("--resume needs the run's own number of ranks (" + state + " was trained on " +
+                       std::to_string(w) + ", this launch has " + std::to_string(world) + ")");
     torch::serialize::InputArchive optAr;
     if (!ar.try_read("optimizer", optAr)) throw InputError(state, "training state has no optimizer");
     optim->load(optAr);
@@ -342,7 +361,13 @@ struct Trainer::Impl {
   struct StepResult {
     double loss = 0, bev = 0, diffusion = 0, gradNorm = 0, lr = 0;
   };
-  StepResult trainStep(const TrainBatch& cpu) {
+  StepResult trainStep(const TrainBatch& cpu, bool& stopAll) {
+    if (world > 1) {
+      // Dropout masks: a fresh, rank-distinct stream per step (so resume needs no per-rank state).
+      at::Generator def = at::detail::getDefaultCPUGenerator();
+      std::lock_guard<std::mutex> lock(def.mutex());
+      def.set_current_seed(opt.seed * 0x9E3779B97F4A7C15ULL + uint64_t(step) * 1000003ULL + uint64_t(rank) + 1);
+    }
     TrainBatch b;
     b.inputs = cpu.inputs.to(device);
     b.trajectory = cpu.trajectory.to(device);
@@ -352,7 +377,16 @@ struct Trainer::Impl {
     StepResult r;
     torch::Tensor total;
     if (net) {
-      auto L = trajDiffLoss(net, *sched, *norm, b, lossGen);
+      LossShard shard;
+      shard.world = world;
+      shard.globalBatch = opt.batchSize;
+      shard.offset = int64_t(rank) * rankBatch();
+      shard.sumOverRanks = [this](double v) {
+        std::vector<double> x{v};
+        opt.dist->averageGradients({}, x);
+        return x[0] * world;
+      };
+      auto L = trajDiffLoss(net, *sched, *norm, b, lossGen, world > 1 ? &shard : nullptr);
       total = L.total;
       r.bev = L.bev.item<double>();
       r.diffusion = L.diffusion.item<double>();
@@ -363,6 +397,13 @@ struct Trainer::Impl {
     r.loss = total.item<double>();
     auto params = module().parameters();
     if (sync) sync(params);
+    if (world > 1) {
+      // One flat all-reduce: the gradients, the step's losses (logged as global means) and the stop flag.
+      std::vector<double> scalars{r.loss, r.bev, r.diffusion, stopAll ? 1.0 : 0.0};
+      opt.dist->averageGradients(params, scalars);
+      r.loss = scalars[0], r.bev = scalars[1], r.diffusion = scalars[2];
+      stopAll = scalars[3] > 0;
+    }
     r.gradNorm = torch::nn::utils::clip_grad_norm_(
         params, opt.clipNorm > 0 ? opt.clipNorm : std::numeric_limits<double>::infinity());
     r.lr = learningRate(step, opt.lr, opt.warmupSteps, totalSteps());
@@ -414,6 +455,30 @@ struct Trainer::Impl {
     return v;
   }
 
+  // Quick PDMS of the current weights on the first opt.valPdms validation scenes (rank 0).
+  void validatePdms() {
+    if (opt.valPdms <= 0 || !scorer || opt.valSplit.empty() || opt.valSplit == "none") return;
+    const std::string tmp = runFile(".val_pdms.ckpt");
+    saveModel(tmp);
+    const auto t0 = Clock::now();
+    nlohmann::json r;
+    try {
+      r = scorer(tmp, opt.valPdms);
+    } catch (...) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw;
+    }
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    nlohmann::json j = {{"step", step}, {"epoch", double(epoch + 1)}, {"time", elapsed},
+                        {"val_pdms_seconds", secondsSince(t0)}};
+    for (auto it = r.begin(); it != r.end(); ++it) j["val_" + it.key()] = it.value();
+    appendLog(j);
+    TD_INFO("epoch " << epoch + 1 << ": validation PDMS " << r.value("pdms", 0.0) << " on " << r.value("scenes", 0)
+                     << " scenes");
+  }
+
   TrainSummary run() {
     if (writer()) fs::create_directories(opt.outDir);
     writeRunFiles();
@@ -440,10 +505,11 @@ struct Trainer::Impl {
         if (step >= stopAt) break;
         const auto t0 = Clock::now();
         if (!loader->next(batch)) break;
-        const StepResult r = trainStep(batch);
+        bool stopNow = opt.stop && opt.stop->load();
+        const StepResult r = trainStep(batch, stopNow);
         const double dt = secondsSince(t0);
         ++step, ++batchInEpoch;
-        const int64_t n = batch.trajectory.size(0);
+        const int64_t n = batch.trajectory.size(0) * world;  // samples over all ranks
         intervalTime += dt, runTime += dt, elapsed += dt;
         intervalSamples += n, runSamples += n, ++intervalSteps;
         sumLoss += r.loss, sumBev += r.bev, sumDiff += r.diffusion;
@@ -471,13 +537,13 @@ struct Trainer::Impl {
         if (callback) callback(step, r.loss);
         if (opt.ckptEvery > 0 && step % opt.ckptEvery == 0 && writer())
           saveModel(runFile("step_" + std::to_string(step) + ".ckpt"));
-        if (opt.stop && opt.stop->load()) {
+        if (stopNow || (world == 1 && opt.stop && opt.stop->load())) {  // ranks stop at the same step
           interrupted = true;
           break;
         }
       }
       if (!interrupted && batchInEpoch >= bpe) {
-        const ValResult v = validate();
+        const ValResult v = writer() ? validate() : ValResult{};  // the other ranks wait at the next step
         if (v.scenes > 0) {
           nlohmann::json j = {{"step", step},         {"epoch", double(epoch + 1)}, {"val_loss", v.loss},
                               {"val_loss_bev", v.bev}, {"val_loss_diffusion", v.diffusion},
@@ -488,12 +554,14 @@ struct Trainer::Impl {
             if (writer()) saveModel(runFile("best.ckpt"), {{"val_loss", v.loss}});
           }
         }
+        if (writer()) validatePdms();
         ++epoch, batchInEpoch = 0;
         ++s.epochsDone;
       }
     }
     bar.finish(interrupted ? "interrupted" : "");
     saveLast();
+    if (world > 1) opt.dist->barrier();  // no rank leaves (and closes its sockets) before rank 0 saved
     s.steps = step;
     s.stepsThisRun = step - startStep;
     s.interrupted = interrupted;
@@ -508,6 +576,11 @@ Trainer::Trainer(TrainOptions opt) : m(std::make_unique<Impl>()) {
   m->opt = std::move(opt);
   auto& o = m->opt;
   m->validateOptions();
+  if (o.dist) m->rank = o.dist->rank(), m->world = o.dist->world();
+  if (m->world > 1) {
+    Distributed* d = o.dist;
+    model::setBatchStatsReducer([d](const torch::Tensor& t) { return d->allReduceSum(t); });  // SyncBatchNorm
+  }
   if (o.threads > 0) at::set_num_threads(o.threads);
   try {
     m->device = torch::Device(o.device);
@@ -530,15 +603,12 @@ Trainer::Trainer(TrainOptions opt) : m(std::make_unique<Impl>()) {
   m->openData();
 }
 
-Trainer::~Trainer() = default;
+Trainer::~Trainer() {
+  if (m && m->world > 1) model::setBatchStatsReducer({});
+}
 void Trainer::setGradientSync(GradientSync sync) { m->sync = std::move(sync); }
 void Trainer::setStepCallback(StepCallback cb) { m->callback = std::move(cb); }
-void Trainer::shard(int rank, int world) {
-  if (world < 1 || rank < 0 || rank >= world) throw UsageError("bad shard rank/world");
-  m->rank = rank, m->world = world;
-  m->loader->shard(rank, world);
-  if (m->loader->batchesPerEpoch() == 0) throw InputError(m->opt.dataDir, "too few scenes for one batch per rank");
-}
+void Trainer::setValidationScorer(ValidationScorer scorer) { m->scorer = std::move(scorer); }
 TrainSummary Trainer::run() { return m->run(); }
 torch::nn::Module& Trainer::module() { return m->module(); }
 

@@ -13,6 +13,7 @@
 
 #include "engine/model/config.hpp"
 #include "engine/train/augment.hpp"
+#include "engine/train/distributed.hpp"
 
 namespace td::engine::train {
 
@@ -36,7 +37,8 @@ struct TrainOptions {
   int64_t maxSteps = 0;       // stop after this many optimiser steps in total; 0: all epochs
   int64_t logEvery = 10;      // one JSONL line per this many steps
   int valBatches = 0;         // validation batches per epoch; 0: the whole split
-  int valPdms = 0;            // scenes of the validation split scored with PDMS each epoch (hook)
+  int valPdms = 0;            // scenes of the validation split scored with PDMS each epoch (needs a
+                              // ValidationScorer; rank 0 only)
   uint64_t seed = 0;
   int workers = 2, prefetch = 4;
   int threads = 0;            // intra-op threads; 0: LibTorch's default
@@ -46,6 +48,9 @@ struct TrainOptions {
   AugmentConfig augment;
   std::string commandLine;    // written to RUN/command.txt
   const std::atomic<bool>* stop = nullptr;  // set (e.g. by SIGINT): finish the step, save, return
+  // Data-parallel training (not owned; null: one process). batchSize is then the global batch, split
+  // evenly over the ranks; rank 0 writes logs and checkpoints; every rank reads its own shard.
+  Distributed* dist = nullptr;
 };
 
 // Data-parallel hook, called after backward and before clipping with the parameters whose gradients
@@ -53,6 +58,10 @@ struct TrainOptions {
 using GradientSync = std::function<void(const std::vector<torch::Tensor>& params)>;
 // Called after every optimiser step (tests, GUIs): step number (1-based) and the step's losses.
 using StepCallback = std::function<void(int64_t step, double loss)>;
+// Scores a checkpoint on the first `scenes` scenes of the validation split; returns the summary as
+// {"pdms": .., "nc": .., "dac": .., "ttc": .., "ep": .., "comfort": .., "scenes": n}. Installed by the
+// app (PDMS needs the evaluation set, which the engine's trainer never opens itself).
+using ValidationScorer = std::function<nlohmann::json(const std::string& checkpoint, int scenes)>;
 
 struct TrainSummary {
   int64_t steps = 0;         // optimiser steps done in total (including before a resume)
@@ -70,8 +79,7 @@ class Trainer {
   ~Trainer();
   void setGradientSync(GradientSync sync);
   void setStepCallback(StepCallback cb);
-  // Data-parallel shard of the training data (rank r of w); rank 0 writes logs and checkpoints.
-  void shard(int rank, int world);
+  void setValidationScorer(ValidationScorer scorer);
   TrainSummary run();
   // The model being trained (TrajDiff or EgoMlp).
   torch::nn::Module& module();

@@ -1,0 +1,23 @@
+// Batch normalisation that data-parallel training can synchronise: with a statistics reducer installed
+// (engine/train/distributed), training-mode batch statistics are summed over all ranks, so N ranks with
+// B/N samples each normalise exactly as one process with B samples does (SyncBatchNorm).
+#pragma once
+#include <torch/torch.h>
+
+#include <functional>
+
+namespace td::engine::model {
+
+// Sums a tensor over all ranks, differentiably (its backward sums the gradients over all ranks too).
+using BatchStatsReducer = std::function<torch::Tensor(const torch::Tensor&)>;
+
+// Installs (or, with an empty function, removes) the process-wide reducer. Not thread-safe against
+// forwards running at the same time; set it once before training.
+void setBatchStatsReducer(BatchStatsReducer reducer);
+bool batchStatsSynchronised();
+
+// bn(x), with the batch statistics synchronised when a reducer is installed and bn is training; the
+// running statistics are updated as torch.nn.BatchNorm2d does (momentum, unbiased running variance).
+torch::Tensor batchNorm(torch::nn::BatchNorm2dImpl& bn, const torch::Tensor& x);
+
+}  // namespace td::engine::model

@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# End-to-end test of `trajdiff train`: a run on a generated tiny dataset, its files, resume, Ctrl-C
+# (SIGINT saves and exits 0), ablation/variant flags and bad usage (exit 2).
+set -euo pipefail
+TD="$1"
+W=$(mktemp -d)
+trap 'rm -rf "$W"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+"$TD" gen --config tiny --logs 3 --seed 3 --duration 9 --split-ratios 0.67,0.33,0 --out "$W/ds" --quiet >/dev/null
+
+common=(--config tiny --data "$W/ds" --batch 4 --warmup 2 --log-every 1 --workers 1 --threads 1 --quiet)
+"$TD" train "${common[@]}" --out "$W/run" --epochs 2 --max-steps 3 >"$W/out1.txt"
+for f in last.ckpt last.state train.jsonl config.json command.txt; do
+  [ -s "$W/run/$f" ] || fail "missing RUN/$f"
+done
+[ "$(grep -c '"loss"' "$W/run/train.jsonl")" = 3 ] || fail "expected 3 training log lines"
+grep -q '"samples_per_s"' "$W/run/train.jsonl" || fail "no samples_per_s in the log"
+grep -q "trajdiff train --config tiny" "$W/run/command.txt" || fail "command.txt lacks the command"
+[ -d "$W/ds/.cache/tiny" ] || fail "no feature cache in DATA/.cache/tiny"
+
+# Resume to the end of epoch 2: the log continues at step 4 and ends with validation lines.
+"$TD" train "${common[@]}" --out "$W/run" --epochs 2 --resume >"$W/out2.txt"
+grep -q '"step":4,' "$W/run/train.jsonl" || fail "resume did not continue at step 4"
+grep -q '"val_loss"' "$W/run/train.jsonl" || fail "no validation line"
+[ -s "$W/run/best.ckpt" ] || fail "no best.ckpt"
+[ "$(wc -l <"$W/run/command.txt")" = 2 ] || fail "command.txt should list both invocations"
+
+# Existing run without --resume: bad usage.
+set +e
+"$TD" train "${common[@]}" --out "$W/run" >/dev/null 2>&1; rc=$?
+[ $rc = 2 ] || fail "rerun into an existing RUN should exit 2, got $rc"
+"$TD" train "${common[@]}" --out "$W/x" --ablation no-such-thing >/dev/null 2>&1; rc=$?
+[ $rc = 2 ] || fail "unknown ablation should exit 2, got $rc"
+"$TD" train --config tiny --out "$W/x" >/dev/null 2>&1; rc=$?
+[ $rc = 2 ] || fail "missing --data should exit 2, got $rc"
+"$TD" train "${common[@]}" --out "$W/x" --resample 1.5 >/dev/null 2>&1; rc=$?
+[ $rc = 2 ] || fail "--resample 1.5 should exit 2, got $rc"
+set -e
+
+# Ctrl-C: finishes the step, saves last, exits 0.
+"$TD" train "${common[@]}" --out "$W/int" --epochs 200 --ablation no-ego-bev >"$W/out3.txt" 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do
+  [ -s "$W/int/train.jsonl" ] && break
+  sleep 0.1
+done
+kill -INT $pid
+set +e
+wait $pid; rc=$?
+set -e
+[ $rc = 0 ] || fail "SIGINT should exit 0, got $rc"
+grep -q interrupted "$W/out3.txt" || fail "no 'interrupted' message"
+[ -s "$W/int/last.ckpt" ] && [ -s "$W/int/last.state" ] || fail "SIGINT did not save last.*"
+grep -q '"use_ego_bev": *false' "$W/int/config.json" || fail "ablation not in config.json"
+
+# The Ego-MLP baseline trains with the same command.
+"$TD" train "${common[@]}" --out "$W/mlp" --variant ego_mlp --epochs 2 >/dev/null
+grep -q '"variant": *"ego_mlp"' "$W/mlp/config.json" || fail "ego_mlp variant not recorded"
+echo "train CLI OK"
+
+# Validation PDMS each epoch: val_pdms lines in the log.
+"$TD" train "${common[@]}" --out "$W/vp" --epochs 2 --val-pdms 3 --val-k 2 >/dev/null
+[ "$(grep -c '"val_pdms"' "$W/vp/train.jsonl")" = 2 ] || fail "expected 2 val_pdms lines"
+grep -q '"val_scenes":3' "$W/vp/train.jsonl" || fail "val_pdms did not score 3 scenes"
+[ ! -e "$W/vp/.val_pdms.ckpt" ] || fail "the temporary validation checkpoint was left behind"
+
+# Two ranks (--nproc 2): Ctrl-C to the launcher stops both ranks at the same step, saves and exits 0.
+"$TD" train "${common[@]}" --out "$W/ddp" --epochs 200 --nproc 2 >"$W/out4.txt" 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do
+  [ -s "$W/ddp/train.jsonl" ] && break
+  sleep 0.1
+done
+kill -INT $pid
+set +e
+wait $pid; rc=$?
+set -e
+[ $rc = 0 ] || { cat "$W/out4.txt" >&2; fail "SIGINT to --nproc 2 should exit 0, got $rc"; }
+[ "$(grep -c '^interrupted at step' "$W/out4.txt")" = 1 ] || fail "rank 0 should report the interruption once"
+[ -s "$W/ddp/last.ckpt" ] || fail "--nproc 2 SIGINT did not save last.ckpt"
+"$TD" train "${common[@]}" --out "$W/ddp" --epochs 200 --max-steps 1 --resume >/dev/null 2>&1 && fail "resume of a 2-rank run in 1 process should fail"
+echo "train CLI (val PDMS, 2 ranks) OK"
