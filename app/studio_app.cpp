@@ -9,6 +9,7 @@
 #include <backends/imgui_impl_glfw.h>
 
 #include <chrono>
+#include <ctime>
 #include <filesystem>
 
 #include "engine/core/atomic_file.hpp"
@@ -50,6 +51,16 @@ std::optional<int> popKey() {
   int k = g_keyQueue.front();
   g_keyQueue.pop_front();
   return k;
+}
+
+using Clock = std::chrono::steady_clock;
+double msBetween(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
 }
 }  // namespace
 
@@ -115,9 +126,15 @@ StudioApp::~StudioApp() {
   m_gl->offscreen.reset();
   m_gl->context->makeCurrent();
   ImGui::SetCurrentContext(m_gl->imgui);
+  m_panels.clear();  // their render caches hold GL textures of this context
   R::imgui::gl3Shutdown();
   if (m_gl->glfwBackend) ImGui_ImplGlfw_Shutdown();
   ImGui::DestroyContext(m_gl->imgui);
+}
+
+std::string StudioApp::glRenderer() const {
+  m_gl->context->makeCurrent();
+  return m_gl->context->glRenderer();
 }
 
 void StudioApp::saveState() {
@@ -260,7 +277,9 @@ void StudioApp::handleShortcuts() {
 }
 
 bool StudioApp::frame() {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = Clock::now();
+  const double cpu0 = threadCpuMs();
+  FrameProfile prof;
   m_gl->context->makeCurrent();
   ImGui::SetCurrentContext(m_gl->imgui);
   m_gl->context->pollEvents();
@@ -270,6 +289,8 @@ bool StudioApp::frame() {
   // Frame start: the previous frame's intents.
   m_session->beginFrame(m_intents, dt);
   updateCameraTexture();
+  const auto tSession = Clock::now();
+  prof.session = msBetween(t0, tSession);
   if (m_gl->glfwBackend) {
     ImGui_ImplGlfw_NewFrame();
   } else {
@@ -302,17 +323,29 @@ bool StudioApp::frame() {
   handleShortcuts();
   bool quit = false;
   td::panels::drawMenuBar(m_panels, *m_session, m_intents, quit);
-  for (auto& p : m_panels)
-    if (p->open) p->draw(*m_session, m_intents, m_ctx);
+  for (auto& p : m_panels) {
+    if (!p->open) continue;
+    const auto tp = Clock::now();
+    p->draw(*m_session, m_intents, m_ctx);
+    prof.panels.emplace_back(p->name(), msBetween(tp, Clock::now()));
+  }
   td::panels::drawStatusBar(*m_session, m_ctx);
   td::panels::drawErrors(*m_session, m_intents);
   td::panels::drawHelp(*m_session, m_intents);
   if (quit) m_quit = true;
   ImGui::Render();
+  const auto tBuild = Clock::now();
+  prof.build = msBetween(tSession, tBuild);
+  prof.vertices = ImGui::GetDrawData()->TotalVtxCount;
+  for (int i = 0; i < ImGui::GetDrawData()->CmdListsCount; ++i)
+    prof.drawCalls += ImGui::GetDrawData()->CmdLists[i]->CmdBuffer.Size;
   glViewport(0, 0, m_gl->context->width(), m_gl->context->height());
   glClearColor(0.09f, 0.09f, 0.11f, 1.0f);
   glClear(GL_COLOR_BUFFER_BIT);
   R::imgui::gl3RenderDrawData(ImGui::GetDrawData());
+  if (m_options.finishGl) glFinish();
+  const auto tRender = Clock::now();
+  prof.render = msBetween(tBuild, tRender);
   td::panels::swapProbes();
   const bool lastFrame = m_options.frames > 0 && m_frameCount + 1 >= m_options.frames;
   if (lastFrame && !m_options.screenshot.empty()) m_shots.push_back(m_options.screenshot);
@@ -331,8 +364,12 @@ bool StudioApp::frame() {
   }
   m_gl->context->swapBuffers();
   ++m_frameCount;
-  m_lastFrameMs =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const auto tEnd = Clock::now();
+  prof.present = msBetween(tRender, tEnd);
+  prof.total = msBetween(t0, tEnd);
+  prof.cpu = threadCpuMs() - cpu0;
+  m_profile = std::move(prof);
+  m_lastFrameMs = m_profile.total;
   m_ctx.frameMs = m_lastFrameMs;
   if (lastFrame) m_quit = true;
   return !m_quit;

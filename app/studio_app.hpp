@@ -25,6 +25,24 @@ struct StudioOptions {
   std::string dumpState;         // JSON of the session state at exit
   std::string settingsDir;       // "" : no persistence (tests)
   bool fixedDeltaTime = false;   // 1/60 s per frame (deterministic playback in tests)
+  // glFinish before the frame's clock stops, so the frame time includes the GL work the driver
+  // queued (benchmarks; llvmpipe otherwise rasterises part of frame n during frame n+1).
+  bool finishGl = false;
+};
+
+// Where one frame's time went (milliseconds; wall clock unless named cpu), for bench_studio and
+// the status bar.
+struct FrameProfile {
+  double total = 0;     // the whole frame() call
+  double cpu = 0;       // CPU time of the UI thread during frame() (CLOCK_THREAD_CPUTIME_ID)
+  double session = 0;   // Session::beginFrame (completions, intents) + texture uploads
+  double build = 0;     // ImGui NewFrame .. Render: every panel's draw() and ImGui's own work
+  double render = 0;    // GL clear + ImGui draw data (+ glFinish with finishGl)
+  double present = 0;   // read-back for screenshots + buffer swap
+  double waitGate = 0;  // waiting for an export frame to leave the shared ImGui/GL state
+  int vertices = 0;     // ImGui vertices drawn
+  int drawCalls = 0;    // ImGui draw commands (one GL draw call each)
+  std::vector<std::pair<std::string, double>> panels;  // each open panel's draw(), menu order
 };
 
 class StudioApp {
@@ -48,8 +66,12 @@ class StudioApp {
   td::render::Image8 lastFrame() const { return m_lastFrame; }
   void keepLastFrame(bool keep) { m_keepFrame = keep; }
   double lastFrameMs() const { return m_lastFrameMs; }
+  const FrameProfile& lastProfile() const { return m_profile; }
+  // Intents applied at the start of the next frame (benchmarks and tests add their own).
+  Intents& pendingIntents() { return m_intents; }
   nlohmann::json stateJson() const;
   const std::string& backendName() const { return m_backendName; }
+  std::string glRenderer() const;  // GL_RENDERER of the window's context (e.g. llvmpipe)
 
  private:
   void handleShortcuts();
@@ -71,6 +93,7 @@ class StudioApp {
   bool m_keepFrame = false, m_quit = false;
   int m_frameCount = 0;
   double m_lastFrameMs = 0;
+  FrameProfile m_profile;
   std::string m_scriptError;
   StudioSettings m_settings;
 };

@@ -8,6 +8,7 @@
 #include "panels/canvas.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
+#include "panels/render_cache.hpp"
 #include "panels/view_models.hpp"
 #include "renderers/views/attention_view.hpp"
 
@@ -108,7 +109,10 @@ class AttentionPanel : public Panel {
       if (side * side != int(a.weights.size()))
         throw td::engine::Error("keys of " + mod + " are not a square BEV grid");
       a.gridSide = side;
-      R::drawAttention(*cv.dl, cv.rect, a, ctx.style);
+      const std::string key = bevKey(*s.scene(), run, s.step(), ctx, nullptr) + "|" + a.label +
+                              "|" + (m_rollout ? "r" : "-");
+      m_cache.draw(*cv.dl, cv.rect, key,
+                   [&](ImDrawList& dl, const R::Rect& r) { R::drawAttention(dl, r, a, ctx.style); });
     } catch (const std::exception& e) {
       R::drawText(*cv.dl, ctx.style, cv.rect.centre(), ctx.style.dimText, e.what(), {0.5f, 0.5f});
     }
@@ -118,6 +122,7 @@ class AttentionPanel : public Panel {
  private:
   int m_module = 0, m_layer = 0, m_head = -1, m_query = 0;
   bool m_rollout = false;
+  RenderCache m_cache;
 };
 }  // namespace
 

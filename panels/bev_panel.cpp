@@ -7,6 +7,7 @@
 #include "panels/canvas.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
+#include "panels/render_cache.hpp"
 #include "panels/view_models.hpp"
 
 namespace td::panels {
@@ -69,7 +70,9 @@ class BevPanel : public Panel {
     bevNavigate(cv, ctx);
     const auto* entry = s.plan(m);
     const auto bev = makeBevView(*s.scene(), *entry->run, s.step(), ctx, entry->scores.get());
-    R::drawBev(*cv.dl, cv.rect, bev, ctx.style);
+    m_cache.draw(*cv.dl, cv.rect,
+                 bevKey(*s.scene(), *entry->run, s.step(), ctx, entry->scores.get()),
+                 [&](ImDrawList& dl, const R::Rect& r) { R::drawBev(dl, r, bev, ctx.style); });
     const auto& layer = bev.layers.back();
     drawHighlight(*cv.dl, cv.rect, bev, layer, s.highlightedSample());
     if (cv.hovered) {
@@ -83,6 +86,9 @@ class BevPanel : public Panel {
     }
     ImGui::End();
   }
+
+ private:
+  RenderCache m_cache;
 };
 }  // namespace
 

@@ -2,6 +2,7 @@
 // the current denoising step projected in (clipped at the near plane and the image border).
 #include "panels/canvas.hpp"
 #include "panels/panel.hpp"
+#include "panels/render_cache.hpp"
 #include "panels/view_models.hpp"
 
 namespace td::panels {
@@ -23,12 +24,20 @@ class CameraPanel : public Panel {
                   {0.5f, 0.5f});
       return ImGui::End();
     }
-    R::drawCameras(*cv.dl, cv.rect,
-                   makeCameraView(*s.scene(), *s.plan(m)->run, s.step(), ctx,
-                                  s.highlightedSample()),
-                   ctx.style);
+    const auto& run = *s.plan(m)->run;
+    const std::string key = s.scene()->token + "@" + keyOf(s.scene().get()) + "|" + run.name + "@" +
+                            keyOf(&run) + "|" + std::to_string(s.step()) + "|" +
+                            std::to_string(s.highlightedSample()) + "|" + keyOf(ctx.cameraTexture) +
+                            "|" + keyOf(ctx.style.fontScale);
+    m_cache.draw(*cv.dl, cv.rect, key, [&](ImDrawList& dl, const R::Rect& r) {
+      R::drawCameras(dl, r, makeCameraView(*s.scene(), run, s.step(), ctx, s.highlightedSample()),
+                     ctx.style);
+    });
     ImGui::End();
   }
+
+ private:
+  RenderCache m_cache;
 };
 }  // namespace
 

@@ -7,6 +7,7 @@
 #include "panels/panel.hpp"
 #include "panels/plot.hpp"
 #include "panels/probe.hpp"
+#include "panels/render_cache.hpp"
 #include "panels/view_models.hpp"
 #include "renderers/views/filmstrip_view.hpp"
 
@@ -44,7 +45,10 @@ class DenoiseTimeline : public Panel {
     f.target = s.scene() ? s.scene()->target : R::Trajectory{};
     f.chosen = run.plan.chosen;
     f.title = "filmstrip";
-    R::drawFilmstrip(*strip.dl, strip.rect, f, ctx.style);
+    const std::string runKey = run.name + "@" + keyOf(&run) + "|" + keyOf(ctx.style.fontScale);
+    // The filmstrip shows every step at once: one texture per plan.
+    m_strip.draw(*strip.dl, strip.rect, runKey,
+                 [&](ImDrawList& dl, const R::Rect& r) { R::drawFilmstrip(dl, r, f, ctx.style); });
     // Clicking a frame of the filmstrip jumps to its step.
     const auto frames = R::filmstripSteps(f);
     if (strip.clicked && !frames.empty()) {
@@ -67,9 +71,19 @@ class DenoiseTimeline : public Panel {
     po.title = "did the denoiser do anything?";
     po.xLabel = "step";
     po.cursorX = s.step();
-    drawPlot(*plot.dl, plot.rect, series, po, ctx.style, plot.mouse);
+    // Hovered, the plot follows the mouse (read-out): drawn straight; else one texture per step.
+    if (plot.hovered)
+      drawPlot(*plot.dl, plot.rect, series, po, ctx.style, plot.mouse);
+    else
+      m_plot.draw(*plot.dl, plot.rect, runKey + "|" + std::to_string(s.step()),
+                  [&](ImDrawList& dl, const R::Rect& r) {
+                    drawPlot(dl, r, series, po, ctx.style, ImVec2(-1e9f, -1e9f));
+                  });
     ImGui::End();
   }
+
+ private:
+  RenderCache m_strip{4}, m_plot;
 };
 }  // namespace
 

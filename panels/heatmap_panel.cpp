@@ -5,6 +5,7 @@
 
 #include "panels/canvas.hpp"
 #include "panels/panel.hpp"
+#include "panels/render_cache.hpp"
 #include "renderers/views/heatmap_view.hpp"
 
 namespace td::panels {
@@ -61,7 +62,8 @@ class HeatmapPanel : public Panel {
     h.focalLoss = run.focalLoss;
     h.title = "BEV heatmap  " + run.name;
     if (h.size == 0) h.title = "BEV heatmap (this model has no heatmap branch)";
-    R::drawHeatmap(*cv.dl, cv.rect, h, ctx.style);
+    m_cache.draw(*cv.dl, cv.rect, run.name + "@" + keyOf(&run) + "|" + keyOf(ctx.style.fontScale),
+                 [&](ImDrawList& dl, const R::Rect& r) { R::drawHeatmap(dl, r, h, ctx.style); });
     int i, j;
     if (cv.hovered && heatmapCellAt(cv.rect, h, ctx.style, cv.mouse, i, j)) {
       const size_t c = size_t(i) * h.size + j;
@@ -72,6 +74,9 @@ class HeatmapPanel : public Panel {
     }
     ImGui::End();
   }
+
+ private:
+  RenderCache m_cache{4};
 };
 }  // namespace
 

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "panels/render_cache.hpp"
 #include "renderers/views/filmstrip_view.hpp"
 
 namespace td::panels {
@@ -33,6 +34,14 @@ R::BevView makeBevView(const R::figure::SceneVisual& s, const R::figure::ModelRu
   b.title = "BEV  " + s.token + "  " + run.name + "  step " + std::to_string(step) + "/" +
             std::to_string(n);
   return b;
+}
+
+std::string bevKey(const R::figure::SceneVisual& s, const R::figure::ModelRun& run, int step,
+                   const PanelContext& ctx, const void* scores) {
+  return s.token + "@" + keyOf(&s) + "|" + run.name + "@" + keyOf(&run) + "|" +
+         std::to_string(step) + "|" + std::to_string(int(ctx.coloring)) + (ctx.annotations ? "a" : "-") +
+         "|" + keyOf(ctx.bevCentreX) + "," + keyOf(ctx.bevCentreY) + "," + keyOf(ctx.bevSpan) + "|" +
+         keyOf(scores) + "|" + keyOf(ctx.style.fontScale);
 }
 
 void drawHighlight(ImDrawList& dl, const R::Rect& r, const R::BevView& v,

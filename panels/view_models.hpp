@@ -1,6 +1,7 @@
 // Adapters from the session's plain results to the renderers' view models (BEV, cameras), and the
 // "did the denoiser do anything" statistics of a step trace.
 #pragma once
+#include <string>
 #include <vector>
 
 #include "app/session.hpp"
@@ -22,6 +23,12 @@ td::render::BevView makeBevView(const td::render::figure::SceneVisual& scene,
                                 const PanelContext& ctx, const td::app::SampleScores* scores);
 void drawHighlight(ImDrawList& dl, const td::render::Rect& r, const td::render::BevView& v,
                    const td::render::SampleLayer& layer, int highlight);
+
+// The render-cache key of a BEV of `run` at `step` under ctx's camera and styling (panels/
+// render_cache.hpp): every input that changes its pixels.
+std::string bevKey(const td::render::figure::SceneVisual& scene,
+                   const td::render::figure::ModelRun& run, int step, const PanelContext& ctx,
+                   const void* scores);
 
 td::render::CameraView makeCameraView(const td::render::figure::SceneVisual& scene,
                                       const td::render::figure::ModelRun& run, int step,

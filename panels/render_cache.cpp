@@ -1,0 +1,168 @@
+// Canvas render cache (see render_cache.hpp): framebuffer-object textures keyed by the panel's
+// inputs, least recently used reused first.
+#include "panels/render_cache.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include "renderers/gl/gl_api.hpp"
+#include "renderers/imgui/imgui_gl3.hpp"
+
+namespace td::panels {
+
+namespace R = td::render;
+
+namespace {
+bool initialEnabled() {
+  const char* e = std::getenv("TD_STUDIO_NO_RENDER_CACHE");
+  return !(e && *e && std::strcmp(e, "0") != 0);
+}
+bool g_enabled = initialEnabled();
+
+void disableBlend(const ImDrawList*, const ImDrawCmd*) {
+  glDisable(GL_BLEND);
+}
+}  // namespace
+
+void RenderCache::setEnabled(bool on) {
+  g_enabled = on;
+}
+bool RenderCache::enabled() {
+  return g_enabled;
+}
+
+std::string keyOf(float v) {
+  uint32_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  return std::to_string(bits);
+}
+std::string keyOf(const void* p) {
+  return std::to_string(reinterpret_cast<uintptr_t>(p));
+}
+
+RenderCache::RenderCache(size_t capacity) : m_capacity(std::max<size_t>(1, capacity)) {}
+
+RenderCache::~RenderCache() {
+  clear();
+  if (m_fbo) {
+    GLuint f = m_fbo;
+    glDeleteFramebuffers(1, &f);
+  }
+}
+
+void RenderCache::clear() {
+  for (auto& [key, e] : m_entries)
+    if (e.texture) {
+      GLuint t = e.texture;
+      glDeleteTextures(1, &t);
+    }
+  m_entries.clear();
+  m_lru.clear();
+}
+
+bool RenderCache::renderInto(Entry& e, int w, int h,
+                             const std::function<void(ImDrawList&, const R::Rect&)>& draw) {
+  if (!m_fbo) {
+    GLuint f = 0;
+    glGenFramebuffers(1, &f);
+    m_fbo = f;
+  }
+  if (!e.texture || e.width != w || e.height != h) {
+    if (!e.texture) {
+      GLuint t = 0;
+      glGenTextures(1, &t);
+      e.texture = t;
+    }
+    glBindTexture(GL_TEXTURE_2D, e.texture);
+    // Nearest: the texture is drawn 1:1 onto the same pixel grid it was rendered on.
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+    e.width = w;
+    e.height = h;
+  }
+  GLint previous = 0;
+  glGetIntegerv(GL_FRAMEBUFFER_BINDING, &previous);
+  glBindFramebuffer(GL_FRAMEBUFFER, m_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, e.texture, 0);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    glBindFramebuffer(GL_FRAMEBUFFER, GLuint(previous));
+    return false;
+  }
+  glDisable(GL_SCISSOR_TEST);
+  glViewport(0, 0, w, h);
+  glClearColor(0, 0, 0, 1);
+  glClear(GL_COLOR_BUFFER_BIT);
+  // A draw list of its own on the frame's shared data (font, white pixel), drawn by the same ImGui
+  // GL3 backend as the window, into the framebuffer object instead of the screen.
+  ImDrawList list(ImGui::GetDrawListSharedData());
+  list._ResetForNewFrame();
+  list.PushTextureID(ImGui::GetIO().Fonts->TexID);
+  list.PushClipRect({0, 0}, {float(w), float(h)});
+  draw(list, R::Rect{0, 0, float(w), float(h)});
+  list.PopClipRect();
+  ImDrawList* lists[1] = {&list};
+  ImDrawData data;
+  data.Valid = true;
+  data.CmdLists = lists;
+  data.CmdListsCount = 1;
+  data.TotalVtxCount = list.VtxBuffer.Size;
+  data.TotalIdxCount = list.IdxBuffer.Size;
+  data.DisplayPos = {0, 0};
+  data.DisplaySize = {float(w), float(h)};
+  data.FramebufferScale = {1, 1};
+  td::render::imgui::gl3RenderDrawData(&data);
+  glBindFramebuffer(GL_FRAMEBUFFER, GLuint(previous));
+  return true;
+}
+
+void RenderCache::draw(ImDrawList& dl, const R::Rect& r, const std::string& key,
+                       const std::function<void(ImDrawList&, const R::Rect&)>& draw) {
+  const int w = int(std::lround(r.w)), h = int(std::lround(r.h));
+  if (!g_enabled || ImGui::GetCurrentContext() == nullptr || w <= 0 || h <= 0 || w > 8192 ||
+      h > 8192) {
+    draw(dl, r);
+    return;
+  }
+  const std::string full = key + "|" + std::to_string(w) + "x" + std::to_string(h);
+  auto it = m_entries.find(full);
+  if (it != m_entries.end()) {
+    ++m_hits;
+    m_lru.splice(m_lru.begin(), m_lru, it->second.lru);
+  } else {
+    ++m_misses;
+    Entry e;
+    if (m_entries.size() >= m_capacity) {  // reuse the least recently used texture
+      auto old = m_entries.find(m_lru.back());
+      e = old->second;
+      m_entries.erase(old);
+      m_lru.pop_back();
+    }
+    m_lru.push_front(full);
+    e.lru = m_lru.begin();
+    it = m_entries.emplace(full, e).first;
+    // The content is drawn at the origin, so the texture does not depend on where the window is.
+    if (!renderInto(it->second, w, h, draw)) {
+      m_lru.erase(it->second.lru);
+      if (it->second.texture) {
+        GLuint t = it->second.texture;
+        glDeleteTextures(1, &t);
+      }
+      m_entries.erase(it);
+      draw(dl, r);
+      return;
+    }
+  }
+  const auto tex = reinterpret_cast<ImTextureID>(static_cast<intptr_t>(it->second.texture));
+  // The texture is opaque: drawn without blending, llvmpipe writes it without reading the
+  // framebuffer first (the backend's state comes back with ResetRenderState).
+  dl.AddCallback(&disableBlend, nullptr);
+  // Framebuffer rows run bottom-up: flip v.
+  dl.AddImage(tex, r.min(), {r.x + float(w), r.y + float(h)}, {0, 1}, {1, 0});
+  dl.AddCallback(ImDrawCallback_ResetRenderState, nullptr);
+}
+
+}  // namespace td::panels
