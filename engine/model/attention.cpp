@@ -5,6 +5,11 @@
 
 namespace td::engine::model {
 
+namespace {
+// Up to this many multiply-adds per (batch, head), attention is computed by broadcasting (Lq·Lk·d).
+constexpr int64_t kSmallAttention = 4096;
+}  // namespace
+
 MultiheadAttentionImpl::MultiheadAttentionImpl(const AttentionOptions& o) : options(o) {
   TORCH_CHECK(o.dim() % o.heads() == 0, "attention dim ", o.dim(), " not divisible by heads ",
               o.heads());
@@ -56,10 +61,30 @@ torch::Tensor MultiheadAttentionImpl::attendProjected(const torch::Tensor& query
               "attention ", options.tag(), ": projected keys ", k.sizes(), " do not fit query ", query.sizes());
   auto w = in_proj_weight.chunk(3, 0);
   auto b = in_proj_bias.chunk(3, 0);
-  auto q = torch::nn::functional::linear(query, w[0], b[0]).view({B, Lq, H, d}).transpose(1, 2);
-  auto attn = torch::softmax(torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(double(d))), -1);
-  if (ctx && ctx->capture) ctx->capture->record(options.tag(), options.layer(), attn);
-  auto out = torch::matmul(attn, v).transpose(1, 2).reshape({B, Lq, C});
+  const int64_t Lk = k.size(2);
+  const double scale = 1.0 / std::sqrt(double(d));
+  const bool capture = ctx && ctx->capture;
+  auto q = torch::nn::functional::linear(query, w[0], b[0]);  // [B, Lq, C]
+  torch::Tensor attn, out;
+  if (k.size(0) == 1 && B > 1) {
+    // Keys shared by the whole batch (one scene's cached Q_BEV keys, K samples): fold the batch into the
+    // query length, so each head is one [B·Lq, d] x [d, Lk] product instead of B small ones.
+    auto qf = q.view({B, Lq, H, d}).permute({2, 0, 1, 3}).reshape({1, H, B * Lq, d});
+    auto a = torch::softmax(torch::matmul(qf, k.transpose(-2, -1)) * scale, -1);  // [1, H, B·Lq, Lk]
+    out = torch::matmul(a, v).view({H, B, Lq, d}).permute({1, 2, 0, 3}).reshape({B, Lq, C});
+    if (capture) attn = a.view({H, B, Lq, Lk}).transpose(0, 1);
+  } else if (Lq * Lk * d <= kSmallAttention) {
+    // Short sequences (the DiT's 8 waypoint tokens): broadcast-multiply and sum. Two vectorised kernels
+    // instead of B·H tiny matrix products, whose per-call cost dominates at these sizes.
+    auto qh = q.view({B, Lq, H, d}).transpose(1, 2);                            // [B, H, Lq, d]
+    attn = torch::softmax((qh.unsqueeze(3) * k.unsqueeze(2)).sum(-1) * scale, -1);  // [B, H, Lq, Lk]
+    out = (attn.unsqueeze(-1) * v.unsqueeze(2)).sum(3).transpose(1, 2).reshape({B, Lq, C});
+  } else {
+    auto qh = q.view({B, Lq, H, d}).transpose(1, 2);
+    attn = torch::softmax(torch::matmul(qh, k.transpose(-2, -1)) * scale, -1);
+    out = torch::matmul(attn, v).transpose(1, 2).reshape({B, Lq, C});
+  }
+  if (capture) ctx->capture->record(options.tag(), options.layer(), attn);
   return out_proj(out);
 }
 
