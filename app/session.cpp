@@ -553,6 +553,14 @@ void Session::saveRecipe(const std::string& path, const std::vector<std::string>
   td::engine::writeFileAtomic(path, fig::recipeToJson(r).dump(2) + "\n");
 }
 
+void Session::exportFinished(const std::string& path, const std::string& error) {
+  m_exportStatus.lastError = error;
+  if (error.empty())
+    m_exported.push_back(path);
+  else if (error != "cancelled")
+    reportError("export " + path + ": " + error);
+}
+
 void Session::beginFrame(Intents& in, double dt) {
   m_worker.drain(
       [this](const std::string& label, const std::string& e) { reportError(label + ": " + e); });
@@ -631,12 +639,22 @@ void Session::beginFrame(Intents& in, double dt) {
       saveRecipe(*in.saveRecipe, in.exportViews);
       m_exported.push_back(*in.saveRecipe);
     }
-    if (in.exportPng) {
+    if (in.exportPng || in.exportVideo) {
       if (!exportHook) throw Error("export: no renderer attached");
-      exportHook(*in.exportPng, in.exportViews.empty() ? std::vector<std::string>{"bev"}
-                                                       : in.exportViews);
-      m_exported.push_back(*in.exportPng);
+      ExportRequest r;
+      r.views = in.exportViews.empty() ? std::vector<std::string>{"bev"} : in.exportViews;
+      if (in.exportPng) {
+        r.path = *in.exportPng;
+        exportHook(r);
+      }
+      if (in.exportVideo) {
+        r.path = *in.exportVideo;
+        r.video = true;
+        r.fps = in.exportFps;
+        exportHook(r);
+      }
     }
+    if (in.cancelExport && exportCancelHook) exportCancelHook();
   } catch (const std::exception& e) {
     reportError(e.what());
   }

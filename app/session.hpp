@@ -104,6 +104,24 @@ struct TrainingRun {
   std::string error;
 };
 
+// An export on the app's export thread (app/studio_export.hpp), as the Export panel shows it.
+struct ExportStatus {
+  bool running = false;    // one is rendering or waiting its turn
+  std::string path;        // the one rendering
+  int done = 0, total = 0;  // its frames rendered / to render
+  size_t queued = 0;       // waiting behind it
+  std::string lastError;   // of the last export that ended ("" when it succeeded)
+};
+
+// What the Export panel asks for: the views of the current scene as a PNG at the current step, or
+// an MP4 of its denoising steps 0..S (as `trajdiff render --video --video-mode steps`).
+struct ExportRequest {
+  std::string path;
+  std::vector<std::string> views;
+  bool video = false;
+  double fps = 4;
+};
+
 // Everything a panel may ask for; set by panels during a frame, applied at the start of the next.
 struct Intents {
   std::optional<int> selectScene;  // index into Session::scenes()
@@ -119,8 +137,10 @@ struct Intents {
   std::vector<std::string> loadCheckpoints;
   std::optional<std::string> openDataset;
   std::vector<std::string> loadRuns;
-  std::optional<std::string> exportPng, saveRecipe;
-  std::vector<std::string> exportViews;  // views for exportPng / saveRecipe (default bev)
+  std::optional<std::string> exportPng, exportVideo, saveRecipe;
+  std::vector<std::string> exportViews;  // views for exportPng / exportVideo / saveRecipe (bev)
+  double exportFps = 4;                  // of exportVideo
+  bool cancelExport = false;
   bool toggleHelp = false, dismissErrors = false;
   std::optional<std::vector<int>> visibleOrder;  // the browser's filtered/sorted scene order
 };
@@ -179,8 +199,19 @@ class Session {
   const std::vector<std::string>& exported() const { return m_exported; }
   size_t cachedPlans() const { return m_cache.size(); }
 
-  // Export hooks the app fills in (the PNG path needs the GL side, which the session does not own).
-  std::function<void(const std::string& path, const std::vector<std::string>& views)> exportHook;
+  // Export hooks the app fills in (rendering needs the GL side, which the session does not own):
+  // start (throws Error when there is nothing to export) and cancel.
+  std::function<void(const ExportRequest&)> exportHook;
+  std::function<void()> exportCancelHook;
+  const ExportStatus& exportStatus() const { return m_exportStatus; }
+  // The app, at frame start: the export thread's state, and each export that ended (error "" on
+  // success, "cancelled", or why it failed: shown as an error).
+  void setExportStatus(const ExportStatus& st) {
+    const std::string last = m_exportStatus.lastError;  // set by exportFinished, kept
+    m_exportStatus = st;
+    m_exportStatus.lastError = last;
+  }
+  void exportFinished(const std::string& path, const std::string& error);
 
   void reportError(const std::string& what);
 
@@ -224,6 +255,7 @@ class Session {
   uint64_t m_datasetGeneration = 0;
   double m_lastLatencyMs = 0;
   std::vector<std::string> m_exported;
+  ExportStatus m_exportStatus;
 };
 
 // "random-init:tiny" -> "tiny"; "" when `source` is a file path.

@@ -7,6 +7,7 @@
 #include <optional>
 #include <GLFW/glfw3.h>
 #include <backends/imgui_impl_glfw.h>
+#include <imgui_internal.h>
 
 #include <chrono>
 #include <ctime>
@@ -15,6 +16,7 @@
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/error.hpp"
 #include "engine/core/log.hpp"
+#include "panels/layout.hpp"
 #include "panels/probe.hpp"
 #include "renderers/figure/figure.hpp"
 #include "renderers/gl/gl_api.hpp"
@@ -31,7 +33,6 @@ struct StudioApp::Gl {
   bool glfwBackend = false;
   std::unique_ptr<R::imgui::GlTexture> camera;
   const R::figure::SceneVisual* cameraScene = nullptr;
-  std::unique_ptr<R::imgui::OffscreenImGui> offscreen;  // export path (same as trajdiff render)
 };
 
 namespace {
@@ -101,8 +102,9 @@ StudioApp::StudioApp(StudioOptions o) : m_options(std::move(o)), m_gl(std::make_
   ImGui::StyleColorsDark();
 
   m_session = std::make_unique<Session>(m_options.session);
-  m_session->exportHook = [this](const std::string& p, const std::vector<std::string>& v) {
-    exportPng(p, v);
+  m_session->exportHook = [this](const ExportRequest& r) { startExport(r); };
+  m_session->exportCancelHook = [this] {
+    if (m_export) m_export->cancel();
   };
   m_panels = td::panels::makePanels();
   for (auto& p : m_panels)
@@ -119,12 +121,11 @@ StudioApp::~StudioApp() {
   } catch (const std::exception& e) {
     TD_WARN("studio: settings not saved: " << e.what());
   }
+  m_export.reset();   // cancels a running export (its temp file is removed), joins the thread
   m_session.reset();  // stops the worker before GL goes away
   m_gl->context->makeCurrent();
   ImGui::SetCurrentContext(m_gl->imgui);
   m_gl->camera.reset();
-  m_gl->offscreen.reset();
-  m_gl->context->makeCurrent();
   ImGui::SetCurrentContext(m_gl->imgui);
   m_panels.clear();  // their render caches hold GL textures of this context
   R::imgui::gl3Shutdown();
@@ -192,18 +193,36 @@ nlohmann::json StudioApp::stateJson() const {
     models.push_back(mj);
   }
   j["models"] = models;
+  {
+    // ImGui's windows as last laid out (the context is shared with the export thread: gated).
+    m_gate.lock();
+    ImGui::SetCurrentContext(m_gl->imgui);
+    nlohmann::json w = nlohmann::json::object();
+    for (const auto& p : m_panels)
+      if (const ImGuiWindow* win = ImGui::FindWindowByName(p->name()); win && p->open && win->Active)
+        w[p->name()] = {win->Pos.x, win->Pos.y, win->Size.x, win->Size.y};
+    j["windows"] = w;
+    j["display"] = {ImGui::GetIO().DisplaySize.x, ImGui::GetIO().DisplaySize.y};
+    j["menu_bar_height"] = td::panels::menuBarHeight();
+    j["status_bar_height"] = td::panels::statusBarHeight();
+    m_gate.unlock();
+  }
   return j;
 }
 
-void StudioApp::exportPng(const std::string& path, const std::vector<std::string>& views) {
+void StudioApp::startExport(const ExportRequest& r) {
   const Session& s = *m_session;
   if (!s.scene()) throw Error("export: no scene loaded");
-  std::vector<R::figure::ModelRun> runs;
+  ExportTask t;
+  t.path = r.path;
+  t.video = r.video;
+  t.fps = r.fps;
+  t.scene = s.scene();
   for (int m = 0; m < int(s.models().size()); ++m)
-    if (const auto* p = s.plan(m); p && p->run) runs.push_back(*p->run);
-  if (runs.empty()) throw Error("export: no plan to export yet");
-  R::figure::FigureOptions fo;
-  fo.views = views;
+    if (const auto* p = s.plan(m); p && p->run) t.runs.push_back(p->run);
+  if (t.runs.empty()) throw Error("export: no plan to export yet");
+  R::figure::FigureOptions& fo = t.options;
+  fo.views = r.views;
   fo.width = m_options.width;
   fo.height = m_options.height;
   fo.step = s.step() >= s.numSteps() ? -1 : s.step();
@@ -213,18 +232,9 @@ void StudioApp::exportPng(const std::string& path, const std::vector<std::string
   fo.bevSpan = m_ctx.bevSpan;
   fo.bevCentreX = m_ctx.bevCentreX;
   fo.bevCentreY = m_ctx.bevCentreY;
-  if (!m_gl->offscreen) m_gl->offscreen = std::make_unique<R::imgui::OffscreenImGui>(fo.width, fo.height);
-  R::Image8 img;
-  try {
-    img = R::figure::renderFigure(*m_gl->offscreen, fo, *s.scene(), runs);
-  } catch (...) {
-    m_gl->context->makeCurrent();
-    ImGui::SetCurrentContext(m_gl->imgui);
-    throw;
-  }
-  m_gl->context->makeCurrent();  // back to the window's GL and ImGui contexts
-  ImGui::SetCurrentContext(m_gl->imgui);
-  R::writePng(path, img);
+  R::figure::expandViews(fo.views);  // an unknown view fails here, on the UI thread
+  if (!m_export) m_export = std::make_unique<ExportThread>(m_gate);
+  m_export->start(std::move(t));
 }
 
 void StudioApp::updateCameraTexture() {
@@ -280,14 +290,27 @@ bool StudioApp::frame() {
   const auto t0 = Clock::now();
   const double cpu0 = threadCpuMs();
   FrameProfile prof;
+  // The whole frame holds the gate: ImGui's current context and the GL function table are shared
+  // with the export thread's figure frames.
+  m_gate.lock();
+  struct Release {
+    FrameGate& g;
+    ~Release() { g.unlock(); }
+  } release{m_gate};
+  prof.waitGate = msBetween(t0, Clock::now());
   m_gl->context->makeCurrent();
   ImGui::SetCurrentContext(m_gl->imgui);
   m_gl->context->pollEvents();
   if (m_gl->context->shouldClose()) m_quit = true;
   ImGuiIO& io = ImGui::GetIO();
   const double dt = m_options.fixedDeltaTime || m_frameCount == 0 ? 1.0 / 60.0 : std::max(1e-4, m_lastFrameMs / 1000.0);
+  if (m_export) {
+    for (const auto& [path, error] : m_export->takeFinished()) m_session->exportFinished(path, error);
+    m_session->setExportStatus(m_export->status());
+  }
   // Frame start: the previous frame's intents.
   m_session->beginFrame(m_intents, dt);
+  if (m_export) m_session->setExportStatus(m_export->status());  // one started just now shows
   updateCameraTexture();
   const auto tSession = Clock::now();
   prof.session = msBetween(t0, tSession);

@@ -9,6 +9,7 @@
 
 #include "app/session.hpp"
 #include "app/settings.hpp"
+#include "app/studio_export.hpp"
 #include "app/studio_script.hpp"
 #include "panels/panel.hpp"
 #include "renderers/color/png_io.hpp"
@@ -69,6 +70,10 @@ class StudioApp {
   const FrameProfile& lastProfile() const { return m_profile; }
   // Intents applied at the start of the next frame (benchmarks and tests add their own).
   Intents& pendingIntents() { return m_intents; }
+  // Tests: waits (between frames) until no export runs or waits; false on timeout.
+  bool waitExports(double seconds) const { return !m_export || m_export->waitIdle(seconds); }
+  // The session state, plus each open window's rectangle ("windows": {title: [x, y, w, h]}) and
+  // the display size. Call between frames.
   nlohmann::json stateJson() const;
   const std::string& backendName() const { return m_backendName; }
   std::string glRenderer() const;  // GL_RENDERER of the window's context (e.g. llvmpipe)
@@ -76,13 +81,15 @@ class StudioApp {
  private:
   void handleShortcuts();
   void updateCameraTexture();
-  void exportPng(const std::string& path, const std::vector<std::string>& views);
+  void startExport(const ExportRequest& request);
   void saveState();
 
   StudioOptions m_options;
   struct Gl;
   std::unique_ptr<Gl> m_gl;
   std::string m_backendName;
+  mutable FrameGate m_gate;               // UI frames and export frames take turns
+  std::unique_ptr<ExportThread> m_export;  // made on the first export
   std::unique_ptr<Session> m_session;
   std::vector<std::unique_ptr<td::panels::Panel>> m_panels;
   td::panels::PanelContext m_ctx;

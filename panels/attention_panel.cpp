@@ -6,6 +6,7 @@
 
 #include "engine/core/error.hpp"
 #include "panels/canvas.hpp"
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
 #include "panels/render_cache.hpp"
@@ -21,8 +22,7 @@ class AttentionPanel : public Panel {
  public:
   const char* name() const override { return "Attention"; }
   void draw(const Session& s, Intents&, PanelContext& ctx) override {
-    ImGui::SetNextWindowPos({330, 580}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({520, 300}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     const int m = firstPlanModel(s);
     if (m < 0 || !s.scene()) {

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "panels/canvas.hpp"
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
 #include "panels/render_cache.hpp"
@@ -46,8 +47,7 @@ class BevPanel : public Panel {
  public:
   const char* name() const override { return "BEV"; }
   void draw(const Session& s, Intents& in, PanelContext& ctx) override {
-    ImGui::SetNextWindowPos({330, 20}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({520, 560}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     const char* colorings[] = {"by sample", "by step", "by score"};
     int c = int(ctx.coloring);

@@ -1,6 +1,7 @@
 // Cameras panel: the stitched front cameras with the target, the chosen plan and all K samples of
 // the current denoising step projected in (clipped at the near plane and the image border).
 #include "panels/canvas.hpp"
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/render_cache.hpp"
 #include "panels/view_models.hpp"
@@ -14,8 +15,7 @@ class CameraPanel : public Panel {
  public:
   const char* name() const override { return "Cameras"; }
   void draw(const Session& s, Intents&, PanelContext& ctx) override {
-    ImGui::SetNextWindowPos({850, 20}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({750, 260}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     Canvas cv = beginCanvas("canvas");
     const int m = firstPlanModel(s);

@@ -2,6 +2,7 @@
 // plan latency, frame time), error banner and the help overlay listing the shortcuts.
 #include <string>
 
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
 
@@ -44,7 +45,7 @@ void drawMenuBar(std::vector<std::unique_ptr<Panel>>& panels, const Session& s, 
 
 void drawStatusBar(const Session& s, const PanelContext& ctx) {
   const ImGuiIO& io = ImGui::GetIO();
-  const float h = ImGui::GetFrameHeight() + 4;
+  const float h = statusBarHeight();
   ImGui::SetNextWindowPos({0, io.DisplaySize.y - h});
   ImGui::SetNextWindowSize({io.DisplaySize.x, h});
   ImGui::Begin("##status", nullptr,

@@ -2,6 +2,7 @@
 // linked zoom/pan (one BEV camera) or overlaid in one BEV; chosen-plan PDMS per checkpoint here and
 // the per-scene delta from the background eval.
 #include "panels/canvas.hpp"
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
 #include "panels/view_models.hpp"
@@ -16,8 +17,7 @@ class ComparePanel : public Panel {
  public:
   const char* name() const override { return "Compare"; }
   void draw(const Session& s, Intents&, PanelContext& ctx) override {
-    ImGui::SetNextWindowPos({200, 120}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({900, 500}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     std::vector<int> ready;
     for (int m = 0; m < int(s.models().size()); ++m)

@@ -4,6 +4,7 @@
 #include <algorithm>
 
 #include "panels/canvas.hpp"
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/plot.hpp"
 #include "panels/probe.hpp"
@@ -20,8 +21,7 @@ class DenoiseTimeline : public Panel {
  public:
   const char* name() const override { return "Denoising timeline"; }
   void draw(const Session& s, Intents& in, PanelContext& ctx) override {
-    ImGui::SetNextWindowPos({850, 580}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({750, 300}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     const int n = s.numSteps();
     if (ImGui::Button(s.playing() ? "Pause" : "Play")) in.togglePlay = true;

@@ -1,6 +1,10 @@
-// Export panel: the current scene, step and checkpoints as a PNG through the same off-screen path
-// as `trajdiff render` (renderers/figure), or saved as a recipe that `trajdiff render --recipe`
-// redoes.
+// Export panel: the current scene, step and checkpoints as a PNG, or its denoising steps as an MP4,
+// through the same off-screen path as `trajdiff render` (renderers/figure) on the app's export
+// thread (the UI keeps running; progress and cancel here), or saved as a recipe that
+// `trajdiff render --recipe` redoes.
+#include <algorithm>
+
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
 #include "renderers/figure/figure.hpp"
@@ -8,12 +12,19 @@
 namespace td::panels {
 
 namespace {
+// `path` with its extension replaced by `ext` (".mp4", ".json").
+std::string withExtension(const std::string& path, const std::string& ext) {
+  const auto slash = path.find_last_of('/');
+  const auto dot = path.rfind('.');
+  const bool hasExt = dot != std::string::npos && (slash == std::string::npos || dot > slash);
+  return (hasExt ? path.substr(0, dot) : path) + ext;
+}
+
 class ExportPanel : public Panel {
  public:
   const char* name() const override { return "Export"; }
   void draw(const Session& s, Intents& in, PanelContext&) override {
-    ImGui::SetNextWindowPos({400, 300}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({420, 220}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     const auto& names = td::render::figure::kViewNames;
     if (m_views.size() != names.size()) {
@@ -35,17 +46,41 @@ class ExportPanel : public Panel {
       if (m_views[i]) views.push_back(names[i]);
     const std::string out = m_out;
     if (ImGui::Button("Export PNG") && !out.empty()) {
-      in.exportPng = out;
+      in.exportPng = withExtension(out, ".png");
       in.exportViews = views;
     }
     probe("export");
     ImGui::SameLine();
+    if (ImGui::Button("Export MP4") && !out.empty()) {
+      in.exportVideo = withExtension(out, ".mp4");
+      in.exportViews = views;
+      in.exportFps = m_fps;
+    }
+    probe("export-mp4");
+    ImGui::SameLine();
+    ImGui::SetNextItemWidth(60);
+    ImGui::InputInt("fps", &m_fps, 0);
+    m_fps = std::clamp(m_fps, 1, 60);
+    probe("fps");
+    ImGui::SameLine();
     if (ImGui::Button("Save as recipe") && !out.empty()) {
-      const auto dot = out.rfind('.');
-      in.saveRecipe = (dot == std::string::npos ? out : out.substr(0, dot)) + ".json";
+      in.saveRecipe = withExtension(out, ".json");
       in.exportViews = views;
     }
     probe("recipe");
+    const auto& st = s.exportStatus();
+    if (st.running) {
+      const float f = st.total > 0 ? float(st.done) / float(st.total) : 0.0f;
+      ImGui::ProgressBar(f, ImVec2(160, 0));
+      ImGui::SameLine();
+      ImGui::Text("%s  %d/%d%s", st.path.c_str(), st.done, st.total,
+                  st.queued ? ("  (+" + std::to_string(st.queued) + " queued)").c_str() : "");
+      ImGui::SameLine();
+      if (ImGui::SmallButton("Cancel")) in.cancelExport = true;
+      probe("cancel");
+    } else if (!st.lastError.empty()) {
+      ImGui::TextDisabled("last export: %s", st.lastError.c_str());
+    }
     for (const auto& e : s.exported()) ImGui::TextDisabled("wrote %s", e.c_str());
     ImGui::End();
   }
@@ -53,6 +88,7 @@ class ExportPanel : public Panel {
  private:
   std::vector<bool> m_views;
   char m_out[512] = "figure.png";
+  int m_fps = 4;
 };
 }  // namespace
 

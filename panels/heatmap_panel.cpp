@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "panels/canvas.hpp"
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/render_cache.hpp"
 #include "renderers/views/heatmap_view.hpp"
@@ -48,8 +49,7 @@ class HeatmapPanel : public Panel {
  public:
   const char* name() const override { return "Heatmaps"; }
   void draw(const Session& s, Intents&, PanelContext& ctx) override {
-    ImGui::SetNextWindowPos({850, 280}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({750, 300}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     Canvas cv = beginCanvas("canvas");
     const int m = firstPlanModel(s);

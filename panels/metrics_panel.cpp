@@ -1,5 +1,6 @@
 // Metrics panel: PDMS and sub-scores of each of the K samples (PDM scorer), the chosen sample and
 // the best-of-K oracle; clicking a row highlights that sample in every view.
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
 
@@ -10,8 +11,7 @@ class MetricsPanel : public Panel {
  public:
   const char* name() const override { return "Metrics"; }
   void draw(const Session& s, Intents& in, PanelContext&) override {
-    ImGui::SetNextWindowPos({0, 580}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({330, 300}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     for (int m = 0; m < int(s.models().size()); ++m) {
       const auto* p = s.plan(m);

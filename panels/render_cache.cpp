@@ -61,7 +61,7 @@ void RenderCache::clear() {
   m_lru.clear();
 }
 
-bool RenderCache::renderInto(Entry& e, int w, int h,
+bool RenderCache::renderInto(Entry& e, int w, int h, float rw, float rh,
                              const std::function<void(ImDrawList&, const R::Rect&)>& draw) {
   if (!m_fbo) {
     GLuint f = 0;
@@ -102,7 +102,7 @@ bool RenderCache::renderInto(Entry& e, int w, int h,
   list._ResetForNewFrame();
   list.PushTextureID(ImGui::GetIO().Fonts->TexID);
   list.PushClipRect({0, 0}, {float(w), float(h)});
-  draw(list, R::Rect{0, 0, float(w), float(h)});
+  draw(list, R::Rect{0, 0, rw, rh});  // the exact size: layouts inside depend on it
   list.PopClipRect();
   ImDrawList* lists[1] = {&list};
   ImDrawData data;
@@ -121,13 +121,13 @@ bool RenderCache::renderInto(Entry& e, int w, int h,
 
 void RenderCache::draw(ImDrawList& dl, const R::Rect& r, const std::string& key,
                        const std::function<void(ImDrawList&, const R::Rect&)>& draw) {
-  const int w = int(std::lround(r.w)), h = int(std::lround(r.h));
+  const int w = int(std::ceil(r.w)), h = int(std::ceil(r.h));
   if (!g_enabled || ImGui::GetCurrentContext() == nullptr || w <= 0 || h <= 0 || w > 8192 ||
       h > 8192) {
     draw(dl, r);
     return;
   }
-  const std::string full = key + "|" + std::to_string(w) + "x" + std::to_string(h);
+  const std::string full = key + "|" + keyOf(r.w) + "x" + keyOf(r.h);
   auto it = m_entries.find(full);
   if (it != m_entries.end()) {
     ++m_hits;
@@ -145,7 +145,7 @@ void RenderCache::draw(ImDrawList& dl, const R::Rect& r, const std::string& key,
     e.lru = m_lru.begin();
     it = m_entries.emplace(full, e).first;
     // The content is drawn at the origin, so the texture does not depend on where the window is.
-    if (!renderInto(it->second, w, h, draw)) {
+    if (!renderInto(it->second, w, h, r.w, r.h, draw)) {
       m_lru.erase(it->second.lru);
       if (it->second.texture) {
         GLuint t = it->second.texture;
@@ -161,7 +161,9 @@ void RenderCache::draw(ImDrawList& dl, const R::Rect& r, const std::string& key,
   // framebuffer first (the backend's state comes back with ResetRenderState).
   dl.AddCallback(&disableBlend, nullptr);
   // Framebuffer rows run bottom-up: flip v.
+  dl.PushClipRect(r.min(), r.max(), true);
   dl.AddImage(tex, r.min(), {r.x + float(w), r.y + float(h)}, {0, 1}, {1, 0});
+  dl.PopClipRect();
   dl.AddCallback(ImDrawCallback_ResetRenderState, nullptr);
 }
 

@@ -48,7 +48,7 @@ class RenderCache {
     int width = 0, height = 0;
     std::list<std::string>::iterator lru;
   };
-  bool renderInto(Entry& e, int w, int h,
+  bool renderInto(Entry& e, int w, int h, float rw, float rh,
                   const std::function<void(ImDrawList&, const td::render::Rect&)>& draw);
 
   size_t m_capacity;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <set>
 
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
 #include "panels/scene_order.hpp"
@@ -16,8 +17,7 @@ class SceneBrowser : public Panel {
  public:
   const char* name() const override { return "Scene browser"; }
   void draw(const Session& s, Intents& in, PanelContext&) override {
-    ImGui::SetNextWindowPos({0, 20}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({330, 560}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     const auto& rows = s.scenes();
     if (rows.empty()) {

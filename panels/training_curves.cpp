@@ -3,6 +3,7 @@
 #include <set>
 
 #include "panels/canvas.hpp"
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/plot.hpp"
 #include "panels/probe.hpp"
@@ -16,8 +17,7 @@ class TrainingCurves : public Panel {
  public:
   const char* name() const override { return "Training curves"; }
   void draw(const Session& s, Intents& in, PanelContext& ctx) override {
-    ImGui::SetNextWindowPos({300, 200}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({700, 400}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     ImGui::SetNextItemWidth(300);
     ImGui::InputTextWithHint("##path", "RUN dir or train.jsonl", m_path, sizeof(m_path));

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "panels/canvas.hpp"
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
 #include "panels/view_models.hpp"
@@ -20,8 +21,7 @@ class WhatIfPanel : public Panel {
  public:
   const char* name() const override { return "What if"; }
   void draw(const Session& s, Intents& in, PanelContext& ctx) override {
-    ImGui::SetNextWindowPos({250, 150}, ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize({560, 620}, ImGuiCond_FirstUseEver);
+    setDefaultWindow(name());
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     if (!m_synced || (!(m_edit == s.params()) && !m_dirty)) m_edit = s.params(), m_synced = true;
     const char* commands[] = {"logged", "left", "forward", "right", "unknown"};

@@ -17,6 +17,8 @@
 #include "app/studio_script.hpp"
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/error.hpp"
+#include "panels/layout.hpp"
+#include "panels/render_cache.hpp"
 #include "panels/scene_order.hpp"
 #include "panels/view_models.hpp"
 #include "renderers/color/png_io.hpp"
@@ -154,6 +156,47 @@ TEST(Settings, RoundTripAndBadFile) {
   engine::writeFileAtomic((dir / "studio.json").string(), "{\"params\": {\"k\": 0}}");
   EXPECT_THROW(app::loadSettings(dir.string()), engine::InputError);
   fs::remove_all(dir);
+}
+
+bool overlaps(const render::Rect& a, const render::Rect& b) {
+  return a.x < b.x + b.w && b.x < a.x + a.w && a.y < b.y + b.h && b.y < a.y + a.h;
+}
+
+TEST(Layout, GridTilesTheWorkAreaAt1600x900) {
+  // Menu bar 19 px, status bar 23 px: the work area is y 19..877 (858 px). Columns 330 | 520 |
+  // 750; rows split at 19 + round(0.65 * 858) = 577, cameras/heatmaps at 19 + round(0.47 * 558).
+  const auto L = panels::defaultLayout({1600, 900}, 19, 23);
+  const auto& bev = L.at("BEV");
+  EXPECT_FLOAT_EQ(bev.x, 330);
+  EXPECT_FLOAT_EQ(bev.y, 19);
+  EXPECT_FLOAT_EQ(bev.w, 520);
+  EXPECT_FLOAT_EQ(bev.h, 558);
+  EXPECT_FLOAT_EQ(L.at("Cameras").x, 850);
+  EXPECT_FLOAT_EQ(L.at("Cameras").w, 750);
+  EXPECT_FLOAT_EQ(L.at("Cameras").h, 262);
+  EXPECT_FLOAT_EQ(L.at("Heatmaps").y, 281);
+  EXPECT_FLOAT_EQ(L.at("Denoising timeline").y + L.at("Denoising timeline").h, 877);
+  const auto& ex = L.at("Export");
+  EXPECT_FLOAT_EQ(ex.x, 580);  // (1600 - 440) / 2
+  for (const ImVec2 size : {ImVec2(1600, 900), ImVec2(1280, 720), ImVec2(1024, 640)}) {
+    const auto G = panels::defaultLayout(size, 19, 23);
+    const std::vector<std::string> grid = {"Scene browser", "Metrics", "BEV", "Attention",
+                                           "Cameras", "Heatmaps", "Denoising timeline"};
+    double area = 0;
+    for (size_t i = 0; i < grid.size(); ++i) {
+      const auto& a = G.at(grid[i]);
+      area += double(a.w) * a.h;
+      for (size_t j = i + 1; j < grid.size(); ++j)
+        EXPECT_FALSE(overlaps(a, G.at(grid[j]))) << grid[i] << " / " << grid[j] << " at " << size.x;
+    }
+    EXPECT_DOUBLE_EQ(area, double(size.x) * (size.y - 19 - 23)) << "the grid leaves gaps";
+    for (const auto& [name, r] : G) {
+      EXPECT_GE(r.x, 0) << name;
+      EXPECT_GE(r.y, 19) << name;
+      EXPECT_LE(r.x + r.w, size.x) << name;
+      EXPECT_LE(r.y + r.h, size.y - 23) << name;
+    }
+  }
 }
 
 // ---- the whole studio on OSMesa ----------------------------------------------------------------
@@ -309,6 +352,143 @@ TEST_F(StudioHeadless, BadInputShowsErrorsAndKeepsRunning) {
   for (const auto& f : fs::recursive_directory_iterator(s_dir + "/data"))
     if (f.path().extension() == ".gone")
       fs::rename(f.path(), f.path().string().substr(0, f.path().string().size() - 5));
+}
+
+TEST_F(StudioHeadless, DefaultLayoutFits1600x900OnFirstStart) {
+  // No settings dir, so no imgui.ini: the first-start layout at the screen size.
+  auto o = options("settle\nwait 2\nquit\n");
+  o.width = 1600, o.height = 900;
+  app::StudioApp a(o);
+  ASSERT_GE(runAll(a), 0);
+  auto st = a.stateJson();
+  const double menu = st["menu_bar_height"], status = st["status_bar_height"];
+  EXPECT_DOUBLE_EQ(menu, 19);  // 13 px font + 2 x 3 px frame padding
+  EXPECT_DOUBLE_EQ(status, 23);
+  const auto& w = st["windows"];
+  ASSERT_EQ(w.size(), 7u) << w.dump();  // the default-open panels
+  auto rectOf = [](const nlohmann::json& j) {
+    return render::Rect{j[0].get<float>(), j[1].get<float>(), j[2].get<float>(), j[3].get<float>()};
+  };
+  std::vector<std::pair<std::string, render::Rect>> rects;
+  for (auto it = w.begin(); it != w.end(); ++it) rects.emplace_back(it.key(), rectOf(it.value()));
+  for (size_t i = 0; i < rects.size(); ++i) {
+    const auto& [name, r] = rects[i];
+    EXPECT_GE(r.x, 0) << name;
+    EXPECT_GE(r.y, menu) << name << " under the menu bar";
+    EXPECT_LE(r.x + r.w, 1600) << name << " cut off on the right";
+    EXPECT_LE(r.y + r.h, 900 - status) << name << " under the status bar";
+    EXPECT_GE(r.w, 300) << name;
+    EXPECT_GE(r.h, 200) << name;
+    for (size_t j = i + 1; j < rects.size(); ++j)
+      EXPECT_FALSE(overlaps(r, rects[j].second)) << name << " overlaps " << rects[j].first;
+  }
+  const auto bev = rectOf(w["BEV"]);
+  EXPECT_FLOAT_EQ(bev.x, 330);
+  EXPECT_FLOAT_EQ(bev.w, 520);
+  // The on-demand panels open inside the screen too.
+  for (auto& p : a.panels()) p->open = true;
+  a.frame();
+  a.frame();
+  st = a.stateJson();
+  EXPECT_EQ(st["windows"].size(), a.panels().size());
+  for (auto it = st["windows"].begin(); it != st["windows"].end(); ++it) {
+    const auto r = rectOf(it.value());
+    EXPECT_TRUE(r.x >= 0 && r.y >= menu && r.x + r.w <= 1600 && r.y + r.h <= 900 - status)
+        << it.key() << " " << it.value().dump();
+  }
+}
+
+TEST_F(StudioHeadless, RenderCacheDrawsWhatDirectDrawingDraws) {
+  // The same frame with the canvas cache on (FBO textures) and off (straight into the window's
+  // draw lists): the pixels agree outside the status bar (whose frame time differs).
+  app::StudioApp a(options("settle\nquit\n"));
+  ASSERT_GE(runAll(a), 0);
+  a.keepLastFrame(true);
+  app::Intents& in = a.pendingIntents();
+  in.setStep = 1;
+  a.frame();
+  a.frame();  // step 1 again: drawn from the cache
+  const auto cached = a.lastFrame();
+  panels::RenderCache::setEnabled(false);
+  a.frame();
+  const auto direct = a.lastFrame();
+  panels::RenderCache::setEnabled(true);
+  ASSERT_EQ(cached.pixels.size(), direct.pixels.size());
+  if (std::getenv("TD_DUMP_CACHE_TEST")) {
+    render::writePng("/tmp/cache_on.png", cached);
+    render::writePng("/tmp/cache_off.png", direct);
+  }
+  size_t differ = 0, compared = 0;
+  for (int y = 0; y < cached.height - 30; ++y)
+    for (int x = 0; x < cached.width; ++x, ++compared) {
+      const size_t i = (size_t(y) * cached.width + x) * 3;
+      int d = 0;
+      for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(cached.pixels[i + c]) - int(direct.pixels[i + c])));
+      differ += d > 8;
+    }
+  EXPECT_LT(double(differ) / double(compared), 0.0005) << differ << " of " << compared << " pixels differ";
+}
+
+TEST_F(StudioHeadless, ExportPngAndMp4RunOffTheUiThread) {
+  app::StudioApp a(options("settle\nquit\n"));
+  ASSERT_GE(runAll(a), 0);
+  app::Session& s = a.session();
+  const std::string png = s_dir + "/export.png", mp4 = s_dir + "/export.mp4";
+  a.pendingIntents().exportPng = png;
+  a.pendingIntents().exportViews = {"bev", "cameras"};
+  a.frame();
+  a.pendingIntents().exportVideo = mp4;  // queued behind the PNG
+  a.pendingIntents().exportFps = 5;
+  // The UI keeps drawing frames while the export thread renders (4 MP4 frames: steps 0..3).
+  int framesWhileExporting = 0;
+  bool sawProgress = false;
+  for (int i = 0; i < 20000 && (i < 2 || s.exportStatus().running); ++i) {
+    a.frame();
+    if (s.exportStatus().running) {
+      ++framesWhileExporting;
+      sawProgress |= s.exportStatus().path == mp4 && s.exportStatus().total == 4;
+    }
+  }
+  EXPECT_FALSE(s.exportStatus().running);
+  EXPECT_GE(framesWhileExporting, 2);
+  EXPECT_TRUE(sawProgress);
+  EXPECT_EQ(s.exportStatus().lastError, "");
+  EXPECT_TRUE(s.errors().empty()) << s.errors().front();
+  ASSERT_EQ(s.exported().size(), 2u);
+  EXPECT_EQ(s.exported()[0], png);
+  EXPECT_EQ(s.exported()[1], mp4);
+  const auto img = render::readPng(png);
+  EXPECT_EQ(img.width, 1280);
+  EXPECT_EQ(img.height, 720);
+  ASSERT_TRUE(fs::exists(mp4));
+  EXPECT_GT(fs::file_size(mp4), 1000u);
+  for (const auto& f : fs::directory_iterator(s_dir))
+    EXPECT_EQ(f.path().filename().string().rfind(".tmp", 0), std::string::npos) << f.path();
+}
+
+TEST_F(StudioHeadless, ExportCancelLeavesNoFileAndBadViewIsAnError) {
+  app::StudioApp a(options("settle\nquit\n"));
+  ASSERT_GE(runAll(a), 0);
+  app::Session& s = a.session();
+  const std::string mp4 = s_dir + "/cancelled.mp4";
+  a.pendingIntents().exportVideo = mp4;
+  a.pendingIntents().cancelExport = true;  // cancelled in the frame that queued it
+  a.frame();
+  ASSERT_TRUE(a.waitExports(60));
+  a.frame();
+  EXPECT_FALSE(s.exportStatus().running);
+  EXPECT_EQ(s.exportStatus().lastError, "cancelled");
+  EXPECT_FALSE(fs::exists(mp4));
+  EXPECT_TRUE(s.exported().empty());
+  EXPECT_TRUE(s.errors().empty());
+  for (const auto& f : fs::directory_iterator(s_dir))
+    EXPECT_EQ(f.path().filename().string().rfind(".tmp", 0), std::string::npos) << f.path();
+  a.pendingIntents().exportPng = s_dir + "/bad.png";
+  a.pendingIntents().exportViews = {"no-such-view"};
+  a.frame();
+  ASSERT_FALSE(s.errors().empty());
+  EXPECT_NE(s.errors().back().find("no-such-view"), std::string::npos) << s.errors().back();
+  EXPECT_FALSE(fs::exists(s_dir + "/bad.png"));
 }
 
 TEST_F(StudioHeadless, UnknownWidgetFailsTheScriptCleanly) {

@@ -202,6 +202,29 @@ int main(int argc, char** argv) {
     out["plan_latency_ms"] = toJson(summarise(lat));
     out["plan_latency_samples"] = lat;
 
+    if (args.has("export-frames")) {
+      // UI frames while the export thread renders and encodes the scene's denoising MP4.
+      const std::string video = (fs::temp_directory_path() /
+                                 ("td_bench_studio_" + std::to_string(::getpid()) + ".mp4")).string();
+      a.pendingIntents().exportVideo = video;
+      std::vector<double> during;
+      const auto t0 = std::chrono::steady_clock::now();
+      a.frame();
+      for (int f = 0; f < 100000; ++f) {
+        a.pendingIntents().setStep = f % (n + 1);
+        a.frame();
+        if (!s.exportStatus().running) break;
+        during.push_back(a.lastProfile().total);
+      }
+      out["export_seconds"] =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      out["export_ui_frame_ms"] = toJson(summarise(during));
+      out["export_ui_frames"] = during.size();
+      out["export_error"] = s.exportStatus().lastError;
+      std::error_code ec;
+      out["export_bytes"] = fs::file_size(video, ec);
+      fs::remove(video, ec);
+    }
     out["load_average_after"] = loadAverage();
     const std::string text = out.dump(2) + "\n";
     std::cout << text;
