@@ -363,7 +363,11 @@ bool StudioApp::frame() {
   for (int i = 0; i < ImGui::GetDrawData()->CmdListsCount; ++i)
     prof.drawCalls += ImGui::GetDrawData()->CmdLists[i]->CmdBuffer.Size;
   glViewport(0, 0, m_gl->context->width(), m_gl->context->height());
-  glClearColor(0.09f, 0.09f, 0.11f, 1.0f);
+  // The clear colour is ImGui's window background over the old (0.09, 0.09, 0.11): canvas windows
+  // (panels/canvas.hpp) leave their border and resize-grip corner to it.
+  const ImVec4 bg = ImGui::GetStyle().Colors[ImGuiCol_WindowBg];
+  glClearColor(bg.x * bg.w + 0.09f * (1 - bg.w), bg.y * bg.w + 0.09f * (1 - bg.w),
+               bg.z * bg.w + 0.11f * (1 - bg.w), 1.0f);
   glClear(GL_COLOR_BUFFER_BIT);
   R::imgui::gl3RenderDrawData(ImGui::GetDrawData());
   if (m_options.finishGl) glFinish();

@@ -23,11 +23,11 @@ class AttentionPanel : public Panel {
   const char* name() const override { return "Attention"; }
   void draw(const Session& s, Intents&, PanelContext& ctx) override {
     setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
     const int m = firstPlanModel(s);
     if (m < 0 || !s.scene()) {
       ImGui::TextDisabled("no plan yet");
-      return ImGui::End();
+      return endCanvasWindow();
     }
     const auto& run = *s.plan(m)->run;
     const auto& maps = run.plan.attention;
@@ -37,7 +37,7 @@ class AttentionPanel : public Panel {
         modules.push_back(a.module);
     if (modules.empty()) {
       ImGui::TextDisabled("this plan captured no attention");
-      return ImGui::End();
+      return endCanvasWindow();
     }
     m_module = std::min(m_module, int(modules.size()) - 1);
     ImGui::SetNextItemWidth(140);
@@ -116,7 +116,7 @@ class AttentionPanel : public Panel {
     } catch (const std::exception& e) {
       R::drawText(*cv.dl, ctx.style, cv.rect.centre(), ctx.style.dimText, e.what(), {0.5f, 0.5f});
     }
-    ImGui::End();
+    endCanvasWindow();
   }
 
  private:

@@ -48,7 +48,7 @@ class BevPanel : public Panel {
   const char* name() const override { return "BEV"; }
   void draw(const Session& s, Intents& in, PanelContext& ctx) override {
     setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
     const char* colorings[] = {"by sample", "by step", "by score"};
     int c = int(ctx.coloring);
     ImGui::SetNextItemWidth(100);
@@ -65,7 +65,7 @@ class BevPanel : public Panel {
     if (!s.scene() || m < 0) {
       R::drawText(*cv.dl, ctx.style, cv.rect.centre(), ctx.style.dimText,
                   s.sceneError().empty() ? "planning ..." : s.sceneError(), {0.5f, 0.5f});
-      return ImGui::End();
+      return endCanvasWindow();
     }
     bevNavigate(cv, ctx);
     const auto* entry = s.plan(m);
@@ -84,7 +84,7 @@ class BevPanel : public Panel {
                   text);
       if (cv.clicked) in.highlightSample = near;
     }
-    ImGui::End();
+    endCanvasWindow();
   }
 
  private:

@@ -16,13 +16,13 @@ class CameraPanel : public Panel {
   const char* name() const override { return "Cameras"; }
   void draw(const Session& s, Intents&, PanelContext& ctx) override {
     setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
     Canvas cv = beginCanvas("canvas");
     const int m = firstPlanModel(s);
     if (!s.scene() || m < 0) {
       R::drawText(*cv.dl, ctx.style, cv.rect.centre(), ctx.style.dimText, "no plan yet",
                   {0.5f, 0.5f});
-      return ImGui::End();
+      return endCanvasWindow();
     }
     const auto& run = *s.plan(m)->run;
     const std::string key = s.scene()->token + "@" + keyOf(s.scene().get()) + "|" + run.name + "@" +
@@ -33,7 +33,7 @@ class CameraPanel : public Panel {
       R::drawCameras(dl, r, makeCameraView(*s.scene(), run, s.step(), ctx, s.highlightedSample()),
                      ctx.style);
     });
-    ImGui::End();
+    endCanvasWindow();
   }
 
  private:

@@ -1,7 +1,11 @@
 // Custom-drawn panel areas (see canvas.hpp).
 #include "panels/canvas.hpp"
 
+#include <imgui_internal.h>
+
 #include <algorithm>
+#include <cmath>
+#include <vector>
 
 #include "panels/probe.hpp"
 
@@ -23,6 +27,85 @@ Canvas beginCanvas(const std::string& id, float height) {
   c.clicked = ImGui::IsItemClicked(ImGuiMouseButton_Left);
   c.mouse = ImGui::GetIO().MousePos;
   return c;
+}
+
+namespace {
+struct CanvasWindowState {
+  bool split = false;  // between beginCanvasWindow (not collapsed) and endCanvasWindow
+  std::vector<td::render::Rect> opaque;
+};
+CanvasWindowState g_canvasWindow;
+}  // namespace
+
+bool beginCanvasWindow(const char* name, bool* open) {
+  const bool shown = ImGui::Begin(name, open, ImGuiWindowFlags_NoBackground);
+  g_canvasWindow.opaque.clear();
+  g_canvasWindow.split = shown;
+  // Widgets go to channel 1; the background pieces, known only at the end, to channel 0 below.
+  if (shown) {
+    ImGui::GetWindowDrawList()->ChannelsSplit(2);
+    ImGui::GetWindowDrawList()->ChannelsSetCurrent(1);
+  }
+  return shown;
+}
+
+void markOpaque(const td::render::Rect& r) {
+  if (g_canvasWindow.split) g_canvasWindow.opaque.push_back(r);
+}
+
+void endCanvasWindow() {
+  if (g_canvasWindow.split) {
+    g_canvasWindow.split = false;
+    ImGuiWindow* win = ImGui::GetCurrentWindow();
+    ImDrawList* dl = win->DrawList;
+    dl->ChannelsSetCurrent(0);
+    // ImGui's own background rectangle (imgui.cpp RenderWindowDecorations), minus the opaque
+    // canvases: split into horizontal bands at their edges, each band minus the canvases in it.
+    // Around the resize grip, which Begin drew before this (the app's clear colour there is the
+    // background's, see StudioApp::frame). ImGui draws no outer border on a NoBackground window:
+    // drawn below, over the background, as RenderWindowOuterBorders does.
+    const float x0 = win->Pos.x, x1 = win->Pos.x + win->Size.x;
+    const float y0 = win->Pos.y + win->TitleBarHeight(), y1 = win->Pos.y + win->Size.y;
+    const float grip = std::floor(std::max(
+        ImGui::GetFontSize() * 1.35f, win->WindowRounding + 1.0f + ImGui::GetFontSize() * 0.2f));
+    const ImU32 col = ImGui::GetColorU32(ImGuiCol_WindowBg);
+    // The canvases clipped to the window (what the window's clip rect lets them paint).
+    std::vector<td::render::Rect> holes;
+    const ImVec4 clip =
+        dl->_ClipRectStack.Size ? dl->_ClipRectStack.back() : ImVec4(x0, y0, x1, y1);
+    for (const auto& r : g_canvasWindow.opaque) {
+      const float a = std::max({r.x, x0, clip.x}), b = std::min({r.x + r.w, x1, clip.z});
+      const float c = std::max({r.y, y0, clip.y}), d = std::min({r.y + r.h, y1, clip.w});
+      if (b > a && d > c) holes.push_back({a, c, b - a, d - c});
+    }
+    // ImGui paints its background under the window's outer clip, not the inner one widgets get.
+    dl->PushClipRect(win->Pos, {x1, y1}, false);
+    holes.push_back({x1 - grip, y1 - grip, grip, grip});
+    std::vector<float> ys = {y0, y1};
+    for (const auto& h : holes) ys.push_back(h.y), ys.push_back(h.y + h.h);
+    std::sort(ys.begin(), ys.end());
+    ys.erase(std::unique(ys.begin(), ys.end()), ys.end());
+    for (size_t i = 0; i + 1 < ys.size(); ++i) {
+      const float ya = ys[i], yb = ys[i + 1];
+      if (ya < y0 || yb > y1 || yb <= ya) continue;
+      std::vector<std::pair<float, float>> cut;
+      for (const auto& h : holes)
+        if (h.y <= ya && h.y + h.h >= yb) cut.emplace_back(h.x, h.x + h.w);
+      std::sort(cut.begin(), cut.end());
+      float x = x0;
+      for (const auto& [a, b] : cut) {
+        if (a > x) dl->AddRectFilled({x, ya}, {a, yb}, col);
+        x = std::max(x, b);
+      }
+      if (x < x1) dl->AddRectFilled({x, ya}, {x1, yb}, col);
+    }
+    if (win->WindowBorderSize > 0)
+      dl->AddRect(win->Pos, {x1, y1}, ImGui::GetColorU32(ImGuiCol_Border), win->WindowRounding, 0,
+                  win->WindowBorderSize);
+    dl->PopClipRect();
+    dl->ChannelsMerge();
+  }
+  ImGui::End();
 }
 
 int firstPlanModel(const td::app::Session& s) {

@@ -22,7 +22,7 @@ class DenoiseTimeline : public Panel {
   const char* name() const override { return "Denoising timeline"; }
   void draw(const Session& s, Intents& in, PanelContext& ctx) override {
     setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
     const int n = s.numSteps();
     if (ImGui::Button(s.playing() ? "Pause" : "Play")) in.togglePlay = true;
     probe("play");
@@ -34,7 +34,7 @@ class DenoiseTimeline : public Panel {
     const int m = firstPlanModel(s);
     if (m < 0) {
       ImGui::TextDisabled("no plan yet");
-      return ImGui::End();
+      return endCanvasWindow();
     }
     const auto& run = *s.plan(m)->run;
     const auto& tr = run.plan.trace;
@@ -79,7 +79,7 @@ class DenoiseTimeline : public Panel {
                   [&](ImDrawList& dl, const R::Rect& r) {
                     drawPlot(dl, r, series, po, ctx.style, ImVec2(-1e9f, -1e9f));
                   });
-    ImGui::End();
+    endCanvasWindow();
   }
 
  private:

@@ -50,10 +50,10 @@ class HeatmapPanel : public Panel {
   const char* name() const override { return "Heatmaps"; }
   void draw(const Session& s, Intents&, PanelContext& ctx) override {
     setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
     Canvas cv = beginCanvas("canvas");
     const int m = firstPlanModel(s);
-    if (m < 0) return ImGui::End();
+    if (m < 0) return endCanvasWindow();
     const auto& run = *s.plan(m)->run;
     R::HeatmapView h;
     h.size = run.heatmapSize;
@@ -72,7 +72,7 @@ class HeatmapPanel : public Panel {
       if (c < h.target.size()) t += "  target " + R::formatValue(h.target[c], 3);
       R::drawText(*cv.dl, ctx.style, {cv.mouse.x + 12, cv.mouse.y + 12}, ctx.style.text, t);
     }
-    ImGui::End();
+    endCanvasWindow();
   }
 
  private:

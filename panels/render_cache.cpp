@@ -2,6 +2,8 @@
 // inputs, least recently used reused first.
 #include "panels/render_cache.hpp"
 
+#include "panels/canvas.hpp"
+
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -125,6 +127,7 @@ void RenderCache::draw(ImDrawList& dl, const R::Rect& r, const std::string& key,
   if (!g_enabled || ImGui::GetCurrentContext() == nullptr || w <= 0 || h <= 0 || w > 8192 ||
       h > 8192) {
     draw(dl, r);
+    markOpaque(r);
     return;
   }
   const std::string full = key + "|" + keyOf(r.w) + "x" + keyOf(r.h);
@@ -153,6 +156,7 @@ void RenderCache::draw(ImDrawList& dl, const R::Rect& r, const std::string& key,
       }
       m_entries.erase(it);
       draw(dl, r);
+      markOpaque(r);
       return;
     }
   }
@@ -164,6 +168,7 @@ void RenderCache::draw(ImDrawList& dl, const R::Rect& r, const std::string& key,
   dl.PushClipRect(r.min(), r.max(), true);
   dl.AddImage(tex, r.min(), {r.x + float(w), r.y + float(h)}, {0, 1}, {1, 0});
   dl.PopClipRect();
+  markOpaque(r);
   dl.AddCallback(ImDrawCallback_ResetRenderState, nullptr);
 }
 
