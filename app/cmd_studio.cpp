@@ -7,6 +7,7 @@
 #include "app/commands.hpp"
 #include "app/studio_app.hpp"
 #include "engine/core/error.hpp"
+#include "engine/model/config.hpp"
 
 namespace td::app {
 using namespace td::engine;
@@ -20,10 +21,10 @@ const char* kHelp =
     "                       [--dump-state FILE.json] [--settings-dir DIR | --no-settings]\n"
     "  Opens the workstation: scene browser, cameras, BEV, heatmaps, attention, denoising\n"
     "  timeline, metrics, compare, what-if, training curves, export. Press ? for the shortcuts.\n"
-    "  Without --data it opens the demo dataset (data/demo, made by scripts/run-demo.sh or\n"
-    "  `trajdiff gen --out data/demo`); without a checkpoint it uses an untrained model of the\n"
-    "  `tiny` config (--random-init CONFIG picks another). A bad dataset or checkpoint shows an\n"
-    "  error in the window; the app keeps running.\n"
+    "  Without --data it opens the demo dataset (out/demo-data, made by `trajdiff demo`; else\n"
+    "  data/demo); without a checkpoint the demo checkpoint (assets/demo/trajdiff_small.ckpt), or\n"
+    "  an untrained `tiny` model when that is missing (--random-init CONFIG picks another). A bad\n"
+    "  dataset or checkpoint shows an error in the window; the app keeps running.\n"
     "  --backend auto picks GLFW when DISPLAY is set, else OSMesa (off screen).\n"
     "  --frames N stops after N frames; --screenshot writes the last one; --script drives\n"
     "  scripted input (see app/studio_script.hpp); --dump-state writes the session state at exit.\n"
@@ -56,12 +57,23 @@ int cmdStudio(int argc, char** argv) {
   o.height = saved.windowHeight;
   o.session.dataDir = args.get("data", "");
   if (o.session.dataDir.empty()) {
-    const std::string demo = "data/demo";
-    o.session.dataDir = std::filesystem::exists(demo) ? demo : std::string(TD_SOURCE_DIR) + "/data/demo";
+    // The dataset `trajdiff demo` generates (the README's run command), here or in the source tree.
+    const std::string src = TD_SOURCE_DIR;
+    o.session.dataDir = src + "/data/demo";
+    for (const std::string d : {std::string("out/demo-data"), src + "/out/demo-data",
+                                std::string("data/demo")})
+      if (std::filesystem::exists(std::filesystem::path(d) / "dataset.json")) {
+        o.session.dataDir = d;
+        break;
+      }
   }
   o.session.checkpoints = args.getAll("ckpt");
   if (args.has("random-init")) o.session.checkpoints.push_back("random-init:" + args.get("random-init"));
-  if (o.session.checkpoints.empty()) o.session.checkpoints.push_back("random-init:tiny");
+  if (o.session.checkpoints.empty()) {
+    const auto demo = std::filesystem::path(model::assetsDir()) / "demo" / "trajdiff_small.ckpt";
+    o.session.checkpoints.push_back(std::filesystem::exists(demo) ? demo.string()
+                                                                  : std::string("random-init:tiny"));
+  }
   o.session.runs = args.getAll("run");
   if (args.has("k")) o.session.params.k = args.getInt("k", 10);
   if (o.session.params.k < 1 || o.session.params.k > 64) throw UsageError("--k must be 1..64");

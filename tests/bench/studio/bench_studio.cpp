@@ -21,6 +21,7 @@
 #include "app/studio_app.hpp"
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/error.hpp"
+#include "panels/render_cache.hpp"
 
 namespace fs = std::filesystem;
 using namespace td;
@@ -30,12 +31,14 @@ namespace {
 const char* kHelp =
     "usage: bench_studio [--data DIR] [--ckpt FILE] [--backend osmesa|glfw] [--size WxH]\n"
     "                    [--k K] [--frames N] [--warmup N] [--plans N] [--export-frames]\n"
-    "                    [--close PANEL,PANEL] [--json FILE]\n"
+    "                    [--close PANEL,PANEL] [--no-cache] [--json FILE]\n"
     "  Frame time of the studio while scrubbing the denoising step (cache warm). Defaults: the\n"
     "  demo dataset out/demo-data (a 1-log `small` dataset is generated into a temp dir when it\n"
     "  is missing), assets/demo/trajdiff_small.ckpt, osmesa, 1600x900, K 10, 240 frames after 30\n"
     "  warm-up frames, 5 plan-latency samples. The glfw backend needs a display (xvfb-run).\n"
-    "  --export-frames also times UI frames while an MP4 export of the scene runs.\n";
+    "  --export-frames also times UI frames while an MP4 export of the scene runs.\n"
+    "  --no-cache draws every canvas straight into the window (panels/render_cache.hpp off).\n"
+    "  cold_frame_ms: the first visit of each step (render-cache misses).\n";
 
 struct Summary {
   double median = 0, p90 = 0, mean = 0, min = 0, max = 0;
@@ -85,13 +88,13 @@ std::string loadAverage() {
 
 int main(int argc, char** argv) {
   try {
-    app::Args args(argc, argv, 1, {"export-frames"});
+    app::Args args(argc, argv, 1, {"export-frames", "no-cache"});
     if (args.help()) {
       std::cout << kHelp;
       return 0;
     }
     args.allowOnly({"data", "ckpt", "backend", "size", "k", "frames", "warmup", "plans",
-                    "export-frames", "json", "close"});
+                    "export-frames", "json", "close", "no-cache"});
     const std::string src = TD_SOURCE_DIR;
     std::string data = args.get("data", "");
     std::string tmp;
@@ -132,6 +135,7 @@ int main(int argc, char** argv) {
     const int frames = args.getInt("frames", 240), warmup = args.getInt("warmup", 30);
     const int plans = args.getInt("plans", 5);
 
+    if (args.has("no-cache")) panels::RenderCache::setEnabled(false);
     app::StudioApp a(o);
     app::Session& s = a.session();
     // --close A,B: those panels closed (what each one costs is the difference).
@@ -146,11 +150,12 @@ int main(int argc, char** argv) {
     const int n = s.numSteps();
     if (n <= 0) throw engine::Error("no plan to scrub");
 
-    std::vector<double> total, cpu, sessionMs, build, render, present, verts, calls;
+    std::vector<double> total, cpu, sessionMs, build, render, present, verts, calls, cold;
     std::map<std::string, std::vector<double>> panels;
     for (int f = 0; f < warmup + frames; ++f) {
       a.pendingIntents().setStep = f % (n + 1);  // scrub: a new step every frame
       a.frame();
+      if (f < n) cold.push_back(a.lastProfile().total);  // steps 0..n-1 drawn the first time
       if (f < warmup) continue;
       const auto& p = a.lastProfile();
       total.push_back(p.total);
@@ -175,6 +180,8 @@ int main(int argc, char** argv) {
     out["load_average_before"] = loadAverage();
     out["frame_ms"] = toJson(summarise(total));
     out["frame_cpu_ms"] = toJson(summarise(cpu));
+    out["cold_frame_ms"] = toJson(summarise(cold));
+    out["render_cache"] = panels::RenderCache::enabled();
     out["session_ms"] = toJson(summarise(sessionMs));
     out["build_ms"] = toJson(summarise(build));
     out["render_ms"] = toJson(summarise(render));
