@@ -43,7 +43,19 @@ std::string keyOf(const void* p) {
   return std::to_string(reinterpret_cast<uintptr_t>(p));
 }
 
-RenderCache::RenderCache(size_t capacity) : m_capacity(std::max<size_t>(1, capacity)) {}
+RenderCache::RenderCache(size_t capacity, size_t maxBytes)
+    : m_capacity(std::max<size_t>(1, capacity)), m_maxBytes(maxBytes) {}
+
+void RenderCache::evictOldest() {
+  auto old = m_entries.find(m_lru.back());
+  if (old->second.texture) {
+    GLuint t = old->second.texture;
+    glDeleteTextures(1, &t);
+  }
+  m_bytes -= size_t(old->second.width) * old->second.height * 4;
+  m_entries.erase(old);
+  m_lru.pop_back();
+}
 
 RenderCache::~RenderCache() {
   clear();
@@ -61,6 +73,7 @@ void RenderCache::clear() {
     }
   m_entries.clear();
   m_lru.clear();
+  m_bytes = 0;
 }
 
 bool RenderCache::renderInto(Entry& e, int w, int h, float rw, float rh,
@@ -137,18 +150,17 @@ void RenderCache::draw(ImDrawList& dl, const R::Rect& r, const std::string& key,
     m_lru.splice(m_lru.begin(), m_lru, it->second.lru);
   } else {
     ++m_misses;
+    const size_t need = size_t(w) * h * 4;
+    while (!m_lru.empty() && (m_entries.size() >= m_capacity || m_bytes + need > m_maxBytes))
+      evictOldest();
     Entry e;
-    if (m_entries.size() >= m_capacity) {  // reuse the least recently used texture
-      auto old = m_entries.find(m_lru.back());
-      e = old->second;
-      m_entries.erase(old);
-      m_lru.pop_back();
-    }
     m_lru.push_front(full);
     e.lru = m_lru.begin();
     it = m_entries.emplace(full, e).first;
     // The content is drawn at the origin, so the texture does not depend on where the window is.
+    m_bytes += need;
     if (!renderInto(it->second, w, h, r.w, r.h, draw)) {
+      m_bytes -= need;
       m_lru.erase(it->second.lru);
       if (it->second.texture) {
         GLuint t = it->second.texture;

@@ -19,8 +19,9 @@ namespace td::panels {
 
 class RenderCache {
  public:
-  // `capacity` textures at most (least recently used ones are reused first).
-  explicit RenderCache(size_t capacity = 24);
+  // `capacity` textures and `maxBytes` of RGBA texels at most (least recently used ones go
+  // first): a 4K window must not turn 24 BEV textures into 400 MB.
+  explicit RenderCache(size_t capacity = 24, size_t maxBytes = size_t(64) << 20);
   ~RenderCache();  // needs the GL context that created the textures to be current
   RenderCache(const RenderCache&) = delete;
   RenderCache& operator=(const RenderCache&) = delete;
@@ -36,6 +37,7 @@ class RenderCache {
   size_t hits() const { return m_hits; }
   size_t misses() const { return m_misses; }
   size_t size() const { return m_entries.size(); }
+  size_t bytes() const { return m_bytes; }
 
   // Off: every call draws straight into the panel (TD_STUDIO_NO_RENDER_CACHE=1, or tests that
   // compare both paths).
@@ -51,7 +53,9 @@ class RenderCache {
   bool renderInto(Entry& e, int w, int h, float rw, float rh,
                   const std::function<void(ImDrawList&, const td::render::Rect&)>& draw);
 
-  size_t m_capacity;
+  void evictOldest();
+
+  size_t m_capacity, m_maxBytes, m_bytes = 0;
   std::unordered_map<std::string, Entry> m_entries;
   std::list<std::string> m_lru;  // front: most recently used
   unsigned m_fbo = 0;

@@ -4,6 +4,7 @@
 // checks the session state after the input and a golden screenshot (TD_UPDATE_GOLDENS=1 rewrites).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -22,6 +23,7 @@
 #include "panels/scene_order.hpp"
 #include "panels/view_models.hpp"
 #include "renderers/color/png_io.hpp"
+#include "renderers/imgui/imgui_gl3.hpp"
 #include "renderers/views/filmstrip_view.hpp"
 
 namespace fs = std::filesystem;
@@ -197,6 +199,56 @@ TEST(Layout, GridTilesTheWorkAreaAt1600x900) {
       EXPECT_LE(r.y + r.h, size.y - 23) << name;
     }
   }
+}
+
+TEST(RenderCache, TextureShowsTheContentUprightAndEvictsLeastRecentlyUsed) {
+  // A 40x20 canvas at (10, 5) of a 64x32 frame: left half red, right half blue, a green 4x4 square
+  // in its top-left corner. Drawn through the cache it must land on the same pixels, upright.
+  render::imgui::OffscreenImGui off(64, 32);
+  panels::RenderCache cache(2, size_t(40) * 20 * 4 * 2);
+  const render::Rect r{10, 5, 40, 20};
+  auto paint = [](ImDrawList& dl, const render::Rect& q) {
+    dl.AddRectFilled(q.min(), {q.x + 20, q.y + 20}, IM_COL32(255, 0, 0, 255));
+    dl.AddRectFilled({q.x + 20, q.y}, q.max(), IM_COL32(0, 0, 255, 255));
+    dl.AddRectFilled(q.min(), {q.x + 4, q.y + 4}, IM_COL32(0, 255, 0, 255));
+  };
+  auto frame = [&](const std::string& key) {
+    return off.render(64, 32, [&](ImDrawList& dl) { cache.draw(dl, r, key, paint); });
+  };
+  const auto first = frame("a");
+  const auto again = frame("a");
+  EXPECT_EQ(cache.misses(), 1u);
+  EXPECT_EQ(cache.hits(), 1u);
+  auto px = [](const render::Image8& im, int x, int y) {
+    const size_t i = (size_t(y) * im.width + x) * 3;
+    return std::array<int, 3>{im.pixels[i], im.pixels[i + 1], im.pixels[i + 2]};
+  };
+  for (const auto* im : {&first, &again}) {
+    EXPECT_EQ(px(*im, 11, 6), (std::array<int, 3>{0, 255, 0}));    // green corner, top-left
+    EXPECT_EQ(px(*im, 20, 20), (std::array<int, 3>{255, 0, 0}));   // red half
+    EXPECT_EQ(px(*im, 45, 6), (std::array<int, 3>{0, 0, 255}));    // blue half, top row
+    EXPECT_EQ(px(*im, 45, 24), (std::array<int, 3>{0, 0, 255}));   // bottom row
+    EXPECT_EQ(px(*im, 5, 2), (std::array<int, 3>{0, 0, 0}));       // outside the canvas
+    EXPECT_EQ(px(*im, 55, 28), (std::array<int, 3>{0, 0, 0}));
+  }
+  panels::RenderCache::setEnabled(false);
+  const auto direct = frame("a");
+  panels::RenderCache::setEnabled(true);
+  EXPECT_EQ(direct.pixels, first.pixels);
+  EXPECT_EQ(cache.hits() + cache.misses(), 2u);  // disabled: not counted
+  frame("b");
+  frame("a");  // a is now the most recent, b the least
+  frame("c");  // over capacity (2 entries, 2 textures' bytes): b goes
+  EXPECT_EQ(cache.size(), 2u);
+  EXPECT_EQ(cache.bytes(), size_t(40) * 20 * 4 * 2);
+  const size_t misses = cache.misses();
+  frame("a");
+  EXPECT_EQ(cache.misses(), misses);  // still cached
+  frame("b");
+  EXPECT_EQ(cache.misses(), misses + 1);  // evicted before
+  off.makeCurrent();
+  cache.clear();  // textures of the off-screen context, freed while it is current
+  EXPECT_EQ(cache.bytes(), 0u);
 }
 
 // ---- the whole studio on OSMesa ----------------------------------------------------------------
