@@ -50,6 +50,9 @@ constexpr const char* kEvalHelp =
     "it):\n"
     "                                   K samples from the scene's camera, LiDAR and status, the\n"
     "                                   chosen plan (PlanResult.chosen) is scored\n"
+    "  --select chosen|oracle   ckpt: score the planner's chosen sample (default), or every sample\n"
+    "                and keep the best (best-of-K oracle, paper Table 5; the JSON then also has the\n"
+    "                mean over scenes of the standard deviation of the K samples' PDMS)\n"
     "  --k K, --steps S, --seed N, --device D   ckpt sampling: samples (10), DDIM steps (config),\n"
     "                seed (0; scene j of the split list uses N + j), device (cpu, cuda, cuda:N)\n"
     "  --split NAME  train, val, test or all\n"
@@ -83,7 +86,7 @@ int cmdEval(int argc, char** argv) {
     return 0;
   }
   args.allowOnly({"data", "split", "planner", "ckpt", "k", "steps", "seed", "device", "csv", "json",
-                  "shard", "limit", "quiet"});
+                  "shard", "limit", "quiet", "select"});
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional().front() + "'");
   const std::string dir = args.require("data");
@@ -95,7 +98,7 @@ int cmdEval(int argc, char** argv) {
   if (kind == PlannerKind::Checkpoint && !args.has("ckpt"))
     throw UsageError("--planner ckpt needs --ckpt FILE");
   if (kind != PlannerKind::Checkpoint) {
-    for (const char* f : {"ckpt", "k", "steps", "seed", "device"})
+    for (const char* f : {"ckpt", "k", "steps", "seed", "device", "select"})
       if (args.has(f)) throw UsageError(std::string("--") + f + " only applies to --planner ckpt");
   }
   const Shard shard = parseShard(args.get("shard", "0/1"));
@@ -120,6 +123,7 @@ int cmdEval(int argc, char** argv) {
   job.limit = limit > 0 ? static_cast<size_t>(limit) : 0;
   job.shard = shard;
   job.progress = !args.has("quiet");
+  job.select = args.get("select", "chosen");
   const EvalOutcome out = runEval(job);
   const std::vector<EvalRow>& rows = out.rows;
   const size_t skippedSensors = out.skippedSensors, skippedInvalid = out.skippedInvalid;
@@ -134,7 +138,15 @@ int cmdEval(int argc, char** argv) {
                    {"k", req.k},
                    {"steps", req.steps},
                    {"seed", seedArg},
-                   {"device", args.get("device", "cpu")}};
+                   {"device", args.get("device", "cpu")},
+                   {"select", job.select},
+                   {"plans_per_second", out.planSeconds > 0 ? double(out.plans) / out.planSeconds : 0.0},
+                   {"plan_ms_mean", out.plans > 0 ? 1000.0 * out.planSeconds / double(out.plans) : 0.0}};
+    if (!out.sampleScoreStd.empty()) {
+      double m = 0;
+      for (double v : out.sampleScoreStd) m += v;
+      j["mean_sample_pdms_std"] = m / double(out.sampleScoreStd.size());
+    }
     j["data"] = dir;
     j["split"] = split;
     j["shard"] = std::to_string(shard.index) + "/" + std::to_string(shard.count);

@@ -74,10 +74,16 @@ struct EvalJob {
   size_t limit = 0;                           // only the first `limit` scenes (0: all), before sharding
   Shard shard;
   bool progress = true;
+  // ckpt: which of the K samples is scored. "chosen": the planner's pick (PlanResult.chosen);
+  // "oracle": every sample is scored and the best one kept (best-of-K, paper Table 5).
+  std::string select = "chosen";
 };
 struct EvalOutcome {
   std::vector<EvalRow> rows;
   size_t scenesInShard = 0, skippedSensors = 0, skippedInvalid = 0;
+  double planSeconds = 0;  // ckpt: wall time inside Planner::plan, summed over the scored scenes
+  size_t plans = 0;
+  std::vector<double> sampleScoreStd;  // oracle: per scene, the standard deviation of the K samples' PDMS
 };
 // Scores every scene of the job (NAVSIM v1.1 PDM score). Scenes with missing sensor files or that
 // cannot be scored are skipped with a warning and counted.

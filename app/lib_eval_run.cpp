@@ -1,4 +1,6 @@
 // runEval: one planner over (a shard of) a split, scored scene by scene with the PDM score.
+#include <chrono>
+#include <cmath>
 #include <optional>
 #include <unordered_map>
 
@@ -31,6 +33,10 @@ PlannerKind plannerKind(const std::string& name) {
 
 EvalOutcome runEval(const EvalJob& job) {
   const PlannerKind kind = plannerKind(job.plannerName);
+  if (job.select != "chosen" && job.select != "oracle")
+    throw UsageError("--select must be chosen or oracle, got '" + job.select + "'");
+  const bool oracle = job.select == "oracle";
+  if (oracle && kind != PlannerKind::Checkpoint) throw UsageError("--select oracle applies to --planner ckpt only");
   if (kind == PlannerKind::Checkpoint && (!job.planner || !job.request))
     throw engine::Error("runEval: a ckpt evaluation needs a planner and a request");
   const data::EvalSet set = data::EvalSet::open(job.dataDir, job.split);
@@ -85,12 +91,33 @@ EvalOutcome runEval(const EvalJob& job) {
         }
         engine::runtime::PlanRequest r = *job.request;
         r.seed = job.seed + j;
+        const auto t0 = std::chrono::steady_clock::now();
         const engine::runtime::PlanResult plan = job.planner->plan(engine::runtime::planInputFrom(*features), r);
+        out.planSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        ++out.plans;
         if (plan.numPoses != eval::kNumTrajectoryPoses)
           throw engine::Error("the model plans " + std::to_string(plan.numPoses) + " poses, the PDM score needs " +
                               std::to_string(eval::kNumTrajectoryPoses));
-        const float* t = plan.trajectory(plan.chosen);
-        for (int p = 0; p < plan.numPoses; ++p) poses.emplace_back(t[3 * p], t[3 * p + 1], t[3 * p + 2]);
+        auto samplePoses = [&](int k) {
+          std::vector<Pose2> ps;
+          const float* t = plan.trajectory(k);
+          for (int p = 0; p < plan.numPoses; ++p) ps.emplace_back(t[3 * p], t[3 * p + 1], t[3 * p + 2]);
+          return ps;
+        };
+        if (!oracle) {
+          poses = samplePoses(plan.chosen);
+          break;
+        }
+        // Best-of-K: score every sample, keep the best; record the spread of the K scores.
+        double best = -1, sum = 0, sum2 = 0;
+        for (int k = 0; k < plan.k; ++k) {
+          auto ps = samplePoses(k);
+          const double sc = eval::scoreTrajectory(*cache, ps, "sample").score;
+          sum += sc, sum2 += sc * sc;
+          if (sc > best) best = sc, poses = std::move(ps);
+        }
+        const double mean = sum / plan.k;
+        out.sampleScoreStd.push_back(std::sqrt(std::max(0.0, sum2 / plan.k - mean * mean)));
         break;
       }
     }
