@@ -1,14 +1,122 @@
 // The studio's export thread and the frame gate (see studio_export.hpp).
 #include "app/studio_export.hpp"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 
 #include "engine/core/error.hpp"
 #include "engine/core/log.hpp"
+#include "renderers/gl/gl_api.hpp"
+#include "renderers/imgui/imgui_gl3.hpp"
 
 namespace td::app {
 
 namespace fig = td::render::figure;
+namespace R = td::render;
+
+void osmesaFinish();  // studio_export_osmesa.cpp
+
+// The export thread's own OSMesa context and ImGui context. submit() (inside the gate) builds the
+// figure's draw lists and queues its GL work; collect() (outside it) waits for llvmpipe to
+// rasterise and copies the pixels, so the UI frame waits only for the first half. Same drawing as
+// renderFigure (renderers/figure): drawFigure into the background draw list of one ImGui frame.
+class ExportThread::Renderer {
+ public:
+  explicit Renderer(int w, int h) {
+    R::gl::ContextOptions o;
+    o.width = w;
+    o.height = h;
+    // llvmpipe starts the context's rasteriser threads here and they inherit this thread's nice
+    // value: niced, they yield the two cores to the window's own rasterisers, so export frames
+    // slow down instead of the UI. This thread returns to its own priority at once (it holds the
+    // frame gate while building a frame: no priority inversion there).
+    const auto tid = pid_t(syscall(SYS_gettid));
+    errno = 0;
+    const int nice0 = getpriority(PRIO_PROCESS, id_t(tid));
+    const bool niced =
+        errno == 0 && setpriority(PRIO_PROCESS, id_t(tid), std::min(nice0 + 10, 19)) == 0;
+    try {
+      m_gl = R::gl::makeOsmesaContext(o);
+    } catch (...) {
+      if (niced) setpriority(PRIO_PROCESS, id_t(tid), nice0);
+      throw;
+    }
+    if (niced) setpriority(PRIO_PROCESS, id_t(tid), nice0);
+    ImGuiContext* previous = ImGui::GetCurrentContext();
+    m_imgui = ImGui::CreateContext();
+    ImGui::SetCurrentContext(m_imgui);
+    ImGuiIO& io = ImGui::GetIO();
+    io.IniFilename = nullptr;
+    io.LogFilename = nullptr;
+    io.Fonts->AddFontDefault();
+    const bool ok = R::imgui::gl3Init("#version 330 core");
+    ImGui::SetCurrentContext(previous);
+    if (!ok) throw td::engine::Error("export: ImGui OpenGL3 backend failed to initialise");
+  }
+  ~Renderer() {
+    m_gl->makeCurrent();
+    ImGuiContext* previous = ImGui::GetCurrentContext();
+    ImGui::SetCurrentContext(m_imgui);
+    R::imgui::gl3Shutdown();
+    ImGui::DestroyContext(m_imgui);
+    ImGui::SetCurrentContext(previous == m_imgui ? nullptr : previous);
+  }
+  void submit(const fig::FigureOptions& o, const fig::SceneVisual& scene,
+              const std::vector<fig::ModelRun>& runs) {
+    if (o.width <= 0 || o.height <= 0 || o.width > 16384 || o.height > 16384)
+      throw td::engine::Error("figure size " + std::to_string(o.width) + "x" +
+                              std::to_string(o.height) + " is out of range (1..16384)");
+    if (m_gl->width() != o.width || m_gl->height() != o.height) m_gl->resize(o.width, o.height);
+    m_gl->makeCurrent();
+    ImGuiContext* previous = ImGui::GetCurrentContext();
+    ImGui::SetCurrentContext(m_imgui);
+    ImGuiIO& io = ImGui::GetIO();
+    io.DisplaySize = ImVec2(float(o.width), float(o.height));
+    io.DeltaTime = 1.0f / 60.0f;
+    // GL keeps a deleted texture alive until the queued draws that use it are done.
+    R::imgui::GlTexture camera;
+    if (scene.camera.width > 0) camera = R::imgui::GlTexture(scene.camera);
+    R::imgui::gl3NewFrame();
+    ImGui::NewFrame();
+    try {
+      fig::drawFigure(*ImGui::GetBackgroundDrawList(), o, scene, runs, camera.id());
+    } catch (...) {
+      ImGui::EndFrame();
+      ImGui::SetCurrentContext(previous);
+      throw;
+    }
+    ImGui::Render();
+    glViewport(0, 0, o.width, o.height);
+    const ImVec4 c = ImGui::ColorConvertU32ToFloat4(o.style.background);
+    glClearColor(c.x, c.y, c.z, 1.0f);
+    glClear(GL_COLOR_BUFFER_BIT);
+    R::imgui::gl3RenderDrawData(ImGui::GetDrawData());
+    glFlush();  // llvmpipe starts rasterising now
+    ImGui::SetCurrentContext(previous);
+  }
+  // Outside the gate: this thread's OSMesa context is still current (contexts are per thread).
+  R::Image8 collect() {
+    osmesaFinish();
+    const auto rgba = m_gl->readRgba();
+    R::Image8 out;
+    out.width = m_gl->width();
+    out.height = m_gl->height();
+    out.channels = 3;
+    out.pixels.resize(size_t(out.width) * out.height * 3);
+    for (size_t i = 0, n = size_t(out.width) * out.height; i < n; ++i)
+      for (int ch = 0; ch < 3; ++ch) out.pixels[i * 3 + ch] = rgba[i * 4 + ch];
+    return out;
+  }
+
+ private:
+  std::unique_ptr<R::gl::GlContext> m_gl;
+  ImGuiContext* m_imgui = nullptr;
+};
 
 void FrameGate::lock() {
   std::unique_lock<std::mutex> lock(m_mutex);
@@ -141,14 +249,14 @@ bool ExportThread::run(const ExportTask& task) {
     if (m_cancel) return false;  // the unfinished video's temp file goes with the writer
     fig::FigureOptions o = task.options;
     o.step = steps[i];
-    td::render::Image8 img;
     {
-      // Only the figure's ImGui/GL work holds the gate; encoding and writing run beside the UI.
+      // Only building the frame holds the gate; rasterising, encoding and writing run beside the
+      // UI.
       GateHold hold(m_gate);
-      if (!m_renderer)
-        m_renderer = std::make_unique<td::render::imgui::OffscreenImGui>(o.width, o.height);
-      img = fig::renderFigure(*m_renderer, o, *task.scene, runs);
+      if (!m_renderer) m_renderer = std::make_unique<Renderer>(o.width, o.height);
+      m_renderer->submit(o, *task.scene, runs);
     }
+    const td::render::Image8 img = m_renderer->collect();
     if (video)
       video->add(img);
     else

@@ -77,8 +77,9 @@ class ExportThread {
   ExportStatus m_status;
   std::vector<std::pair<std::string, std::string>> m_finished;
   std::atomic<bool> m_cancel{false};
-  bool m_stop = false, m_active = false;                          // m_active: a task is rendering
-  std::unique_ptr<td::render::imgui::OffscreenImGui> m_renderer;  // made and used on the thread
+  bool m_stop = false, m_active = false;  // m_active: a task is rendering
+  class Renderer;
+  std::unique_ptr<Renderer> m_renderer;  // made, used and released on the thread, inside the gate
   std::thread m_thread;
 };
 

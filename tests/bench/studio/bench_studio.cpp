@@ -214,7 +214,7 @@ int main(int argc, char** argv) {
       const std::string video = (fs::temp_directory_path() /
                                  ("td_bench_studio_" + std::to_string(::getpid()) + ".mp4")).string();
       a.pendingIntents().exportVideo = video;
-      std::vector<double> during;
+      std::vector<double> during, gate;
       const auto t0 = std::chrono::steady_clock::now();
       a.frame();
       for (int f = 0; f < 100000; ++f) {
@@ -222,11 +222,13 @@ int main(int argc, char** argv) {
         a.frame();
         if (!s.exportStatus().running) break;
         during.push_back(a.lastProfile().total);
+        gate.push_back(a.lastProfile().waitGate);
       }
       out["export_seconds"] =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       out["export_ui_frame_ms"] = toJson(summarise(during));
       out["export_ui_frames"] = during.size();
+      out["export_ui_wait_gate_ms"] = toJson(summarise(gate));
       out["export_error"] = s.exportStatus().lastError;
       std::error_code ec;
       out["export_bytes"] = fs::file_size(video, ec);
