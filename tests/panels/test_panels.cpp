@@ -512,6 +512,20 @@ TEST_F(StudioHeadless, ExportPngAndMp4RunOffTheUiThread) {
   const auto img = render::readPng(png);
   EXPECT_EQ(img.width, 1280);
   EXPECT_EQ(img.height, 720);
+  {
+    // The same figure as `trajdiff render` draws it (renderers/figure renderFigure): final step,
+    // default camera and colouring, as the session stood.
+    render::figure::FigureOptions fo;
+    fo.views = {"bev", "cameras"};
+    fo.width = 1280;
+    fo.height = 720;
+    render::imgui::OffscreenImGui off(1280, 720);
+    const auto ref = render::figure::renderFigure(off, fo, *s.scene(), {*s.plan(0)->run});
+    ASSERT_EQ(ref.pixels.size(), img.pixels.size());
+    size_t differ = 0;
+    for (size_t i = 0; i < img.pixels.size(); ++i) differ += std::abs(int(img.pixels[i]) - int(ref.pixels[i])) > 2;
+    EXPECT_EQ(differ, 0u) << "the studio's export differs from renderFigure";
+  }
   ASSERT_TRUE(fs::exists(mp4));
   EXPECT_GT(fs::file_size(mp4), 1000u);
   for (const auto& f : fs::directory_iterator(s_dir))
