@@ -111,8 +111,9 @@ class AttentionPanel : public Panel {
       a.gridSide = side;
       const std::string key = bevKey(*s.scene(), run, s.step(), ctx, nullptr) + "|" + a.label +
                               "|" + (m_rollout ? "r" : "-");
-      m_cache.draw(*cv.dl, cv.rect, key,
-                   [&](ImDrawList& dl, const R::Rect& r) { R::drawAttention(dl, r, a, ctx.style); });
+      m_cache.draw(*cv.dl, cv.rect, key, [&](ImDrawList& dl, const R::Rect& r) {
+        R::drawAttention(dl, r, a, ctx.style);
+      });
     } catch (const std::exception& e) {
       R::drawText(*cv.dl, ctx.style, cv.rect.centre(), ctx.style.dimText, e.what(), {0.5f, 0.5f});
     }

@@ -64,8 +64,8 @@ void drawStatusBar(const Session& s, const PanelContext& ctx) {
   std::string models;
   for (const auto& m : s.models())
     models += m.name + (m.loading ? " (loading)" : !m.error.empty() ? " (error)" : "") + "  ";
-  ImGui::Text("%s| plan %.0f ms | frame %.1f ms | cache %zu", models.c_str(),
-              s.lastPlanLatencyMs(), ctx.frameMs, s.cachedPlans());
+  ImGui::Text("%s| plan %.0f ms | frame %.1f ms | cache %zu", models.c_str(), s.lastPlanLatencyMs(),
+              ctx.frameMs, s.cachedPlans());
   ImGui::End();
 }
 

@@ -5,6 +5,7 @@
 #include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
+#include "panels/render_cache.hpp"
 #include "panels/view_models.hpp"
 
 namespace td::panels {
@@ -55,7 +56,10 @@ class ComparePanel : public Panel {
       base.layers.clear();
       base.chosen = -1;
       base.title = "overlay: one colour per checkpoint";
-      R::drawBev(*cv.dl, cv.rect, base, ctx.style);
+      // The scene layer only (no samples): one texture per scene and camera.
+      m_cache.draw(*cv.dl, cv.rect,
+                   "overlay|" + bevKey(*s.scene(), *s.plan(ready[0])->run, 0, ctx, nullptr),
+                   [&](ImDrawList& dl, const R::Rect& r) { R::drawBev(dl, r, base, ctx.style); });
       const auto t = R::bevTransform(cv.rect, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan);
       std::vector<R::LegendEntry> legend;
       cv.dl->PushClipRect(cv.rect.min(), cv.rect.max(), true);
@@ -76,8 +80,12 @@ class ComparePanel : public Panel {
       for (size_t i = 0; i < ready.size(); ++i) {
         const R::Rect r{cv.rect.x + w * float(i), cv.rect.y, w - 4, cv.rect.h};
         const auto* p = s.plan(ready[i]);
-        R::drawBev(*cv.dl, r, makeBevView(*s.scene(), *p->run, s.step(), ctx, p->scores.get()),
-                   ctx.style);
+        m_cache.draw(*cv.dl, r, bevKey(*s.scene(), *p->run, s.step(), ctx, p->scores.get()),
+                     [&](ImDrawList& dl, const R::Rect& q) {
+                       R::drawBev(dl, q,
+                                  makeBevView(*s.scene(), *p->run, s.step(), ctx, p->scores.get()),
+                                  ctx.style);
+                     });
       }
     }
     ImGui::End();
@@ -85,6 +93,7 @@ class ComparePanel : public Panel {
 
  private:
   bool m_overlay = false;
+  RenderCache m_cache{48};  // side by side: one texture per checkpoint and step
 };
 }  // namespace
 

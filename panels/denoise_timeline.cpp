@@ -53,7 +53,8 @@ class DenoiseTimeline : public Panel {
     const auto frames = R::filmstripSteps(f);
     if (strip.clicked && !frames.empty()) {
       const float fw = strip.rect.w / float(frames.size());
-      const int idx = std::clamp(int((strip.mouse.x - strip.rect.x) / fw), 0, int(frames.size()) - 1);
+      const int idx =
+          std::clamp(int((strip.mouse.x - strip.rect.x) / fw), 0, int(frames.size()) - 1);
       in.setStep = frames[size_t(idx)];
     }
     Canvas plot = beginCanvas("plot");
@@ -66,7 +67,8 @@ class DenoiseTimeline : public Panel {
       series[0].points.push_back({double(i + 1), st.meanMove[i]});
       series[1].points.push_back({double(i + 1), st.maxMove[i]});
     }
-    for (size_t i = 0; i < st.spread.size(); ++i) series[2].points.push_back({double(i), st.spread[i]});
+    for (size_t i = 0; i < st.spread.size(); ++i)
+      series[2].points.push_back({double(i), st.spread[i]});
     PlotOptions po;
     po.title = "did the denoiser do anything?";
     po.xLabel = "step";

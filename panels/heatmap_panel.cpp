@@ -27,13 +27,15 @@ bool heatmapCellAt(const R::Rect& r, const R::HeatmapView& v, const R::Style& s,
   double dmax = 1e-9;
   for (size_t i = 0; hasTarget && i < v.predicted.size(); ++i)
     dmax = std::max(dmax, double(std::fabs(v.predicted[i] - v.target[i])));
-  const float barW = std::max(R::colorBarWidth(s, R::ColorBar{s.sequential, vmin, vmax, "p"}),
-                              R::colorBarWidth(s, R::ColorBar{s.diverging, -dmax, dmax, "pred - target"}));
+  const float barW =
+      std::max(R::colorBarWidth(s, R::ColorBar{s.sequential, vmin, vmax, "p"}),
+               R::colorBarWidth(s, R::ColorBar{s.diverging, -dmax, dmax, "pred - target"}));
   const R::Rect body{r.x, r.y + head, r.w, r.h - head - (v.focalLoss >= 0 ? head : 0)};
   const float paneW = body.w / panes;
   for (int p = 0; p < panes; ++p) {
     const R::Rect pane{body.x + p * paneW, body.y, paneW, body.h};
-    const R::Rect sq = R::squareIn({pane.x + 6, pane.y + head, pane.w - barW - 18, pane.h - head - 6});
+    const R::Rect sq =
+        R::squareIn({pane.x + 6, pane.y + head, pane.w - barW - 18, pane.h - head - 6});
     if (!sq.contains(mouse) || sq.w <= 0) continue;
     const int row = std::clamp(int((mouse.y - sq.y) / sq.h * v.size), 0, v.size - 1);
     const int col = std::clamp(int((mouse.x - sq.x) / sq.w * v.size), 0, v.size - 1);

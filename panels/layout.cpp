@@ -33,16 +33,19 @@ std::map<std::string, R::Rect> defaultLayout(ImVec2 size, float menuH, float sta
   L["Cameras"] = {x3, top, c3, yCam - top};
   L["Heatmaps"] = {x3, yCam, c3, yMid - yCam};
   L["Denoising timeline"] = {x3, yMid, c3, bottom - yMid};
-  // Floating panels: their preferred size, shrunk to the work area, centred on it.
-  auto floating = [&](const char* name, float fw, float fh) {
+  // Floating panels: their preferred size, shrunk to the work area, centred on it and cascaded by
+  // 28 px each so that several open ones keep their title bars visible (clamped inside).
+  auto floating = [&](const char* name, float fw, float fh, int i) {
     fw = std::min(fw, w - 20);
     fh = std::min(fh, h - 20);
-    L[name] = {std::round(0.5f * (w - fw)), std::round(top + 0.5f * (h - fh)), fw, fh};
+    const float x = std::round(0.5f * (w - fw)) + 28.0f * i;
+    const float y = std::round(top + 0.5f * (h - fh)) + 28.0f * i;
+    L[name] = {std::min(x, w - fw), std::min(y, bottom - fh), fw, fh};
   };
-  floating("Compare", 900, 500);
-  floating("What if", 560, 620);
-  floating("Training curves", 700, 400);
-  floating("Export", 440, 240);
+  floating("Compare", 900, 500, 0);
+  floating("What if", 560, 620, 1);
+  floating("Training curves", 700, 400, 2);
+  floating("Export", 440, 240, 3);
   return L;
 }
 

@@ -1,8 +1,8 @@
 // The studio's default window layout, computed from the display size so that on first start (no
 // imgui.ini) every panel fits between the menu bar and the status bar without overlapping: three
 // columns (browser/metrics, BEV/attention, cameras/heatmaps/timeline); the panels that open on
-// demand (compare, what-if, training curves, export) float centred over the grid, inside the
-// screen.
+// demand (compare, what-if, training curves, export) float centred over the grid, cascaded,
+// inside the screen.
 #pragma once
 #include <imgui.h>
 

@@ -38,7 +38,8 @@ void drawPlot(ImDrawList& dl, const R::Rect& r, const std::vector<PlotSeries>& s
   const R::Rect a{r.x + 52, r.y + 20, r.w - 60, r.h - 40};
   dl.AddRect(a.min(), a.max(), st.grid);
   auto px = [&](double x, double y) {
-    return ImVec2(float(a.x + (x - x0) / (x1 - x0) * a.w), float(a.y + a.h - (y - y0) / (y1 - y0) * a.h));
+    return ImVec2(float(a.x + (x - x0) / (x1 - x0) * a.w),
+                  float(a.y + a.h - (y - y0) / (y1 - y0) * a.h));
   };
   auto fmtY = [&](double y) { return R::formatValue(opt.logY ? std::pow(10.0, y) : y, 3); };
   R::drawText(dl, st, {a.x - 4, a.y}, st.dimText, fmtY(y1), {1, 0});
@@ -67,9 +68,10 @@ void drawPlot(ImDrawList& dl, const R::Rect& r, const std::vector<PlotSeries>& s
     std::string text = "x " + R::formatValue(mx, 4);
     for (const auto& s : series) {
       if (s.points.empty()) continue;
-      auto it = std::min_element(s.points.begin(), s.points.end(), [&](const auto& p, const auto& q) {
-        return std::fabs(p.first - mx) < std::fabs(q.first - mx);
-      });
+      auto it =
+          std::min_element(s.points.begin(), s.points.end(), [&](const auto& p, const auto& q) {
+            return std::fabs(p.first - mx) < std::fabs(q.first - mx);
+          });
       text += "  " + s.label + " " + R::formatValue(it->second, 4);
     }
     R::drawText(dl, st, {a.x + 4, a.y + a.h - 4}, st.text, text, {0, 1});

@@ -21,8 +21,9 @@ class SceneBrowser : public Panel {
     if (!ImGui::Begin(name(), &open)) return ImGui::End();
     const auto& rows = s.scenes();
     if (rows.empty()) {
-      ImGui::TextWrapped(s.dataDir().empty() ? "No dataset: start with --data DIR."
-                                             : "Loading %s ...", s.dataDir().c_str());
+      ImGui::TextWrapped(
+          s.dataDir().empty() ? "No dataset: start with --data DIR." : "Loading %s ...",
+          s.dataDir().c_str());
       return ImGui::End();
     }
     const char* splits[] = {"all", "train", "val", "test"};
@@ -77,8 +78,8 @@ class SceneBrowser : public Panel {
     const int nm = int(s.models().size());
     const int cols = 2 + nm;
     if (ImGui::BeginTable("scenes", cols,
-                          ImGuiTableFlags_ScrollY | ImGuiTableFlags_RowBg | ImGuiTableFlags_Borders |
-                              ImGuiTableFlags_Resizable)) {
+                          ImGuiTableFlags_ScrollY | ImGuiTableFlags_RowBg |
+                              ImGuiTableFlags_Borders | ImGuiTableFlags_Resizable)) {
       ImGui::TableSetupScrollFreeze(0, 1);
       ImGui::TableSetupColumn("token");
       ImGui::TableSetupColumn("type");
@@ -110,8 +111,9 @@ class SceneBrowser : public Panel {
               if (ImGui::IsItemHovered()) ImGui::SetTooltip("%s", e->error.c_str());
             } else {
               const std::string fails = failedSubScores(e->scores);
-              ImGui::TextColored(fails.empty() ? ImVec4(0.8f, 0.9f, 0.8f, 1) : ImVec4(1, 0.6f, 0.3f, 1),
-                                 "%.3f %s", e->scores.score, fails.c_str());
+              ImGui::TextColored(
+                  fails.empty() ? ImVec4(0.8f, 0.9f, 0.8f, 1) : ImVec4(1, 0.6f, 0.3f, 1), "%.3f %s",
+                  e->scores.score, fails.c_str());
             }
           }
         }

@@ -44,9 +44,7 @@ class TrainingCurves : public Panel {
     int c = 0;
     for (const auto& r : s.trainingRuns())
       for (const auto& [n, pts] : r.series)
-        if (m_shown[n])
-          series.push_back({n + "  " + r.path, pts,
-                            R::categoricalColor(c++)});
+        if (m_shown[n]) series.push_back({n + "  " + r.path, pts, R::categoricalColor(c++)});
     Canvas cv = beginCanvas("plot");
     PlotOptions po;
     po.title = "training";

@@ -14,7 +14,8 @@ namespace rt = td::engine::runtime;
 
 R::BevView makeBevView(const R::figure::SceneVisual& s, const R::figure::ModelRun& run, int step,
                        const PanelContext& ctx, const td::app::SampleScores* scores) {
-  R::BevView b = R::figure::sceneBev(s, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan, ctx.annotations);
+  R::BevView b =
+      R::figure::sceneBev(s, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan, ctx.annotations);
   const int n = run.plan.trace.numSteps;
   step = std::clamp(step, 0, n);
   b.numSteps = std::max(1, n);
@@ -39,9 +40,9 @@ R::BevView makeBevView(const R::figure::SceneVisual& s, const R::figure::ModelRu
 std::string bevKey(const R::figure::SceneVisual& s, const R::figure::ModelRun& run, int step,
                    const PanelContext& ctx, const void* scores) {
   return s.token + "@" + keyOf(&s) + "|" + run.name + "@" + keyOf(&run) + "|" +
-         std::to_string(step) + "|" + std::to_string(int(ctx.coloring)) + (ctx.annotations ? "a" : "-") +
-         "|" + keyOf(ctx.bevCentreX) + "," + keyOf(ctx.bevCentreY) + "," + keyOf(ctx.bevSpan) + "|" +
-         keyOf(scores) + "|" + keyOf(ctx.style.fontScale);
+         std::to_string(step) + "|" + std::to_string(int(ctx.coloring)) +
+         (ctx.annotations ? "a" : "-") + "|" + keyOf(ctx.bevCentreX) + "," + keyOf(ctx.bevCentreY) +
+         "," + keyOf(ctx.bevSpan) + "|" + keyOf(scores) + "|" + keyOf(ctx.style.fontScale);
 }
 
 void drawHighlight(ImDrawList& dl, const R::Rect& r, const R::BevView& v,
@@ -103,7 +104,8 @@ StepStats stepStats(const td::engine::diffusion::StepTrace& tr) {
         const float* a = tr.xtAt(s, i);
         const float* b = tr.xtAt(s, j);
         double ade = 0;
-        for (int p = 0; p < T; ++p) ade += std::hypot(b[3 * p] - a[3 * p], b[3 * p + 1] - a[3 * p + 1]);
+        for (int p = 0; p < T; ++p)
+          ade += std::hypot(b[3 * p] - a[3 * p], b[3 * p + 1] - a[3 * p + 1]);
         sum += ade / T;
         ++pairs;
       }

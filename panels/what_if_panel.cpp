@@ -8,6 +8,7 @@
 #include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
+#include "panels/render_cache.hpp"
 #include "panels/view_models.hpp"
 
 namespace td::panels {
@@ -53,7 +54,8 @@ class WhatIfPanel : public Panel {
     if (ImGui::SliderInt("K", &k, 1, 32)) m_edit.k = k, m_dirty = true;
     probe("K");
     ImGui::SetNextItemWidth(100);
-    if (ImGui::SliderInt("steps (-1 default)", &steps, -1, 50)) m_edit.steps = steps, m_dirty = true;
+    if (ImGui::SliderInt("steps (-1 default)", &steps, -1, 50))
+      m_edit.steps = steps, m_dirty = true;
     probe("steps");
     ImGui::SameLine();
     ImGui::SetNextItemWidth(100);
@@ -88,7 +90,8 @@ class WhatIfPanel : public Panel {
     const int n = run.plan.trace.numSteps;
     const int step = std::min(s.step(), n);
     auto bev = makeBevView(*s.scene(), run, step, ctx, nullptr);
-    R::drawBev(*cv.dl, cv.rect, bev, ctx.style);
+    m_cache.draw(*cv.dl, cv.rect, bevKey(*s.scene(), run, step, ctx, nullptr),
+                 [&](ImDrawList& dl, const R::Rect& r) { R::drawBev(dl, r, bev, ctx.style); });
     const auto& layer = bev.layers.back();
     if (sample >= int(layer.samples.size())) return ImGui::End();
     const auto t = R::bevTransform(cv.rect, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan);
@@ -110,7 +113,8 @@ class WhatIfPanel : public Panel {
       }
     }
     if (m_dragPose >= 0 && cv.active) {
-      const ImVec2 a = t.toPixel(tr.poses[size_t(3 * m_dragPose)], tr.poses[size_t(3 * m_dragPose + 1)]);
+      const ImVec2 a =
+          t.toPixel(tr.poses[size_t(3 * m_dragPose)], tr.poses[size_t(3 * m_dragPose + 1)]);
       cv.dl->AddLine(a, cv.mouse, IM_COL32(255, 255, 0, 255), 2.0f);
       cv.dl->AddCircleFilled(cv.mouse, 5, IM_COL32(255, 255, 0, 255));
     } else if (m_dragPose >= 0) {
@@ -136,6 +140,7 @@ class WhatIfPanel : public Panel {
   td::app::PlanParams m_edit;
   bool m_synced = false, m_dirty = false;
   int m_dragPose = -1;
+  RenderCache m_cache;
 };
 }  // namespace
 

@@ -179,7 +179,8 @@ TEST(Layout, GridTilesTheWorkAreaAt1600x900) {
   EXPECT_FLOAT_EQ(L.at("Heatmaps").y, 281);
   EXPECT_FLOAT_EQ(L.at("Denoising timeline").y + L.at("Denoising timeline").h, 877);
   const auto& ex = L.at("Export");
-  EXPECT_FLOAT_EQ(ex.x, 580);  // (1600 - 440) / 2
+  EXPECT_FLOAT_EQ(ex.x, 580 + 3 * 28);  // (1600 - 440) / 2, cascaded 3 steps
+  EXPECT_FLOAT_EQ(ex.y, 19 + 309 + 3 * 28);  // 19 + (858 - 240) / 2
   for (const ImVec2 size : {ImVec2(1600, 900), ImVec2(1280, 720), ImVec2(1024, 640)}) {
     const auto G = panels::defaultLayout(size, 19, 23);
     const std::vector<std::string> grid = {"Scene browser", "Metrics", "BEV", "Attention",
@@ -452,8 +453,12 @@ TEST_F(StudioHeadless, DefaultLayoutFits1600x900OnFirstStart) {
 
 TEST_F(StudioHeadless, RenderCacheDrawsWhatDirectDrawingDraws) {
   // The same frame with the canvas cache on (FBO textures) and off (straight into the window's
-  // draw lists): the pixels agree outside the status bar (whose frame time differs).
-  app::StudioApp a(options("settle\nquit\n"));
+  // draw lists): the pixels agree outside the status bar (whose frame time differs). Every panel
+  // open, two checkpoints (compare side by side), the what-if BEV on top.
+  auto o = options("settle\nquit\n");
+  o.session.checkpoints = {"random-init:tiny", "random-init:tiny"};
+  app::StudioApp a(o);
+  for (auto& p : a.panels()) p->open = true;
   ASSERT_GE(runAll(a), 0);
   a.keepLastFrame(true);
   app::Intents& in = a.pendingIntents();
