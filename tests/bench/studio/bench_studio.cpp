@@ -31,10 +31,10 @@ namespace {
 const char* kHelp =
     "usage: bench_studio [--data DIR] [--ckpt FILE] [--backend osmesa|glfw] [--size WxH]\n"
     "                    [--k K] [--frames N] [--warmup N] [--plans N] [--export-frames]\n"
-    "                    [--close PANEL,PANEL] [--no-cache] [--json FILE]\n"
+    "                    [--close PANEL,PANEL] [--no-cache] [--gen-data] [--json FILE]\n"
     "  Frame time of the studio while scrubbing the denoising step (cache warm). Defaults: the\n"
     "  demo dataset out/demo-data (a 1-log `small` dataset is generated into a temp dir when it\n"
-    "  is missing), assets/demo/trajdiff_small.ckpt, osmesa, 1600x900, K 10, 240 frames after 30\n"
+    "  is missing, or with --gen-data), assets/demo/trajdiff_small.ckpt, osmesa, 1600x900, K 10, 240 frames after 30\n"
     "  warm-up frames, 5 plan-latency samples. The glfw backend needs a display (xvfb-run).\n"
     "  --export-frames also times UI frames while an MP4 export of the scene runs.\n"
     "  --no-cache draws every canvas straight into the window (panels/render_cache.hpp off).\n"
@@ -88,17 +88,17 @@ std::string loadAverage() {
 
 int main(int argc, char** argv) {
   try {
-    app::Args args(argc, argv, 1, {"export-frames", "no-cache"});
+    app::Args args(argc, argv, 1, {"export-frames", "no-cache", "gen-data"});
     if (args.help()) {
       std::cout << kHelp;
       return 0;
     }
     args.allowOnly({"data", "ckpt", "backend", "size", "k", "frames", "warmup", "plans",
-                    "export-frames", "json", "close", "no-cache"});
+                    "export-frames", "json", "close", "no-cache", "gen-data"});
     const std::string src = TD_SOURCE_DIR;
     std::string data = args.get("data", "");
     std::string tmp;
-    if (data.empty()) {
+    if (data.empty() && !args.has("gen-data")) {
       for (const std::string c : {std::string("out/demo-data"), src + "/out/demo-data"})
         if (fs::exists(fs::path(c) / "dataset.json")) {
           data = c;
