@@ -282,6 +282,41 @@ TEST_F(CliEval, CheckpointPlanner) {
   EXPECT_EQ(csvLines(csv + ".2"), rows);
 }
 
+TEST_F(CliEval, OracleSelectionIsBestOfK) {
+  // Best-of-K scores every sample and keeps the best: per scene at least the chosen sample's score, and
+  // with K = 1 exactly it; the JSON carries the K samples' spread.
+  const auto cfg = model::loadModelConfig("tiny");
+  torch::manual_seed(3);
+  model::TrajDiff net(cfg);
+  const std::string ckpt = workDir() + "/tiny_oracle.ckpt";
+  runtime::saveCheckpoint(ckpt, *net, cfg, {});
+  const std::string base = "eval --data " + dataDir() + " --split test --ckpt " + ckpt + " --steps 2 --limit 4 --quiet ";
+  auto scores = [](const std::string& csv) {
+    std::vector<double> v;
+    const auto rows = csvLines(csv);
+    for (size_t i = 1; i < rows.size(); ++i) v.push_back(std::stod(rows[i].substr(rows[i].rfind(',') + 1)));
+    return v;
+  };
+  const std::string d = workDir() + "/oracle";
+  ASSERT_EQ(trajdiff(base + "--k 4 --csv " + d + "_chosen.csv").rc, 0);
+  const CmdResult o = trajdiff(base + "--k 4 --select oracle --csv " + d + "_k4.csv --json " + d + "_k4.json");
+  ASSERT_EQ(o.rc, 0) << o.err;
+  const auto chosen = scores(d + "_chosen.csv"), best = scores(d + "_k4.csv");
+  ASSERT_EQ(chosen.size(), 4u);
+  ASSERT_EQ(best.size(), 4u);
+  for (size_t i = 0; i < best.size(); ++i) EXPECT_GE(best[i], chosen[i] - 1e-12) << "scene " << i;
+  const auto j = nlohmann::json::parse(slurp(d + "_k4.json"));
+  EXPECT_EQ(j["ckpt"]["select"], "oracle");
+  EXPECT_GE(j["mean_sample_pdms_std"].get<double>(), 0.0);
+  EXPECT_GT(j["ckpt"]["plans_per_second"].get<double>(), 0.0);
+  ASSERT_EQ(trajdiff(base + "--k 1 --select oracle --csv " + d + "_k1.csv --json " + d + "_k1.json").rc, 0);
+  ASSERT_EQ(trajdiff(base + "--k 1 --csv " + d + "_k1c.csv").rc, 0);
+  EXPECT_EQ(scores(d + "_k1.csv"), scores(d + "_k1c.csv"));
+  EXPECT_EQ(nlohmann::json::parse(slurp(d + "_k1.json"))["mean_sample_pdms_std"].get<double>(), 0.0);
+  EXPECT_EQ(trajdiff(base + "--select best").rc, 2);
+  EXPECT_EQ(trajdiff("eval --data " + dataDir() + " --split test --planner expert --select oracle --csv " + d + "_x.csv").rc, 2);
+}
+
 TEST_F(CliEval, EvalUsageErrors) {
   const std::string base =
       "eval --data " + dataDir() + " --split test --csv " + workDir() + "/u.csv ";
