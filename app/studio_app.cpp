@@ -134,8 +134,11 @@ StudioApp::~StudioApp() {
 }
 
 std::string StudioApp::glRenderer() const {
+  m_gate.lock();  // GL's function table is shared with the export thread
   m_gl->context->makeCurrent();
-  return m_gl->context->glRenderer();
+  std::string r = m_gl->context->glRenderer();
+  m_gate.unlock();
+  return r;
 }
 
 void StudioApp::saveState() {
