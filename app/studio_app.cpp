@@ -134,11 +134,9 @@ StudioApp::~StudioApp() {
 }
 
 std::string StudioApp::glRenderer() const {
-  m_gate.lock();  // GL's function table is shared with the export thread
+  std::lock_guard<FrameGate> hold(m_gate);  // GL's function table is shared with the export thread
   m_gl->context->makeCurrent();
-  std::string r = m_gl->context->glRenderer();
-  m_gate.unlock();
-  return r;
+  return m_gl->context->glRenderer();
 }
 
 void StudioApp::saveState() {
@@ -198,7 +196,7 @@ nlohmann::json StudioApp::stateJson() const {
   j["models"] = models;
   {
     // ImGui's windows as last laid out (the context is shared with the export thread: gated).
-    m_gate.lock();
+    std::lock_guard<FrameGate> hold(m_gate);
     ImGui::SetCurrentContext(m_gl->imgui);
     nlohmann::json w = nlohmann::json::object();
     for (const auto& p : m_panels)
@@ -208,7 +206,6 @@ nlohmann::json StudioApp::stateJson() const {
     j["display"] = {ImGui::GetIO().DisplaySize.x, ImGui::GetIO().DisplaySize.y};
     j["menu_bar_height"] = td::panels::menuBarHeight();
     j["status_bar_height"] = td::panels::statusBarHeight();
-    m_gate.unlock();
   }
   return j;
 }
@@ -295,11 +292,7 @@ bool StudioApp::frame() {
   FrameProfile prof;
   // The whole frame holds the gate: ImGui's current context and the GL function table are shared
   // with the export thread's figure frames.
-  m_gate.lock();
-  struct Release {
-    FrameGate& g;
-    ~Release() { g.unlock(); }
-  } release{m_gate};
+  std::lock_guard<FrameGate> hold(m_gate);
   prof.waitGate = msBetween(t0, Clock::now());
   m_gl->context->makeCurrent();
   ImGui::SetCurrentContext(m_gl->imgui);
