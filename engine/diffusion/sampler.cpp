@@ -74,7 +74,8 @@ SampleResult sample(const NoiseScheduler& sched, const TrajectoryNormalizer& nor
   for (int s = opt.startStep; s < S; ++s) {
     const int t = ts[s];
     const int prev = s + 1 < S ? ts[s + 1] : -1;
-    auto tvec = torch::full({opt.k}, int64_t(t), torch::TensorOptions().dtype(torch::kLong).device(opt.device));
+    // One timestep for the whole batch: [1], broadcast by the denoiser (its adaLN runs once, not K times).
+    auto tvec = torch::full({1}, int64_t(t), torch::TensorOptions().dtype(torch::kLong).device(opt.device));
     auto eps = denoiser(x, tvec, s);
     auto x0 = sched.predictX0(x, eps, t);
     if (opt.clipSample > 0) x0 = x0.clamp(-opt.clipSample, opt.clipSample);

@@ -15,6 +15,7 @@
 namespace td::engine::diffusion {
 
 // x_t (normalised) [K, T_f, 3], t [K] int64, step index -> predicted noise [K, T_f, 3].
+// The denoiser gets x_t [K, T_f, 3] and the timestep as a [1] tensor shared by all K samples.
 using Denoiser = std::function<torch::Tensor(const torch::Tensor& xt, const torch::Tensor& t, int step)>;
 
 struct SampleOptions {

@@ -90,7 +90,9 @@ torch::Tensor DitBlockImpl::forward(torch::Tensor z, const torch::Tensor& qbev, 
 
 DitCondition DitCondition::repeat(int64_t k) const {
   DitCondition r;
-  r.ego = ego.repeat_interleave(k, 0);
+  // One scene: Q̂_ego stays [1, C] and broadcasts, so the adaLN modulations are computed once per step
+  // for all K samples (they share t and the scene); several scenes: each row k times.
+  r.ego = ego.size(0) == 1 ? ego : ego.repeat_interleave(k, 0);
   if (qbev.defined()) r.qbev = qbev.repeat_interleave(k, 0);
   // One scene: broadcast (no copy); several: each scene's keys k times.
   for (const auto& t : crossK) r.crossK.push_back(t.size(0) == 1 ? t : t.repeat_interleave(k, 0));
@@ -161,10 +163,13 @@ torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t
                                  const DitCondition& cond, const ForwardContext* ctx) {
   TORCH_CHECK(xt.dim() == 3 && xt.size(1) == cfg.numPoses && xt.size(2) == 3,
               "x_t must be [B, ", cfg.numPoses, ", 3], got ", xt.sizes());
-  TORCH_CHECK(t.dim() == 1 && t.size(0) == xt.size(0), "t must be [B] with B = ", xt.size(0));
-  TORCH_CHECK(cond.ego.size(0) == xt.size(0), "condition batch ", cond.ego.size(0),
-              " != x_t batch ", xt.size(0), " (repeat the condition K times)");
-  auto c = t_embedder(t) + cond.ego;  // Eq. 7
+  const int64_t B = xt.size(0);
+  TORCH_CHECK(t.dim() == 1 && (t.size(0) == B || t.size(0) == 1), "t must be [B] or [1] with B = ", B);
+  TORCH_CHECK(cond.ego.size(0) == B || cond.ego.size(0) == 1, "condition batch ", cond.ego.size(0),
+              " != x_t batch ", B, " (repeat the condition K times)");
+  // Eq. 7. With one timestep and one scene for the whole batch (sampling), c is [1, C] and every
+  // adaLN modulation below broadcasts over the K samples.
+  auto c = t_embedder(t) + cond.ego;
   auto z = traj_fc2(torch::silu(traj_fc1(xt))) + traj_pos;
   const bool cached = cond.crossK.size() == blocks->size();
   for (size_t i = 0; i < blocks->size(); ++i)

@@ -96,6 +96,30 @@ TEST(Modules, AttentionCaptureOffByDefaultAndComplete) {
   EXPECT_TRUE(torch::equal(enc.heatmap_logits, enc2.heatmap_logits));
 }
 
+TEST(Modules, OneSceneConditionAndTimestepBroadcastOverSamples) {
+  // Sampling passes Q̂_ego as [1, C] and t as [1]: the same ε as the condition repeated K times.
+  auto c = loadModelConfig("tiny");
+  torch::manual_seed(5);
+  TrajDiff net(c);
+  {
+    torch::NoGradGuard ng;  // adaLN-Zero starts at zero: give the blocks something to modulate
+    for (auto& p : net->dit->named_parameters())
+      if (p.key().find("adaLN") != std::string::npos || p.key().find("final_linear") != std::string::npos)
+        p.value().normal_(0, 0.02);
+  }
+  net->eval();
+  torch::NoGradGuard ng;
+  auto enc = net->encode(randomBatch(c, 1));
+  auto xt = torch::randn({4, 8, 3});
+  auto full = enc.cond;
+  full.ego = enc.cond.ego.repeat_interleave(4, 0);
+  auto a = net->denoise(xt, torch::full({4}, 321, torch::kLong), full);
+  auto b = net->denoise(xt, torch::full({1}, 321, torch::kLong), enc.cond.repeat(4));
+  EXPECT_EQ(enc.cond.repeat(4).ego.size(0), 1);  // one scene: broadcast, no copy
+  EXPECT_LT((a - b).abs().max().item<double>(), 1e-6);
+  EXPECT_GT(a.abs().max().item<double>(), 1e-3);
+}
+
 TEST(Modules, BadShapesGiveClearErrors) {
   auto c = loadModelConfig("tiny");
   TrajDiff net(c);
@@ -108,11 +132,18 @@ TEST(Modules, BadShapesGiveClearErrors) {
     EXPECT_NE(std::string(e.what()).find("camera must be [B, 3, 32, 128]"), std::string::npos) << e.what();
   }
   auto enc = net->encode(randomBatch(c, 1));
+  auto enc2 = net->encode(randomBatch(c, 2));
   try {
-    net->denoise(torch::randn({2, 8, 3}), torch::full({2}, 1, torch::kLong), enc.cond);
+    net->denoise(torch::randn({3, 8, 3}), torch::full({3}, 1, torch::kLong), enc2.cond);  // 2 scenes, 3 rows
     FAIL();
   } catch (const c10::Error& e) {
     EXPECT_NE(std::string(e.what()).find("repeat the condition"), std::string::npos);
+  }
+  try {
+    net->denoise(torch::randn({2, 8, 3}), torch::full({3}, 1, torch::kLong), enc.cond);  // t neither [B] nor [1]
+    FAIL();
+  } catch (const c10::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("t must be [B] or [1]"), std::string::npos);
   }
   EXPECT_THROW(net->denoise(torch::randn({1, 7, 3}), torch::full({1}, 1, torch::kLong), enc.cond), c10::Error);
 }
