@@ -99,7 +99,7 @@ int main(int argc, char** argv) {
     std::string data = args.get("data", "");
     std::string tmp;
     if (data.empty() && !args.has("gen-data")) {
-      for (const std::string c : {std::string("out/demo-data"), src + "/out/demo-data"})
+      for (const std::string& c : {std::string("out/demo-data"), src + "/out/demo-data"})
         if (fs::exists(fs::path(c) / "dataset.json")) {
           data = c;
           break;
