@@ -26,6 +26,7 @@ train ego-mlp --variant ego_mlp
 train no-bev-cross-attn --ablation no-bev-cross-attn
 train no-ego-bev --ablation no-ego-bev
 train const-radius --ablation const-radius --const-sigma 2.0
+train const-radius-8m --ablation const-radius --const-sigma 8.0
 
 ev() {  # json name, eval flags...
   local name=$1; shift
@@ -35,7 +36,7 @@ ev() {  # json name, eval flags...
 ev expert --planner expert
 ev constant-velocity --planner constant-velocity
 ev pdm-closed --planner pdm-closed
-for r in trajdiff no-trajbev ego-mlp no-bev-cross-attn no-ego-bev const-radius; do
+for r in trajdiff no-trajbev ego-mlp no-bev-cross-attn no-ego-bev const-radius const-radius-8m; do
   [ -f "$OUT/$r/last.ckpt" ] && ev "$r" --ckpt "$OUT/$r/last.ckpt" --k 10
 done
 for k in 1 3 5 10; do ev "oracle-k$k" --ckpt "$OUT/trajdiff/last.ckpt" --k "$k" --select oracle; done

@@ -41,7 +41,8 @@ table("Table 1", [("Constant velocity", "constant-velocity"), ("Ego-MLP (ego sta
                   ("PDM-Closed (privileged, map)", "pdm-closed"), ("Expert (logged future)", "expert")])
 table("Table 2", [("w/o TrajBEV", "no-trajbev"), ("w/o Ego-BEV interaction", "no-ego-bev"),
                   ("w/o BEV cross-attention", "no-bev-cross-attn"), ("TrajDiff (all)", "trajdiff")])
-table("Table 4", [("constant sigma 2 m", "const-radius"), ("velocity-aware (Gamma v)", "trajdiff")])
+table("Table 4", [("constant sigma 2 m", "const-radius"), ("constant sigma 8 m", "const-radius-8m"),
+                  ("velocity-aware (Gamma v)", "trajdiff")])
 print("\n**Table 5** (best-of-K oracle)\n")
 print("| K | NC | DAC | TTC | EP | PDMS (± mean std of the K samples' PDMS) |")
 print("|---|---|---|---|---|---|")
