@@ -24,7 +24,7 @@ def cols(j):
 def table(title, rows, header="| planner | NC | DAC | TTC | Comf | EP | PDMS |"):
     print(f"\n**{title}**\n")
     print(header)
-    print("|" + "---|" * header.count("|")[:-1] if False else "|" + "---|" * (header.count("|") - 1))
+    print("|" + "---|" * (header.count("|") - 1))
     for label, name in rows:
         j = load(name)
         if j is None:

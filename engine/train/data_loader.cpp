@@ -267,11 +267,6 @@ int64_t DataLoader::batchesPerEpoch() const {
   return global / m_opt.world;  // equal count on every rank
 }
 
-void DataLoader::shard(int rank, int world) {
-  if (world < 1 || rank < 0 || rank >= world) throw UsageError("bad shard rank/world");
-  m_opt.rank = rank, m_opt.world = world;
-}
-
 TrainBatch DataLoader::build(int64_t batch) const {
   const int64_t global = batch * m_opt.world + m_opt.rank;
   const size_t first = static_cast<size_t>(global) * size_t(m_opt.batchSize);

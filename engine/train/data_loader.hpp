@@ -94,8 +94,6 @@ class DataLoader {
   void start(int64_t epoch, int64_t firstBatch = 0);
   // The next batch of the epoch in order, false at its end. Rethrows a worker's exception.
   bool next(TrainBatch& out);
-  // Changes the shard; takes effect at the next start().
-  void shard(int rank, int world);
   const LoaderOptions& options() const { return m_opt; }
 
  private:

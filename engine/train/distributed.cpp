@@ -121,19 +121,17 @@ void Distributed::averageGradients(const std::vector<torch::Tensor>& params, std
   torch::NoGradGuard ng;
   std::vector<torch::Tensor> parts;
   parts.reserve(params.size() + 1);
+  TORCH_CHECK(!params.empty(), "averageGradients: no parameters");
   for (const auto& p : params) {
     const auto& g = p.grad();
     parts.push_back(g.defined() ? g.reshape(-1) : torch::zeros({p.numel()}, p.options()));
   }
-  if (!scalars.empty())
-    parts.push_back(torch::tensor(std::vector<double>(scalars), torch::kFloat64).to(params.empty() ? torch::kFloat32
-                                                                                                   : params[0].scalar_type()));
+  if (!scalars.empty()) parts.push_back(torch::tensor(scalars, torch::kFloat64).to(params[0].scalar_type()));
   auto flat = torch::cat(parts);
   m->allreduce(flat);
   flat.div_(double(m_world));
   int64_t off = 0;
-  for (size_t i = 0; i < params.size(); ++i) {
-    auto& p = const_cast<torch::Tensor&>(params[i]);
+  for (const auto& p : params) {  // Tensor handles: writing the grad through a const one is fine
     const int64_t n = p.numel();
     auto chunk = flat.narrow(0, off, n).view(p.sizes());
     if (p.grad().defined()) p.mutable_grad().copy_(chunk);
@@ -143,6 +141,12 @@ void Distributed::averageGradients(const std::vector<torch::Tensor>& params, std
   for (size_t i = 0; i < scalars.size(); ++i) scalars[i] = flat[off + int64_t(i)].item<double>();
 }
 
+double Distributed::sum(double v) {
+  auto t = torch::tensor({v}, torch::kFloat64);
+  m->allreduce(t);
+  return t.item<double>();
+}
+
 torch::Tensor Distributed::allReduceSum(const torch::Tensor& t) { return AllReduceSumFn::apply(t); }
 
 void Distributed::broadcast(const std::vector<torch::Tensor>& tensors) {
@@ -150,7 +154,7 @@ void Distributed::broadcast(const std::vector<torch::Tensor>& tensors) {
   for (const auto& t : tensors) {
     std::vector<torch::Tensor> v{t.contiguous()};
     m->pg->broadcast(v)->wait();
-    if (!t.is_contiguous()) const_cast<torch::Tensor&>(t).copy_(v[0]);
+    if (!t.is_contiguous()) t.copy_(v[0]);
   }
 }
 
@@ -166,6 +170,7 @@ Distributed::Distributed(const DistributedOptions&) {
 }
 Distributed::~Distributed() = default;
 void Distributed::averageGradients(const std::vector<torch::Tensor>&, std::vector<double>&) {}
+double Distributed::sum(double v) { return v; }
 torch::Tensor Distributed::allReduceSum(const torch::Tensor& t) { return t; }
 void Distributed::broadcast(const std::vector<torch::Tensor>&) {}
 void Distributed::barrier() {}

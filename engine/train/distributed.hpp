@@ -38,6 +38,8 @@ class Distributed {
   // Averages the gradients of `params` over all ranks in one flat all-reduce (a parameter whose grad is
   // undefined counts as zeros, so every rank sends the same layout), and averages `scalars` alongside.
   void averageGradients(const std::vector<torch::Tensor>& params, std::vector<double>& scalars);
+  // Sum of one number over all ranks (float64).
+  double sum(double v);
   // Sum over ranks; differentiable (backward all-reduces the incoming gradient). For SyncBatchNorm.
   torch::Tensor allReduceSum(const torch::Tensor& t);
   // Copies rank 0's values into `tensors` on every rank (initial weights, buffers).

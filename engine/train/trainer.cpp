@@ -381,11 +381,7 @@ struct Trainer::Impl {
       shard.world = world;
       shard.globalBatch = opt.batchSize;
       shard.offset = int64_t(rank) * rankBatch();
-      shard.sumOverRanks = [this](double v) {
-        std::vector<double> x{v};
-        opt.dist->averageGradients({}, x);
-        return x[0] * world;
-      };
+      shard.sumOverRanks = [this](double v) { return opt.dist->sum(v); };
       auto L = trajDiffLoss(net, *sched, *norm, b, lossGen, world > 1 ? &shard : nullptr);
       total = L.total;
       r.bev = L.bev.item<double>();
@@ -537,7 +533,8 @@ struct Trainer::Impl {
         if (callback) callback(step, r.loss);
         if (opt.ckptEvery > 0 && step % opt.ckptEvery == 0 && writer())
           saveModel(runFile("step_" + std::to_string(step) + ".ckpt"));
-        if (stopNow || (world == 1 && opt.stop && opt.stop->load())) {  // ranks stop at the same step
+        // Several ranks: the all-reduced flag, so all stop at the same step; one: the flag as it is now.
+        if (world > 1 ? stopNow : opt.stop && opt.stop->load()) {
           interrupted = true;
           break;
         }
@@ -577,10 +574,6 @@ Trainer::Trainer(TrainOptions opt) : m(std::make_unique<Impl>()) {
   auto& o = m->opt;
   m->validateOptions();
   if (o.dist) m->rank = o.dist->rank(), m->world = o.dist->world();
-  if (m->world > 1) {
-    Distributed* d = o.dist;
-    model::setBatchStatsReducer([d](const torch::Tensor& t) { return d->allReduceSum(t); });  // SyncBatchNorm
-  }
   if (o.threads > 0) at::set_num_threads(o.threads);
   try {
     m->device = torch::Device(o.device);
@@ -601,6 +594,11 @@ Trainer::Trainer(TrainOptions opt) : m(std::make_unique<Impl>()) {
     m->buildModel();
   }
   m->openData();
+  // Installed last: a constructor that throws leaves no reducer behind pointing at its group.
+  if (m->world > 1) {
+    Distributed* d = o.dist;
+    model::setBatchStatsReducer([d](const torch::Tensor& t) { return d->allReduceSum(t); });  // SyncBatchNorm
+  }
 }
 
 Trainer::~Trainer() {

@@ -6,6 +6,17 @@ TD="$1"
 W=$(mktemp -d)
 trap 'rm -rf "$W"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
+# interrupt_when_training PID RUN: once RUN/train.jsonl has a line, one SIGINT to PID; its exit code in rc.
+interrupt_when_training() {
+  for _ in $(seq 1 600); do
+    [ -s "$2/train.jsonl" ] && break
+    sleep 0.1
+  done
+  kill -INT "$1"
+  set +e
+  wait "$1"; rc=$?
+  set -e
+}
 
 "$TD" gen --config tiny --logs 3 --seed 3 --duration 9 --split-ratios 0.67,0.33,0 --out "$W/ds" --quiet >/dev/null
 
@@ -40,15 +51,7 @@ set -e
 
 # Ctrl-C: finishes the step, saves last, exits 0.
 "$TD" train "${common[@]}" --out "$W/int" --epochs 200 --ablation no-ego-bev >"$W/out3.txt" 2>&1 &
-pid=$!
-for _ in $(seq 1 600); do
-  [ -s "$W/int/train.jsonl" ] && break
-  sleep 0.1
-done
-kill -INT $pid
-set +e
-wait $pid; rc=$?
-set -e
+interrupt_when_training $! "$W/int"
 [ $rc = 0 ] || fail "SIGINT should exit 0, got $rc"
 grep -q interrupted "$W/out3.txt" || fail "no 'interrupted' message"
 [ -s "$W/int/last.ckpt" ] && [ -s "$W/int/last.state" ] || fail "SIGINT did not save last.*"
@@ -57,27 +60,18 @@ grep -q '"use_ego_bev": *false' "$W/int/config.json" || fail "ablation not in co
 # The Ego-MLP baseline trains with the same command.
 "$TD" train "${common[@]}" --out "$W/mlp" --variant ego_mlp --epochs 2 >/dev/null
 grep -q '"variant": *"ego_mlp"' "$W/mlp/config.json" || fail "ego_mlp variant not recorded"
-echo "train CLI OK"
 
 # Validation PDMS each epoch: val_pdms lines in the log.
 "$TD" train "${common[@]}" --out "$W/vp" --epochs 2 --val-pdms 3 --val-k 2 >/dev/null
 [ "$(grep -c '"val_pdms"' "$W/vp/train.jsonl")" = 2 ] || fail "expected 2 val_pdms lines"
-grep -q '"val_scenes":3' "$W/vp/train.jsonl" || fail "val_pdms did not score 3 scenes"
+grep -q '"val_pdms".*"val_scenes":3' "$W/vp/train.jsonl" || fail "val_pdms did not score 3 scenes"
 [ ! -e "$W/vp/.val_pdms.ckpt" ] || fail "the temporary validation checkpoint was left behind"
 
 # Two ranks (--nproc 2): Ctrl-C to the launcher stops both ranks at the same step, saves and exits 0.
 "$TD" train "${common[@]}" --out "$W/ddp" --epochs 200 --nproc 2 >"$W/out4.txt" 2>&1 &
-pid=$!
-for _ in $(seq 1 600); do
-  [ -s "$W/ddp/train.jsonl" ] && break
-  sleep 0.1
-done
-kill -INT $pid
-set +e
-wait $pid; rc=$?
-set -e
+interrupt_when_training $! "$W/ddp"
 [ $rc = 0 ] || { cat "$W/out4.txt" >&2; fail "SIGINT to --nproc 2 should exit 0, got $rc"; }
 [ "$(grep -c '^interrupted at step' "$W/out4.txt")" = 1 ] || fail "rank 0 should report the interruption once"
 [ -s "$W/ddp/last.ckpt" ] || fail "--nproc 2 SIGINT did not save last.ckpt"
 "$TD" train "${common[@]}" --out "$W/ddp" --epochs 200 --max-steps 1 --resume >/dev/null 2>&1 && fail "resume of a 2-rank run in 1 process should fail"
-echo "train CLI (val PDMS, 2 ranks) OK"
+echo "train CLI OK"
