@@ -47,7 +47,7 @@ int freeLoopbackPort() {
   return ntohs(a.sin_port);
 }
 
-int launchLocalRanks(int nproc, const std::vector<std::string>& args, const std::vector<std::string>& extraEnv) {
+int launchLocalRanks(int nproc, const std::vector<std::string>& args) {
   if (nproc < 1) throw engine::UsageError("--nproc must be >= 1");
   const int port = freeLoopbackPort();
   std::vector<std::string> baseEnv;
@@ -59,7 +59,6 @@ int launchLocalRanks(int nproc, const std::vector<std::string>& args, const std:
       continue;
     baseEnv.push_back(kv);
   }
-  for (const auto& e : extraEnv) baseEnv.push_back(e);
 
   posix_spawnattr_t attr;
   posix_spawnattr_init(&attr);
@@ -67,6 +66,12 @@ int launchLocalRanks(int nproc, const std::vector<std::string>& args, const std:
   // forwards exactly one SIGINT (a second one would kill a rank before it saved).
   posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
   posix_spawnattr_setpgroup(&attr, 0);
+  // The same arguments for every rank.
+  std::string self = "/proc/self/exe", name = "trajdiff";
+  std::vector<std::string> argStore = args;
+  std::vector<char*> argv{name.data()};
+  for (auto& s : argStore) argv.push_back(s.data());
+  argv.push_back(nullptr);
   std::vector<pid_t> pids;
   pid_t group = 0;
   for (int r = 0; r < nproc; ++r) {
@@ -77,14 +82,9 @@ int launchLocalRanks(int nproc, const std::vector<std::string>& args, const std:
     env.push_back("LOCAL_WORLD_SIZE=" + std::to_string(nproc));
     env.push_back("MASTER_ADDR=127.0.0.1");
     env.push_back("MASTER_PORT=" + std::to_string(port));
-    std::vector<char*> envp, argv;
+    std::vector<char*> envp;
     for (auto& e : env) envp.push_back(e.data());
     envp.push_back(nullptr);
-    std::string self = "/proc/self/exe", name = "trajdiff";
-    argv.push_back(name.data());
-    std::vector<std::string> a = args;
-    for (auto& s : a) argv.push_back(s.data());
-    argv.push_back(nullptr);
     if (group != 0) posix_spawnattr_setpgroup(&attr, group);
     pid_t pid = 0;
     const int rc = posix_spawn(&pid, self.c_str(), nullptr, &attr, argv.data(), envp.data());

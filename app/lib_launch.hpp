@@ -8,8 +8,7 @@
 namespace td::app {
 
 // `args` are the child's arguments after the binary name (e.g. {"train", "--config", ...}).
-// `extraEnv` entries "NAME=value" are added to every rank's environment.
-int launchLocalRanks(int nproc, const std::vector<std::string>& args, const std::vector<std::string>& extraEnv = {});
+int launchLocalRanks(int nproc, const std::vector<std::string>& args);
 
 // A TCP port that was free on 127.0.0.1 a moment ago.
 int freeLoopbackPort();
