@@ -53,8 +53,9 @@ struct TrainOptions {
   Distributed* dist = nullptr;
 };
 
-// Data-parallel hook, called after backward and before clipping with the parameters whose gradients
-// are to be averaged across ranks (a c10d all-reduce). Not set: single process.
+// Gradient hook, called after backward with the parameters, before the data-parallel all-reduce
+// (TrainOptions::dist) and clipping: for custom gradient transforms and tests. Data parallelism itself
+// does not use it.
 using GradientSync = std::function<void(const std::vector<torch::Tensor>& params)>;
 // Called after every optimiser step (tests, GUIs): step number (1-based) and the step's losses.
 using StepCallback = std::function<void(int64_t step, double loss)>;
