@@ -7,6 +7,8 @@
 
 #include "app/args.hpp"
 #include "app/commands.hpp"
+#include "engine/core/blas_threads.hpp"
+#include "engine/model/fast_ops.hpp"
 #include "engine/model/trajdiff.hpp"
 #include "engine/runtime/checkpoint.hpp"
 
@@ -27,6 +29,13 @@ int cmdInfo(int argc, char** argv) {
   j["torch_version"] = std::to_string(TORCH_VERSION_MAJOR) + "." + std::to_string(TORCH_VERSION_MINOR) +
                        "." + std::to_string(TORCH_VERSION_PATCH);
   j["threads"] = at::get_num_threads();
+  j["blas"] = engine::blasDescription();
+  // How inference linear layers run (engine/model/fast_ops.hpp).
+  switch (model::ops::linearBackend()) {
+    case model::ops::LinearBackend::Dnnl: j["inference_linear"] = "onednn-split"; break;
+    case model::ops::LinearBackend::Split: j["inference_linear"] = "blas-split"; break;
+    case model::ops::LinearBackend::Plain: j["inference_linear"] = "libtorch"; break;
+  }
   j["cuda_available"] = torch::cuda::is_available();
   model::ModelConfig cfg;
   bool haveModel = false;
@@ -58,7 +67,9 @@ int cmdInfo(int argc, char** argv) {
     return 0;
   }
   std::cout << "trajdiff " << j["version"].get<std::string>() << "  (LibTorch " << j["torch_version"].get<std::string>()
-            << ", " << j["threads"] << " threads, CUDA " << (j["cuda_available"].get<bool>() ? "yes" : "no") << ")\n";
+            << ", " << j["threads"] << " threads"
+            << (j["blas"].get<std::string>().empty() ? "" : ", " + j["blas"].get<std::string>())
+            << ", inference linear " << j["inference_linear"].get<std::string>() << ", CUDA " << (j["cuda_available"].get<bool>() ? "yes" : "no") << ")\n";
   if (haveModel) {
     std::cout << "config " << cfg.name << " (" << cfg.variant << "): " << j["parameters"].get<int64_t>()
               << " parameters (" << std::fixed << std::setprecision(2) << j["parameters"].get<int64_t>() / 1e6

@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "engine/model/fast_ops.hpp"
+
 namespace td::engine::model {
 
 namespace {
@@ -32,12 +34,18 @@ torch::Tensor MultiheadAttentionImpl::forward(const torch::Tensor& query, const 
   TORCH_CHECK(query.dim() == 3 && key.dim() == 3 && value.dim() == 3,
               "attention ", options.tag(), ": expected [B, L, C] inputs, got query ",
               query.sizes(), " key ", key.sizes());
-  const int64_t B = query.size(0), Lq = query.size(1), Lk = key.size(1), C = options.dim();
+  const int64_t B = query.size(0), Lk = key.size(1), C = options.dim();
   const int64_t H = options.heads(), d = C / H;
   TORCH_CHECK(query.size(2) == C && key.size(2) == C && value.size(2) == C && key.size(0) == B &&
                   value.size(0) == B && value.size(1) == Lk,
               "attention ", options.tag(), ": shape mismatch, query ", query.sizes(), " key ",
               key.sizes(), " value ", value.sizes(), " (dim ", C, ")");
+  if (query.is_same(key) && key.is_same(value)) {
+    // Self-attention: one product for Q, K and V (in_proj_weight is their concatenation).
+    auto qkv = ops::linear(query, in_proj_weight, in_proj_bias).chunk(3, -1);
+    return attend(qkv[0], qkv[1].view({B, Lk, H, d}).transpose(1, 2),
+                  qkv[2].view({B, Lk, H, d}).transpose(1, 2), ctx);
+  }
   auto kv = projectKeyValue(key, value);
   return attendProjected(query, kv.first, kv.second, ctx);
 }
@@ -48,25 +56,39 @@ std::pair<torch::Tensor, torch::Tensor> MultiheadAttentionImpl::projectKeyValue(
   const int64_t H = options.heads(), d = C / H;
   auto w = in_proj_weight.chunk(3, 0);
   auto b = in_proj_bias.chunk(3, 0);
-  auto k = torch::nn::functional::linear(key, w[1], b[1]).view({B, Lk, H, d}).transpose(1, 2);
-  auto v = torch::nn::functional::linear(value, w[2], b[2]).view({B, Lk, H, d}).transpose(1, 2);
+  auto k = ops::linear(key, w[1], b[1]).view({B, Lk, H, d}).transpose(1, 2);
+  auto v = ops::linear(value, w[2], b[2]).view({B, Lk, H, d}).transpose(1, 2);
   return {k, v};
 }
 
 torch::Tensor MultiheadAttentionImpl::attendProjected(const torch::Tensor& query, const torch::Tensor& k,
                                                       const torch::Tensor& v, const ForwardContext* ctx) {
-  const int64_t B = query.size(0), Lq = query.size(1), C = options.dim();
+  const int64_t B = query.size(0), C = options.dim();
   const int64_t H = options.heads(), d = C / H;
-  TORCH_CHECK(k.dim() == 4 && k.size(1) == H && k.size(3) == d && (k.size(0) == B || k.size(0) == 1),
+  TORCH_CHECK(query.dim() == 3 && query.size(2) == C && k.dim() == 4 && k.size(1) == H && k.size(3) == d &&
+                  (k.size(0) == B || k.size(0) == 1),
               "attention ", options.tag(), ": projected keys ", k.sizes(), " do not fit query ", query.sizes());
   auto w = in_proj_weight.chunk(3, 0);
   auto b = in_proj_bias.chunk(3, 0);
+  return attend(ops::linear(query, w[0], b[0]), k, v, ctx);
+}
+
+torch::Tensor MultiheadAttentionImpl::attend(const torch::Tensor& q, const torch::Tensor& k,
+                                             const torch::Tensor& v, const ForwardContext* ctx) {
+  const int64_t B = q.size(0), Lq = q.size(1), C = options.dim();
+  const int64_t H = options.heads(), d = C / H;
   const int64_t Lk = k.size(2);
   const double scale = 1.0 / std::sqrt(double(d));
   const bool capture = ctx && ctx->capture;
-  auto q = torch::nn::functional::linear(query, w[0], b[0]);  // [B, Lq, C]
   torch::Tensor attn, out;
-  if (k.size(0) == 1 && B > 1) {
+  auto q4 = q.view({B, Lq, H, d});
+  const bool sharedKeys = k.size(0) == 1 && B > 1;
+  if (!sharedKeys && ops::smallAttentionApplies(q4, k, v)) {
+    // Inference on short key sets (the DiT's self-attention; its cross-attention for one sample): one
+    // fused pass per (batch, head). Keys shared by many samples go to the folded product below, which
+    // is faster there (measured at K = 10: 171 vs 228 µs per paper block).
+    out = ops::smallAttention(q4, k, v, scale, capture ? &attn : nullptr);
+  } else if (sharedKeys) {
     // Keys shared by the whole batch (one scene's cached Q_BEV keys, K samples): fold the batch into the
     // query length, so each head is one [B·Lq, d] x [d, Lk] product instead of B small ones.
     auto qf = q.view({B, Lq, H, d}).permute({2, 0, 1, 3}).reshape({1, H, B * Lq, d});
@@ -85,7 +107,7 @@ torch::Tensor MultiheadAttentionImpl::attendProjected(const torch::Tensor& query
     out = torch::matmul(attn, v).transpose(1, 2).reshape({B, Lq, C});
   }
   if (capture) ctx->capture->record(options.tag(), options.layer(), attn);
-  return out_proj(out);
+  return ops::linear(out, out_proj->weight, out_proj->bias);
 }
 
 DecoderLayerImpl::DecoderLayerImpl(int64_t dim, int64_t heads, int64_t ffn, const std::string& tag,
@@ -106,7 +128,7 @@ torch::Tensor DecoderLayerImpl::forward(torch::Tensor x, const torch::Tensor& me
                                         const ForwardContext* ctx) {
   x = norm1(x + self_attn(x, x, x, ctx));
   x = norm2(x + multihead_attn(x, memory, memory, ctx));
-  x = norm3(x + linear2(torch::relu(linear1(x))));
+  x = norm3(x + ops::linear(linear2, torch::relu(ops::linear(linear1, x))));
   return x;
 }
 

@@ -2,6 +2,7 @@
 #include "engine/model/backbone.hpp"
 
 #include "engine/model/batch_norm.hpp"
+#include "engine/model/fast_ops.hpp"
 
 namespace td::engine::model {
 namespace F = torch::nn::functional;
@@ -72,7 +73,7 @@ GptBlockImpl::GptBlockImpl(int64_t dim, int64_t heads, double dropout) {
 torch::Tensor GptBlockImpl::forward(const torch::Tensor& x) {
   auto h = ln1(x);
   auto y = x + drop(attn(h, h, h));
-  return y + drop(mlp_fc2(torch::relu(mlp_fc1(ln2(y)))));
+  return y + drop(ops::linear(mlp_fc2, torch::relu(ops::linear(mlp_fc1, ln2(y)))));
 }
 
 GptFusionImpl::GptFusionImpl(int64_t dim, const BackboneConfig& cfg)

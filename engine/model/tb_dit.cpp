@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "engine/model/fast_ops.hpp"
+
 namespace td::engine::model {
 
 namespace {
@@ -33,7 +35,7 @@ torch::Tensor TimestepEmbedderImpl::sinusoidal(const torch::Tensor& t, int64_t d
 }
 
 torch::Tensor TimestepEmbedderImpl::forward(const torch::Tensor& t) {
-  return fc2(torch::silu(fc1(sinusoidal(t, freqDim))));
+  return ops::linear(fc2, torch::silu(ops::linear(fc1, sinusoidal(t, freqDim))));
 }
 
 EgoBevLayerImpl::EgoBevLayerImpl(int64_t dim, int64_t heads, int64_t ffn, int layer) {
@@ -48,7 +50,7 @@ EgoBevLayerImpl::EgoBevLayerImpl(int64_t dim, int64_t heads, int64_t ffn, int la
 torch::Tensor EgoBevLayerImpl::forward(torch::Tensor q, const torch::Tensor& memory,
                                        const ForwardContext* ctx) {
   q = norm1(q + cross_attn(q, memory, memory, ctx));
-  return norm2(q + linear2(torch::relu(linear1(q))));
+  return norm2(q + ops::linear(linear2, torch::relu(ops::linear(linear1, q))));
 }
 
 DitBlockImpl::DitBlockImpl(int64_t dim, int64_t heads, int64_t ffn, bool crossAttn, int layer)
@@ -72,7 +74,7 @@ DitBlockImpl::DitBlockImpl(int64_t dim, int64_t heads, int64_t ffn, bool crossAt
 torch::Tensor DitBlockImpl::forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& c,
                                     const ForwardContext* ctx, const torch::Tensor& crossK,
                                     const torch::Tensor& crossV) {
-  auto m = adaLN_modulation(torch::silu(c)).chunk(9, 1);
+  auto m = ops::linear(adaLN_modulation, torch::silu(c)).chunk(9, 1);
   // Eq. 8: temporal self-attention over the T_f waypoint tokens.
   auto h = modulate(norm1(z), m[0], m[1]);
   z = z + m[2].unsqueeze(1) * self_attn(h, h, h, ctx);
@@ -85,7 +87,7 @@ torch::Tensor DitBlockImpl::forward(torch::Tensor z, const torch::Tensor& qbev, 
   }
   // Eq. 10: MLP.
   h = modulate(norm3(z), m[6], m[7]);
-  return z + m[8].unsqueeze(1) * mlp_fc2(torch::gelu(mlp_fc1(h), "tanh"));
+  return z + m[8].unsqueeze(1) * ops::linear(mlp_fc2, ops::geluTanh(ops::linear(mlp_fc1, h)));
 }
 
 DitCondition DitCondition::repeat(int64_t k) const {
@@ -175,8 +177,8 @@ torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t
   for (size_t i = 0; i < blocks->size(); ++i)
     z = blocks[i]->as<DitBlock>()->forward(z, cond.qbev, c, ctx, cached ? cond.crossK[i] : torch::Tensor(),
                                            cached ? cond.crossV[i] : torch::Tensor());
-  auto m = final_adaLN(torch::silu(c)).chunk(2, 1);
-  return final_linear(modulate(final_norm(z), m[0], m[1]));
+  auto m = ops::linear(final_adaLN, torch::silu(c)).chunk(2, 1);
+  return ops::linear(final_linear, modulate(final_norm(z), m[0], m[1]));
 }
 
 }  // namespace td::engine::model

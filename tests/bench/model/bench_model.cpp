@@ -9,12 +9,17 @@
 
 #include "engine/core/blas_threads.hpp"
 #include "engine/diffusion/sampler.hpp"
+#include "engine/model/fast_ops.hpp"
 #include "engine/model/trajdiff.hpp"
 
 using namespace td::engine;
 
 namespace {
 uint64_t countFlops(const std::function<void()>& fn) {
+  // The profiler sees ATen operators on the calling thread only: count with LibTorch's own linear
+  // (the model's inference linears otherwise call oneDNN's sgemm on both threads, engine/model/fast_ops.hpp).
+  // Same products, same FLOPs.
+  model::ops::PlainLinearScope plain;
   using namespace torch::autograd::profiler;
   using torch::profiler::impl::ProfilerConfig;
   using torch::profiler::impl::ProfilerState;
@@ -125,11 +130,16 @@ void BM_DenoiseLoop(benchmark::State& st, const std::string& preset) {
 
 // The machine's matrix-multiply peak (what GFLOP/s above is compared against).
 void BM_Sgemm(benchmark::State& st) {
-  at::set_num_threads(2);  // OpenBLAS still at its default thread count here: the machine's peak
+  // OpenBLAS on both cores (LibTorch's pool idle): the machine's peak. Back to the engine's setting after.
+  at::set_num_threads(2);
+  td::engine::setBlasThreads(2);
   const int64_t n = st.range(0);
   auto a = torch::randn({n, n}), b = torch::randn({n, n});
-  c10::InferenceMode im;
-  for (auto _ : st) benchmark::DoNotOptimize(torch::mm(a, b));
+  {
+    c10::InferenceMode im;
+    for (auto _ : st) benchmark::DoNotOptimize(torch::mm(a, b));
+  }
+  td::engine::configureBlasThreads();
   report(st, uint64_t(2 * n * n * n));
 }
 }  // namespace
@@ -143,4 +153,12 @@ BENCHMARK_CAPTURE(BM_Encoder, paper, std::string("paper"))->Unit(benchmark::kMil
 BENCHMARK_CAPTURE(BM_DitStep, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_DenoiseLoop, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Plan, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  td::engine::configureBlasThreads();  // before any matrix product, as the trajdiff binary does
+  benchmark::AddCustomContext("blas", td::engine::blasDescription());
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,162 @@
+// The inference fast paths (engine/model/fast_ops.*) against hand-computed values and LibTorch's own ops.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "engine/model/fast_ops.hpp"
+
+using namespace td::engine::model;
+
+namespace {
+// Max |a - b| relative to the largest |b| (matrix products: rounding grows with the sums).
+double relErr(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a - b).abs().max().item<double>() / std::max(1.0, b.abs().max().item<double>());
+}
+torch::Tensor reference(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  auto y = torch::matmul(x.to(torch::kDouble), w.to(torch::kDouble).t());
+  if (b.defined()) y = y + b.to(torch::kDouble);
+  return y;
+}
+}  // namespace
+
+TEST(FastOps, LinearHandComputed) {
+  c10::InferenceMode im;
+  // x = [[1, 2, 3], [-1, 0, 0.5]], w = [[1, 0, -1], [2, 1, 0]], b = [0.5, -1]
+  auto x = torch::tensor({1.f, 2.f, 3.f, -1.f, 0.f, 0.5f}).view({2, 3});
+  auto w = torch::tensor({1.f, 0.f, -1.f, 2.f, 1.f, 0.f}).view({2, 3});
+  auto b = torch::tensor({0.5f, -1.f});
+  auto y = ops::linear(x, w, b);
+  // row 0: 1 - 3 + 0.5 = -1.5, 2 + 2 - 1 = 3; row 1: -1 - 0.5 + 0.5 = -1, -2 + 0 - 1 = -3
+  EXPECT_TRUE(torch::equal(y, torch::tensor({-1.5f, 3.f, -1.f, -3.f}).view({2, 2})));
+  EXPECT_TRUE(torch::equal(ops::linear(x, w, torch::Tensor()), torch::tensor({-2.f, 4.f, -1.5f, -2.f}).view({2, 2})));
+}
+
+TEST(FastOps, LinearMatchesLibTorchOverShapes) {
+  at::set_num_threads(2);  // the split over threads is what is under test
+  torch::manual_seed(0);
+  c10::InferenceMode im;
+  for (int64_t m : {1, 8, 80, 333})
+    for (int64_t n : {3, 100, 256, 768, 2304})
+      for (int64_t k : {3, 256, 1024}) {
+        auto x = torch::randn({m, k}), w = torch::randn({n, k}) * 0.05, b = torch::randn({n});
+        auto ref = reference(x, w, b);
+        EXPECT_LT(relErr(ops::linear(x, w, b).to(torch::kDouble), ref), 1e-5) << m << "x" << k << " -> " << n;
+        EXPECT_LT(relErr(ops::linear(x, w, torch::Tensor()).to(torch::kDouble), reference(x, w, {})), 1e-5)
+            << m << "x" << k << " -> " << n << " no bias";
+      }
+}
+
+TEST(FastOps, LinearOnViewsAndBatches) {
+  at::set_num_threads(2);
+  torch::manual_seed(1);
+  c10::InferenceMode im;
+  // [B, L, C] input; a weight that is a row block of a larger matrix (attention's in_proj chunks); an
+  // input that is a column block (a chunk of a fused QKV output: row stride 3C).
+  auto x = torch::randn({10, 8, 256});
+  auto big = torch::randn({768, 256}) * 0.05, bias = torch::randn({768});
+  auto w = big.chunk(3, 0)[1], b = bias.chunk(3, 0)[1];
+  auto y = ops::linear(x, w, b);
+  EXPECT_EQ(y.sizes(), (std::vector<int64_t>{10, 8, 256}));
+  EXPECT_LT(relErr(y.to(torch::kDouble), reference(x, w, b)), 1e-5);
+  auto xs = torch::randn({80, 768}).chunk(3, 1)[2];
+  ASSERT_FALSE(xs.is_contiguous());
+  EXPECT_LT(relErr(ops::linear(xs, w, b).to(torch::kDouble), reference(xs, w, b)), 1e-5);
+  // An expanded input (row stride 0, as a learnable query broadcast over the batch).
+  auto xe = torch::randn({1, 1, 256}).expand({5, 1, 256});
+  EXPECT_LT(relErr(ops::linear(xe, w, b).to(torch::kDouble), reference(xe, w, b)), 1e-5);
+  // The same inputs twice give the same bits (plans are bit-reproducible).
+  EXPECT_TRUE(torch::equal(ops::linear(x, w, b), ops::linear(x, w, b)));
+}
+
+TEST(FastOps, GradModeAndScopeTakeLibTorchsPath) {
+  torch::manual_seed(2);
+  auto x = torch::randn({80, 256}, torch::requires_grad());
+  torch::nn::Linear l(256, 768);
+  auto y = ops::linear(l, x);  // grad mode on: LibTorch's linear, differentiable
+  EXPECT_TRUE(torch::equal(y, torch::nn::functional::linear(x, l->weight, l->bias)));
+  y.sum().backward();
+  ASSERT_TRUE(x.grad().defined());
+  EXPECT_LT(relErr(x.grad().to(torch::kDouble), l->weight.sum(0).to(torch::kDouble).expand({80, 256})), 1e-5);
+  c10::InferenceMode im;
+  ops::PlainLinearScope plain;
+  auto xi = torch::randn({80, 256});
+  EXPECT_TRUE(torch::equal(ops::linear(l, xi), torch::nn::functional::linear(xi, l->weight, l->bias)));
+}
+
+TEST(FastOps, SplitPolicy) {
+  at::set_num_threads(2);
+  EXPECT_FALSE(ops::splitsLinear(80, 3, 256));  // too few output columns for two threads
+  EXPECT_TRUE(ops::splitsLinear(80, 2304, 256));
+  at::set_num_threads(1);
+  EXPECT_FALSE(ops::splitsLinear(80, 2304, 256));  // one thread: nothing to split over
+  at::set_num_threads(2);
+}
+
+TEST(FastOps, GeluTanhHandComputedAndMatchesLibTorch) {
+  c10::InferenceMode im;
+  // 0.5·x·(1 + tanh(√(2/π)(x + 0.044715x³))): x = 1 -> 0.5(1 + tanh(0.833540)) = 0.841192;
+  // x = -1 -> -0.158808; x = 0 -> 0; x = 3 -> 2.996363.
+  auto x = torch::tensor({0.f, 1.f, -1.f, 3.f});
+  auto y = ops::geluTanh(x);
+  const float expected[] = {0.f, 0.841192f, -0.158808f, 2.996363f};
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(y[i].item<float>(), expected[i], 2e-6) << i;
+  auto r = torch::linspace(-12, 12, 100001);
+  EXPECT_LT((ops::geluTanh(r) - at::gelu(r, "tanh")).abs().max().item<float>(), 2e-6);
+}
+
+namespace {
+// softmax(q kᵀ scale) v in double, the general way: q [B, Lq, H, d], k/v [Bk, H, Lk, d].
+std::pair<torch::Tensor, torch::Tensor> attentionReference(const torch::Tensor& q, const torch::Tensor& k,
+                                                           const torch::Tensor& v, double scale) {
+  auto qh = q.to(torch::kDouble).transpose(1, 2);  // [B, H, Lq, d]
+  auto kd = k.to(torch::kDouble).expand({q.size(0), -1, -1, -1}), vd = v.to(torch::kDouble).expand({q.size(0), -1, -1, -1});
+  auto p = torch::softmax(torch::matmul(qh, kd.transpose(-2, -1)) * scale, -1);
+  auto o = torch::matmul(p, vd).transpose(1, 2).reshape({q.size(0), q.size(1), -1});
+  return {o, p};
+}
+}  // namespace
+
+TEST(FastOps, SmallAttentionHandComputed) {
+  c10::InferenceMode im;
+  // One head, d = 1, scale 1: q = 1 onto keys 0 and ln 3 -> weights 1/4, 3/4; values 4, 8 -> 7.
+  auto q = torch::ones({1, 1, 1, 1});
+  auto k = torch::tensor({0.f, float(std::log(3.0))}).view({1, 1, 2, 1});
+  auto v = torch::tensor({4.f, 8.f}).view({1, 1, 2, 1});
+  ASSERT_TRUE(ops::smallAttentionApplies(q, k, v));
+  torch::Tensor p;
+  auto o = ops::smallAttention(q, k, v, 1.0, &p);
+  EXPECT_NEAR(o.item<float>(), 7.f, 1e-6);
+  EXPECT_NEAR(p[0][0][0][0].item<float>(), 0.25f, 1e-7);
+  EXPECT_NEAR(p[0][0][0][1].item<float>(), 0.75f, 1e-7);
+}
+
+TEST(FastOps, SmallAttentionMatchesGeneralPath) {
+  at::set_num_threads(2);
+  torch::manual_seed(3);
+  c10::InferenceMode im;
+  const double scale = 1.0 / std::sqrt(32.0);
+  // The DiT's self-attention at K = 10: q is a chunk of a fused QKV output (row stride 3C); keys per sample.
+  auto qkv = torch::randn({10, 8, 3 * 256});
+  auto ch = qkv.chunk(3, -1);
+  auto q = ch[0].view({10, 8, 8, 32});
+  auto k = ch[1].view({10, 8, 8, 32}).transpose(1, 2), v = ch[2].view({10, 8, 8, 32}).transpose(1, 2);
+  torch::Tensor p;
+  auto o = ops::smallAttention(q, k, v, scale, &p);
+  auto ref = attentionReference(q, k, v, scale);
+  EXPECT_LT((o.to(torch::kDouble) - ref.first).abs().max().item<double>(), 1e-5);
+  EXPECT_LT((p.to(torch::kDouble) - ref.second).abs().max().item<double>(), 1e-6);
+  // Cross-attention onto one scene's 64 cached keys, shared by the 10 samples.
+  auto q2 = torch::randn({10, 8, 8, 32});
+  auto k2 = torch::randn({1, 8, 64, 32}), v2 = torch::randn({1, 8, 64, 32});
+  auto o2 = ops::smallAttention(q2, k2, v2, scale);
+  auto ref2 = attentionReference(q2, k2, v2, scale);
+  EXPECT_LT((o2.to(torch::kDouble) - ref2.first).abs().max().item<double>(), 1e-5);
+  // Too many keys for the fused pass, or a recorded gradient: the general path.
+  EXPECT_FALSE(ops::smallAttentionApplies(q2, torch::randn({1, 8, 4097, 32}), torch::randn({1, 8, 4097, 32})));
+}
+
+TEST(FastOps, SmallAttentionNotUsedWithGradients) {
+  auto q = torch::randn({2, 8, 8, 32}), k = torch::randn({2, 8, 8, 32}), v = torch::randn({2, 8, 8, 32});
+  EXPECT_FALSE(ops::smallAttentionApplies(q, k, v));  // grad mode on
+  torch::NoGradGuard ng;
+  EXPECT_TRUE(ops::smallAttentionApplies(q, k, v));
+}
