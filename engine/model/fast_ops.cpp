@@ -23,12 +23,18 @@ namespace {
 using DnnlSgemm = int (*)(char, char, int64_t, int64_t, int64_t, float, const float*, int64_t, const float*,
                           int64_t, float, float*, int64_t);
 
-// Column split thresholds for the OpenBLAS fallback, measured on the 2-core dev machine (results.md,
-// "Planner benchmarks"): it pays once the weight matrix is about half a megabyte or the product a few
-// million multiply-adds; below that the fork/join costs more than it saves. oneDNN's kernels are fast
-// enough that splitting pays from 128 output columns on.
+// Thresholds measured on the 2-core dev machine (results.md, "Planner benchmarks"; [m, k] x [k, n]):
+// - OpenBLAS split: pays once the weight matrix is about half a megabyte or the product a few million
+//   multiply-adds; below that the fork/join costs more than it saves.
+// - oneDNN: its sgemm costs a few microseconds more per call than OpenBLAS's, so the smallest products
+//   (the `small` preset's 64-wide layers) stay on LibTorch's path; from 32 k weights or a million
+//   multiply-adds on it is faster (2-3x at the `paper` DiT's sizes), and the split pays from two
+//   million multiply-adds.
 constexpr int64_t kMinWeightElems = 128 * 1024;
 constexpr int64_t kMinMacs = 2 * 1024 * 1024;
+constexpr int64_t kDnnlMinWeightElems = 32 * 1024;
+constexpr int64_t kDnnlMinMacs = 1024 * 1024;
+constexpr int64_t kDnnlSplitMacs = 2 * 1024 * 1024;
 constexpr int64_t kMinColumnsPerThread = 64;
 constexpr int64_t kColumnAlign = 16;  // 64 bytes: no two threads write the same cache line of a row
 
@@ -74,7 +80,7 @@ bool splitsLinear(int64_t m, int64_t n, int64_t k) {
   const int64_t threads = at::get_num_threads();
   switch (linearBackend()) {
     case LinearBackend::Plain: return false;
-    case LinearBackend::Dnnl: return n >= threads * kMinColumnsPerThread;
+    case LinearBackend::Dnnl: return n >= threads * kMinColumnsPerThread && m * n * k >= kDnnlSplitMacs;
     case LinearBackend::Split:
       return n >= threads * kMinColumnsPerThread && (n * k >= kMinWeightElems || m * n * k >= kMinMacs);
   }
@@ -93,6 +99,8 @@ torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch
   if (m == 0 || n == 0 || k == 0) return torch::nn::functional::linear(x, w, b);
   const bool split = splitsLinear(m, n, k);
   if (backend == LinearBackend::Split && !split) return torch::nn::functional::linear(x, w, b);
+  if (backend == LinearBackend::Dnnl && n * k < kDnnlMinWeightElems && m * n * k < kDnnlMinMacs)
+    return torch::nn::functional::linear(x, w, b);
 
   // sgemm wants unit column strides and row strides of at least k (an expanded input has row stride 0).
   auto x2 = x.reshape({m, k});

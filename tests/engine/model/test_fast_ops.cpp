@@ -86,6 +86,7 @@ TEST(FastOps, SplitPolicy) {
   at::set_num_threads(2);
   EXPECT_FALSE(ops::splitsLinear(80, 3, 256));  // too few output columns for two threads
   EXPECT_TRUE(ops::splitsLinear(80, 2304, 256));
+  EXPECT_FALSE(ops::splitsLinear(8, 64, 64));  // tiny: the fork/join would cost more than the product
   at::set_num_threads(1);
   EXPECT_FALSE(ops::splitsLinear(80, 2304, 256));  // one thread: nothing to split over
   at::set_num_threads(2);
