@@ -60,7 +60,7 @@ int cmdStudio(int argc, char** argv) {
     // The dataset `trajdiff demo` generates (the README's run command), here or in the source tree.
     const std::string src = TD_SOURCE_DIR;
     o.session.dataDir = src + "/data/demo";
-    for (const std::string d : {std::string("out/demo-data"), src + "/out/demo-data",
+    for (const std::string& d : {std::string("out/demo-data"), src + "/out/demo-data",
                                 std::string("data/demo")})
       if (std::filesystem::exists(std::filesystem::path(d) / "dataset.json")) {
         o.session.dataDir = d;
