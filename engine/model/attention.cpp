@@ -91,18 +91,18 @@ torch::Tensor MultiheadAttentionImpl::attend(const torch::Tensor& q, const torch
   } else if (sharedKeys) {
     // Keys shared by the whole batch (one scene's cached Q_BEV keys, K samples): fold the batch into the
     // query length, so each head is one [B·Lq, d] x [d, Lk] product instead of B small ones.
-    auto qf = q.view({B, Lq, H, d}).permute({2, 0, 1, 3}).reshape({1, H, B * Lq, d});
+    auto qf = q4.permute({2, 0, 1, 3}).reshape({1, H, B * Lq, d});
     auto a = torch::softmax(torch::matmul(qf, k.transpose(-2, -1)) * scale, -1);  // [1, H, B·Lq, Lk]
     out = torch::matmul(a, v).view({H, B, Lq, d}).permute({1, 2, 0, 3}).reshape({B, Lq, C});
     if (capture) attn = a.view({H, B, Lq, Lk}).transpose(0, 1);
   } else if (Lq * Lk * d <= kSmallAttention) {
     // Short sequences (the DiT's 8 waypoint tokens): broadcast-multiply and sum. Two vectorised kernels
     // instead of B·H tiny matrix products, whose per-call cost dominates at these sizes.
-    auto qh = q.view({B, Lq, H, d}).transpose(1, 2);                            // [B, H, Lq, d]
+    auto qh = q4.transpose(1, 2);  // [B, H, Lq, d]
     attn = torch::softmax((qh.unsqueeze(3) * k.unsqueeze(2)).sum(-1) * scale, -1);  // [B, H, Lq, Lk]
     out = (attn.unsqueeze(-1) * v.unsqueeze(2)).sum(3).transpose(1, 2).reshape({B, Lq, C});
   } else {
-    auto qh = q.view({B, Lq, H, d}).transpose(1, 2);
+    auto qh = q4.transpose(1, 2);
     attn = torch::softmax(torch::matmul(qh, k.transpose(-2, -1)) * scale, -1);
     out = torch::matmul(attn, v).transpose(1, 2).reshape({B, Lq, C});
   }

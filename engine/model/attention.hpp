@@ -56,15 +56,13 @@ class MultiheadAttentionImpl : public torch::nn::Module {
                                 const torch::Tensor& v, const ForwardContext* ctx = nullptr);
 
   AttentionOptions options;
+  torch::Tensor in_proj_weight, in_proj_bias;
+  torch::nn::Linear out_proj{nullptr};
 
  private:
   // Attention of projected queries q [B, Lq, C] onto projected keys/values, then the output projection.
   torch::Tensor attend(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                        const ForwardContext* ctx);
-
- public:
-  torch::Tensor in_proj_weight, in_proj_bias;
-  torch::nn::Linear out_proj{nullptr};
 };
 TORCH_MODULE(MultiheadAttention);
 

@@ -11,10 +11,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <limits>
-#include <vector>
 #include <cstdlib>
 #include <cstring>
+#include <vector>
 
 namespace td::engine::model::ops {
 
@@ -106,11 +105,8 @@ torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch
   auto x2 = x.reshape({m, k});
   if (x2.stride(1) != 1 || (m > 1 && x2.stride(0) < k)) x2 = x2.contiguous();
   auto w2 = w.stride(1) == 1 && (n == 1 || w.stride(0) >= k) ? w : w.contiguous();
-  auto out = torch::empty({m, n}, x.options());
-  if (b.defined())
-    out.copy_(b.expand({m, n}));
-  else
-    out.zero_();  // beta = 0 should not read C, but an uninitialised NaN must not be able to leak in
+  // The output starts as the bias (or zero) and both paths accumulate into it (beta = 1).
+  auto out = b.defined() ? b.expand({m, n}).clone(at::MemoryFormat::Contiguous) : torch::zeros({m, n}, x.options());
   const int64_t threads = split ? at::get_num_threads() : 1;
   if (backend == LinearBackend::Dnnl) {
     // Each thread multiplies into its own columns with a single-threaded oneDNN sgemm (oneDNN runs
@@ -119,11 +115,10 @@ torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch
     const float* wp = w2.data_ptr<float>();
     float* op = out.data_ptr<float>();
     const int64_t lda = std::max(k, x2.stride(0)), ldb = std::max(k, w2.stride(0));
-    const float beta = b.defined() ? 1.f : 0.f;
     auto run = [&](int64_t t) {
       const auto [c0, c1] = columns(n, t, threads);
       if (c1 <= c0) return 0;
-      return dnnlSgemm()('N', 'T', m, c1 - c0, k, 1.f, xp, lda, wp + c0 * ldb, ldb, beta, op + c0, n);
+      return dnnlSgemm()('N', 'T', m, c1 - c0, k, 1.f, xp, lda, wp + c0 * ldb, ldb, 1.f, op + c0, n);
     };
     std::atomic<int> status{0};
     if (threads == 1) {
@@ -148,7 +143,7 @@ torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch
         const auto [c0, c1] = columns(n, t, threads);
         if (c1 <= c0) continue;
         auto o = out.narrow(1, c0, c1 - c0);
-        at::addmm_out(o, o, x2, wt.narrow(1, c0, c1 - c0), b.defined() ? 1 : 0, 1);
+        at::addmm_out(o, o, x2, wt.narrow(1, c0, c1 - c0));
       }
     });
   }

@@ -1,4 +1,5 @@
-// Inference fast paths for two hot operations of the model; they compute the same functions.
+// Inference fast paths for the model's hot operations (linear layers, short attentions, GELU); they
+// compute the same functions as LibTorch's operators, up to float rounding.
 //
 // linear: LibTorch hands a linear layer to OpenBLAS, which the engine holds at one thread (two thread
 // pools fighting over the cores are far slower, see engine/core/blas_threads.hpp), so every matrix
@@ -7,7 +8,8 @@
 // and each thread runs a single-threaded sgemm into its columns of the output: oneDNN's sgemm where
 // it is loaded (Debian's LibTorch links the system oneDNN, which also runs LibTorch's convolutions and
 // picks its kernels from the CPU's features), OpenBLAS's otherwise. Training (grad mode on) and other
-// devices take LibTorch's own path. TD_LINEAR=plain|split|dnnl picks a path by hand, to compare.
+// devices take LibTorch's own path. TD_LINEAR=plain (LibTorch's operators everywhere, smallAttention
+// included) or TD_LINEAR=split (the OpenBLAS split even where oneDNN is loaded) picks a path by hand.
 //
 // geluTanh: GELU with the tanh approximation (the DiT's MLP). LibTorch 1.13's CPU kernel for it is
 // scalar; 0.5·(1 + tanh(u)) = sigmoid(2u) gives the same function from vectorised kernels.
@@ -51,14 +53,14 @@ class PlainLinearScope {
 };
 
 // softmax(q·kᵀ·scale)·v for short key sets, in one pass over each (batch, head), without the
-// transposes, copies and tiny batched products of the general path (the DiT's 8-token self-attention
-// and its cross-attention onto the 64 cached Q_BEV keys). q [B, Lq, H, d]; k, v [Bk, H, Lk, d] with
+// transposes, copies and tiny batched products of the general path (the DiT's 8-token self-attention,
+// and its cross-attention onto the 64 cached Q_BEV keys for one sample). q [B, Lq, H, d]; k, v [Bk, H, Lk, d] with
 // Bk = B or 1 (shared by the batch); any strides with a contiguous last dimension. Returns
 // [B, Lq, H·d]; when probs is given, also the attention weights [B, H, Lq, Lk] into *probs.
 torch::Tensor smallAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                              double scale, torch::Tensor* probs = nullptr);
 
-// Whether smallAttention() serves these tensors (inference, CPU, float, Lk·d ≤ 4096).
+// Whether smallAttention() serves these tensors (inference, CPU, float, Lk·d ≤ 4096, not TD_LINEAR=plain).
 bool smallAttentionApplies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
 
 // GELU, tanh approximation (torch.nn.functional.gelu(x, approximate="tanh")).
