@@ -32,6 +32,9 @@ int cmdInfo(int argc, char** argv) {
   j["blas"] = engine::blasDescription();
   // How inference linear layers run (engine/model/fast_ops.hpp).
   switch (model::ops::linearBackend()) {
+    case model::ops::LinearBackend::Packed:
+      j["inference_linear"] = std::string("packed-gemm-") + model::ops::packedGemmIsa();
+      break;
     case model::ops::LinearBackend::Dnnl: j["inference_linear"] = "onednn-split"; break;
     case model::ops::LinearBackend::Split: j["inference_linear"] = "blas-split"; break;
     case model::ops::LinearBackend::Plain: j["inference_linear"] = "libtorch"; break;

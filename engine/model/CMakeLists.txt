@@ -2,6 +2,7 @@
 add_library(td_engine_model STATIC
   config.cpp
   fast_ops.cpp
+  fast_kernels.cpp
   attention.cpp
   backbone.cpp
   batch_norm.cpp

@@ -83,10 +83,9 @@ torch::Tensor MultiheadAttentionImpl::attend(const torch::Tensor& q, const torch
   torch::Tensor attn, out;
   auto q4 = q.view({B, Lq, H, d});
   const bool sharedKeys = k.size(0) == 1 && B > 1;
-  if (!sharedKeys && ops::smallAttentionApplies(q4, k, v)) {
-    // Inference on short key sets (the DiT's self-attention; its cross-attention for one sample): one
-    // fused pass per (batch, head). Keys shared by many samples go to the folded product below, which
-    // is faster there (measured at K = 10: 171 vs 228 µs per paper block).
+  if (ops::smallAttentionApplies(q4, k, v)) {
+    // Inference on short key sets (the DiT's self-attention, its cross-attention onto the cached Q_BEV
+    // keys, the Q-former's self-attention): one fused pass per head.
     out = ops::smallAttention(q4, k, v, scale, capture ? &attn : nullptr);
   } else if (sharedKeys) {
     // Keys shared by the whole batch (one scene's cached Q_BEV keys, K samples): fold the batch into the

@@ -2,6 +2,8 @@
 // sigmoid. See fast_ops.hpp for why.
 #include "engine/model/fast_ops.hpp"
 
+#include "engine/model/fast_kernels.hpp"
+
 #include <ATen/Parallel.h>
 #include <c10/core/GradMode.h>
 #include <c10/core/InferenceMode.h>
@@ -10,6 +12,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <memory>
+#include <mutex>
+#include <unordered_map>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -34,15 +39,75 @@ constexpr int64_t kMinMacs = 2 * 1024 * 1024;
 constexpr int64_t kDnnlMinWeightElems = 32 * 1024;
 constexpr int64_t kDnnlMinMacs = 1024 * 1024;
 constexpr int64_t kDnnlSplitMacs = 2 * 1024 * 1024;
+// The packed GEMM has no per-call setup; its split pays from about half a million multiply-adds.
+constexpr int64_t kPackedSplitMacs = 512 * 1024;
 constexpr int64_t kMinColumnsPerThread = 64;
 constexpr int64_t kColumnAlign = 16;  // 64 bytes: no two threads write the same cache line of a row
+// Elementwise kernels run on one thread below this many elements (the fork/join would cost more).
+constexpr int64_t kElementwiseGrain = 32 * 1024;
 
 LinearBackend chooseBackend() {
   const char* e = std::getenv("TD_LINEAR");
   const bool haveDnnl = dnnlSgemmAvailable();
   if (e && std::strcmp(e, "plain") == 0) return LinearBackend::Plain;
   if (e && std::strcmp(e, "split") == 0) return LinearBackend::Split;
+  if (e && std::strcmp(e, "dnnl") == 0 && haveDnnl) return LinearBackend::Dnnl;
+  if (detail::packedGemmAvailable() && !(e && std::strcmp(e, "dnnl") == 0)) return LinearBackend::Packed;
   return haveDnnl ? LinearBackend::Dnnl : LinearBackend::Split;
+}
+
+// The backend for products too large for the packed GEMM.
+LinearBackend largeBackend() { return dnnlSgemmAvailable() ? LinearBackend::Dnnl : LinearBackend::Split; }
+
+// ---- Packed weights ----------------------------------------------------------------------------------
+// Keyed by (storage, offset, shape, row stride), so the views a module hands out each call (the chunks
+// of in_proj_weight) find the same entry. An entry holds its storage weakly: while the storage lives,
+// its address cannot be reused, and once it is freed the entry is dropped. The storage's version counter
+// (bumped by every in-place write: optimiser steps, checkpoint loads) tells a stale packing.
+struct PackedKey {
+  const void* storage;
+  int64_t offset, n, k, ldw;
+  bool operator==(const PackedKey& o) const {
+    return storage == o.storage && offset == o.offset && n == o.n && k == o.k && ldw == o.ldw;
+  }
+};
+struct PackedKeyHash {
+  size_t operator()(const PackedKey& key) const {
+    size_t h = std::hash<const void*>()(key.storage);
+    for (int64_t v : {key.offset, key.n, key.k, key.ldw}) h = h * 1000003u ^ std::hash<int64_t>()(v);
+    return h;
+  }
+};
+struct PackedWeight {
+  explicit PackedWeight(const c10::Storage& s) : storage(s.getWeakStorageImpl()) {}
+  c10::weak_intrusive_ptr<c10::StorageImpl> storage;
+  uint32_t version = 0;
+  torch::Tensor packed;  // float [panels · k · 32]
+};
+
+std::mutex packedMutex;
+std::unordered_map<PackedKey, std::shared_ptr<const PackedWeight>, PackedKeyHash> packedCache;
+
+// The packed form of w [n, k], or null when w cannot be cached (an inference tensor has no version
+// counter, so a write to it could not be told).
+std::shared_ptr<const PackedWeight> packedWeight(const torch::Tensor& w) {
+  if (w.is_inference() || !w.has_storage()) return nullptr;
+  const int64_t n = w.size(0), k = w.size(1), ldw = n > 1 ? w.stride(0) : k;
+  const PackedKey key{w.storage().unsafeGetStorageImpl(), w.storage_offset(), n, k, ldw};
+  const uint32_t version = w._version();
+  std::lock_guard<std::mutex> lock(packedMutex);
+  auto it = packedCache.find(key);
+  if (it != packedCache.end() && !it->second->storage.expired() && it->second->version == version) return it->second;
+  if (packedCache.size() >= 256)  // drop the entries of freed weights now and then
+    for (auto e = packedCache.begin(); e != packedCache.end();)
+      e = e->second->storage.expired() ? packedCache.erase(e) : std::next(e);
+  auto entry = std::make_shared<PackedWeight>(w.storage());
+  entry->version = version;
+  entry->packed = torch::empty({detail::packedPanels(n) * k * detail::kPanel},
+                               torch::TensorOptions().dtype(torch::kFloat));
+  detail::packWeight(w.data_ptr<float>(), ldw, n, k, entry->packed.data_ptr<float>());
+  packedCache[key] = entry;
+  return entry;
 }
 
 DnnlSgemm dnnlSgemm() {
@@ -74,32 +139,86 @@ LinearBackend linearBackend() {
   return b;
 }
 
-bool splitsLinear(int64_t m, int64_t n, int64_t k) {
+PackedCacheStats packedCacheStats() {
+  std::lock_guard<std::mutex> lock(packedMutex);
+  PackedCacheStats st;
+  for (const auto& e : packedCache)
+    if (!e.second->storage.expired()) {
+      ++st.entries;
+      st.floats += e.second->packed.numel();
+    }
+  return st;
+}
+
+namespace {
+bool splitsFor(LinearBackend backend, int64_t m, int64_t n, int64_t k) {
   if (!canSplit()) return false;
   const int64_t threads = at::get_num_threads();
-  switch (linearBackend()) {
+  switch (backend) {
     case LinearBackend::Plain: return false;
+    case LinearBackend::Packed: return n >= threads * detail::kPanel && m * n * k >= kPackedSplitMacs;
     case LinearBackend::Dnnl: return n >= threads * kMinColumnsPerThread && m * n * k >= kDnnlSplitMacs;
     case LinearBackend::Split:
       return n >= threads * kMinColumnsPerThread && (n * k >= kMinWeightElems || m * n * k >= kMinMacs);
   }
   return false;
 }
+}  // namespace
 
-torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
-  const bool fastOk = !c10::GradMode::is_enabled() && x.device().is_cpu() && w.device().is_cpu() &&
-                      x.scalar_type() == torch::kFloat && w.scalar_type() == torch::kFloat && x.dim() >= 1 &&
-                      w.dim() == 2 && w.size(1) == x.size(-1) &&
-                      (!b.defined() || (b.scalar_type() == torch::kFloat && b.dim() == 1 && b.size(0) == w.size(0)));
-  const auto backend = linearBackend();
-  if (!fastOk || forcePlain || backend == LinearBackend::Plain) return torch::nn::functional::linear(x, w, b);
+bool splitsLinear(int64_t m, int64_t n, int64_t k) {
+  auto backend = linearBackend();
+  if (backend == LinearBackend::Packed && m > kPackedMaxRows) backend = largeBackend();
+  return splitsFor(backend, m, n, k);
+}
+
+namespace {
+// What linearImpl applies to each thread's columns right after its product, while they are in cache.
+struct Epilogue {
+  enum Kind { None, Gelu, GatedAdd } kind = None;
+  // GatedAdd: y = z + gate[row / L] · y, z [m, n] contiguous, gate rows of stride gs0 (0: one row).
+  const float* z = nullptr;
+  const float* gate = nullptr;
+  int64_t gs0 = 0, L = 1;
+  void apply(float* y, int64_t m, int64_t n, int64_t c0, int64_t c1) const {
+    if (kind == Gelu) detail::geluColumns(y, n, m, c0, c1);
+    if (kind == GatedAdd) detail::gatedAddColumns(y, y, z, n, gate, gs0, L, 0, m, c0, c1);
+  }
+};
+
+bool fastLinearInputs(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  return fastPathsEnabled() && x.device().is_cpu() && w.device().is_cpu() && x.scalar_type() == torch::kFloat &&
+         w.scalar_type() == torch::kFloat && x.dim() >= 1 && w.dim() == 2 && w.size(1) == x.size(-1) &&
+         (!b.defined() || (b.scalar_type() == torch::kFloat && b.dim() == 1 && b.size(0) == w.size(0)));
+}
+
+// LibTorch's linear, then the epilogue on its (contiguous) output in one pass.
+torch::Tensor plainLinear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
+                          const Epilogue& ep) {
+  auto y = torch::nn::functional::linear(x, w, b);
+  if (ep.kind == Epilogue::None) return y;
+  y = y.contiguous();
+  const int64_t n = w.size(0), m = y.numel() / std::max<int64_t>(1, n);
+  ep.apply(y.data_ptr<float>(), m, n, 0, n);
+  return y;
+}
+
+// The fast linear (see fast_ops.hpp) for inputs fastLinearInputs() accepts, with an epilogue.
+torch::Tensor linearImpl(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
+                         const Epilogue& ep) {
+  auto backend = linearBackend();
+  if (backend == LinearBackend::Plain) return plainLinear(x, w, b, ep);
   const int64_t k = x.size(-1), n = w.size(0);
   const int64_t m = k > 0 ? x.numel() / k : 0;
-  if (m == 0 || n == 0 || k == 0) return torch::nn::functional::linear(x, w, b);
-  const bool split = splitsLinear(m, n, k);
-  if (backend == LinearBackend::Split && !split) return torch::nn::functional::linear(x, w, b);
+  if (m == 0 || n == 0 || k == 0) return plainLinear(x, w, b, ep);
+  std::shared_ptr<const PackedWeight> packed;
+  if (backend == LinearBackend::Packed) {
+    if (m <= kPackedMaxRows && w.stride(1) == 1) packed = packedWeight(w);
+    if (!packed) backend = largeBackend();
+  }
+  const bool split = splitsFor(backend, m, n, k);
+  if (backend == LinearBackend::Split && !split) return plainLinear(x, w, b, ep);
   if (backend == LinearBackend::Dnnl && n * k < kDnnlMinWeightElems && m * n * k < kDnnlMinMacs)
-    return torch::nn::functional::linear(x, w, b);
+    return plainLinear(x, w, b, ep);
 
   // sgemm wants unit column strides and row strides of at least k (an expanded input has row stride 0).
   auto x2 = x.reshape({m, k});
@@ -107,18 +226,38 @@ torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch
   auto w2 = w.stride(1) == 1 && (n == 1 || w.stride(0) >= k) ? w : w.contiguous();
   // The output starts as the bias (or zero) and both paths accumulate into it (beta = 1).
   auto out = b.defined() ? b.expand({m, n}).clone(at::MemoryFormat::Contiguous) : torch::zeros({m, n}, x.options());
+  float* op = out.data_ptr<float>();
   const int64_t threads = split ? at::get_num_threads() : 1;
-  if (backend == LinearBackend::Dnnl) {
+  if (packed) {
+    // Whole 32-column panels per thread; each applies the epilogue to its columns.
+    const float* xp = x2.data_ptr<float>();
+    const float* pp = packed->packed.data_ptr<float>();
+    const int64_t lda = m > 1 ? x2.stride(0) : k, panels = detail::packedPanels(n);
+    auto run = [&](int64_t t) {
+      const int64_t p0 = panels * t / threads, p1 = panels * (t + 1) / threads;
+      if (p1 <= p0) return;
+      detail::packedGemm(xp, m, lda, pp, k, n, p0, p1, op, n);
+      ep.apply(op, m, n, p0 * detail::kPanel, std::min(n, p1 * detail::kPanel));
+    };
+    if (threads == 1) {
+      run(0);
+    } else {
+      at::parallel_for(0, threads, 1, [&](int64_t t0, int64_t t1) {
+        for (int64_t t = t0; t < t1; ++t) run(t);
+      });
+    }
+  } else if (backend == LinearBackend::Dnnl) {
     // Each thread multiplies into its own columns with a single-threaded oneDNN sgemm (oneDNN runs
     // on one thread inside an OpenMP region); raw pointers, so no ATen state is needed in the workers.
     const float* xp = x2.data_ptr<float>();
     const float* wp = w2.data_ptr<float>();
-    float* op = out.data_ptr<float>();
     const int64_t lda = std::max(k, x2.stride(0)), ldb = std::max(k, w2.stride(0));
     auto run = [&](int64_t t) {
       const auto [c0, c1] = columns(n, t, threads);
       if (c1 <= c0) return 0;
-      return dnnlSgemm()('N', 'T', m, c1 - c0, k, 1.f, xp, lda, wp + c0 * ldb, ldb, 1.f, op + c0, n);
+      const int s = dnnlSgemm()('N', 'T', m, c1 - c0, k, 1.f, xp, lda, wp + c0 * ldb, ldb, 1.f, op + c0, n);
+      if (s == 0) ep.apply(op, m, n, c0, c1);
+      return s;
     };
     std::atomic<int> status{0};
     if (threads == 1) {
@@ -144,6 +283,7 @@ torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch
         if (c1 <= c0) continue;
         auto o = out.narrow(1, c0, c1 - c0);
         at::addmm_out(o, o, x2, wt.narrow(1, c0, c1 - c0));
+        ep.apply(op, m, n, c0, c1);
       }
     });
   }
@@ -151,115 +291,50 @@ torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch
   sizes.back() = n;
   return out.view(sizes);
 }
-
-bool smallAttentionApplies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
-  if (c10::GradMode::is_enabled() || forcePlain || linearBackend() == LinearBackend::Plain) return false;
-  if (q.dim() != 4 || k.dim() != 4 || v.dim() != 4) return false;
-  for (const auto* t : {&q, &k, &v})
-    if (!t->device().is_cpu() || t->scalar_type() != torch::kFloat || t->stride(3) != 1) return false;
-  const int64_t B = q.size(0), H = q.size(2), d = q.size(3), Lk = k.size(2);
-  return (k.size(0) == B || k.size(0) == 1) && k.sizes() == v.sizes() && k.size(1) == H && k.size(3) == d &&
-         Lk * d <= 4096 && Lk > 0;
-}
-
-namespace {
-// e^x for the softmax, in float: 2^(x·log2 e) split into 2^n · 2^f with |f| ≤ 1/2 and a degree-6
-// polynomial for 2^f (relative error ≈ 2e-7). Written so the compiler vectorises the loops calling it.
-inline float expApprox(float x) {
-  x = std::min(std::max(x, -87.f), 88.f);
-  const float t = x * 1.44269504088896341f;
-  const float n = (t + 12582912.f) - 12582912.f;  // round to nearest (1.5·2^23 trick)
-  const float f = (t - n) * 0.693147180559945309f;  // ln 2 · fraction: e^f = 2^(t - n)
-  const float p =
-      1.f + f * (1.f + f * (0.5f + f * (1.f / 6 + f * (1.f / 24 + f * (1.f / 120 + f * (1.f / 720))))));
-  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
-  float scaleBits;
-  std::memcpy(&scaleBits, &bits, sizeof scaleBits);
-  return p * scaleBits;
-}
-
-// One (batch, head): rows q_i (stride qs1) onto keys/values (row stride ks2/vs2). kT is scratch of
-// d·Lk floats, s of Lk. Vectorised over the keys for the scores and over d for the output (the omp simd
-// pragmas: -O2's cost model would not vectorise loops of unknown length).
-__attribute__((target_clones("avx2", "default"))) void attendPair(
-    const float* q, int64_t qs1, const float* k, int64_t ks2, const float* v, int64_t vs2, int64_t Lq,
-    int64_t Lk, int64_t d, float scale, float* out, int64_t os1, float* probs, float* kT, float* s) {
-  for (int64_t j = 0; j < Lk; ++j)
-    for (int64_t e = 0; e < d; ++e) kT[e * Lk + j] = k[j * ks2 + e] * scale;
-  for (int64_t i = 0; i < Lq; ++i) {
-    const float* qi = q + i * qs1;
-    for (int64_t j = 0; j < Lk; ++j) s[j] = 0.f;
-    for (int64_t e = 0; e < d; ++e) {
-      const float qe = qi[e];
-      const float* row = kT + e * Lk;
-#pragma omp simd
-      for (int64_t j = 0; j < Lk; ++j) s[j] += qe * row[j];
-    }
-    float mx = s[0];
-#pragma omp simd reduction(max : mx)
-    for (int64_t j = 1; j < Lk; ++j) mx = std::max(mx, s[j]);
-    float sum = 0.f;
-#pragma omp simd reduction(+ : sum)
-    for (int64_t j = 0; j < Lk; ++j) {
-      s[j] = expApprox(s[j] - mx);
-      sum += s[j];
-    }
-    const float inv = 1.f / sum;
-    float* oi = out + i * os1;
-    for (int64_t e = 0; e < d; ++e) oi[e] = 0.f;
-    for (int64_t j = 0; j < Lk; ++j) {
-      const float w = s[j] * inv;
-      if (probs) probs[i * Lk + j] = w;
-      const float* vj = v + j * vs2;
-#pragma omp simd
-      for (int64_t e = 0; e < d; ++e) oi[e] += w * vj[e];
-    }
-  }
-}
 }  // namespace
 
-torch::Tensor smallAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
-                             double scale, torch::Tensor* probs) {
-  TORCH_CHECK(smallAttentionApplies(q, k, v), "smallAttention: unsupported inputs q ", q.sizes(), " k ",
-              k.sizes(), " v ", v.sizes());
-  const int64_t B = q.size(0), Lq = q.size(1), H = q.size(2), d = q.size(3), Lk = k.size(2);
-  const bool sharedKeys = k.size(0) == 1 && B > 1;
-  auto out = torch::empty({B, Lq, H * d}, q.options());
-  float* pp = nullptr;
-  if (probs) {
-    *probs = torch::empty({B, H, Lq, Lk}, q.options());
-    pp = probs->data_ptr<float>();
-  }
-  const float* qp = q.data_ptr<float>();
-  const float* kp = k.data_ptr<float>();
-  const float* vp = v.data_ptr<float>();
-  float* op = out.data_ptr<float>();
-  const int64_t qs0 = q.stride(0), qs1 = q.stride(1), qs2 = q.stride(2);
-  const int64_t ks0 = sharedKeys ? 0 : k.stride(0), ks1 = k.stride(1), ks2 = k.stride(2);
-  const int64_t vs0 = sharedKeys ? 0 : v.stride(0), vs1 = v.stride(1), vs2 = v.stride(2);
-  const float sc = static_cast<float>(scale);
-  // One (batch, head) pair per task; small problems run on the calling thread.
-  const int64_t pairs = B * H, work = Lq * Lk * d;
-  const int64_t grain = std::max<int64_t>(1, 32768 / std::max<int64_t>(1, work));
-  at::parallel_for(0, pairs, grain, [&](int64_t p0, int64_t p1) {
-    std::vector<float> kT(static_cast<size_t>(d * Lk)), s(static_cast<size_t>(Lk));
-    for (int64_t p = p0; p < p1; ++p) {
-      const int64_t b = p / H, h = p % H;
-      attendPair(qp + b * qs0 + h * qs2, qs1, kp + b * ks0 + h * ks1, ks2, vp + b * vs0 + h * vs1, vs2, Lq, Lk,
-                 d, sc, op + b * Lq * H * d + h * d, H * d, pp ? pp + (b * H + h) * Lq * Lk : nullptr, kT.data(),
-                 s.data());
-    }
-  });
-  return out;
+bool fastPathsEnabled() {
+  return !c10::GradMode::is_enabled() && !forcePlain && linearBackend() != LinearBackend::Plain;
+}
+
+torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  if (!fastLinearInputs(x, w, b)) return torch::nn::functional::linear(x, w, b);
+  return linearImpl(x, w, b, {});
+}
+
+torch::Tensor linearGelu(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  if (!fastLinearInputs(x, w, b)) return geluTanh(torch::nn::functional::linear(x, w, b));
+  Epilogue ep;
+  ep.kind = Epilogue::Gelu;
+  return linearImpl(x, w, b, ep);
+}
+
+torch::Tensor linearGatedAdd(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
+                             const torch::Tensor& z, const torch::Tensor& gate) {
+  const int64_t n = w.size(0);
+  const bool fast = fastLinearInputs(x, w, b) && x.dim() == 3 && z.dim() == 3 && z.size(0) == x.size(0) &&
+                    z.size(1) == x.size(1) && z.size(2) == n && z.is_contiguous() && z.scalar_type() == torch::kFloat &&
+                    gate.dim() == 2 && gate.size(1) == n && (gate.size(0) == 1 || gate.size(0) == x.size(0)) &&
+                    gate.stride(1) == 1 && gate.scalar_type() == torch::kFloat;
+  if (!fast) return z + gate.unsqueeze(1) * torch::nn::functional::linear(x, w, b);
+  Epilogue ep;
+  ep.kind = Epilogue::GatedAdd;
+  ep.z = z.data_ptr<float>();
+  ep.gate = gate.data_ptr<float>();
+  ep.gs0 = gate.size(0) == 1 ? 0 : gate.stride(0);
+  ep.L = x.size(1);
+  return linearImpl(x, w, b, ep);
 }
 
 torch::Tensor geluTanh(const torch::Tensor& x) {
-  if (c10::GradMode::is_enabled() || !x.device().is_cpu()) return at::gelu(x, "tanh");
-  // 0.5·x·(1 + tanh(√(2/π)(x + 0.044715 x³))) = x·sigmoid(x·(2√(2/π) + 2√(2/π)·0.044715·x²))
-  constexpr double a = 1.5957691216057308, c = 0.0713548162726009;
-  auto s = x * x;
-  s.mul_(c).add_(a).mul_(x).sigmoid_();
-  return s.mul_(x);
+  if (!fastPathsEnabled() || !x.device().is_cpu() || x.scalar_type() != torch::kFloat || x.dim() < 1)
+    return at::gelu(x, "tanh");
+  auto y = x.contiguous().clone();
+  const int64_t n = y.size(-1), rows = n > 0 ? y.numel() / n : 0;
+  float* yp = y.data_ptr<float>();
+  at::parallel_for(0, rows, std::max<int64_t>(1, kElementwiseGrain / std::max<int64_t>(1, n)),
+                   [&](int64_t r0, int64_t r1) { detail::geluColumns(yp + r0 * n, n, r1 - r0, 0, n); });
+  return y;
 }
 
 }  // namespace td::engine::model::ops

@@ -8,8 +8,10 @@
 // and each thread runs a single-threaded sgemm into its columns of the output: oneDNN's sgemm where
 // it is loaded (Debian's LibTorch links the system oneDNN, which also runs LibTorch's convolutions and
 // picks its kernels from the CPU's features), OpenBLAS's otherwise. Training (grad mode on) and other
-// devices take LibTorch's own path. TD_LINEAR=plain (LibTorch's operators everywhere, smallAttention
-// included) or TD_LINEAR=split (the OpenBLAS split even where oneDNN is loaded) picks a path by hand.
+// devices take LibTorch's own path. Products of few rows (every linear of the denoising loop) go to
+// the engine's own packed GEMM instead (LinearBackend::Packed). TD_LINEAR=plain (LibTorch's operators
+// everywhere, the fused kernels included), TD_LINEAR=split (the OpenBLAS split even where oneDNN is
+// loaded) or TD_LINEAR=dnnl (oneDNN without the packed GEMM) picks a path by hand.
 //
 // geluTanh: GELU with the tanh approximation (the DiT's MLP). LibTorch 1.13's CPU kernel for it is
 // scalar; 0.5·(1 + tanh(u)) = sigmoid(2u) gives the same function from vectorised kernels.
@@ -27,8 +29,42 @@ inline torch::Tensor linear(const torch::nn::Linear& l, const torch::Tensor& x) 
   return linear(x, l->weight, l->bias);
 }
 
+// geluTanh(linear(x, w, b)), the GELU applied by each thread to its columns as they come out of the
+// product (the DiT's first MLP layer).
+torch::Tensor linearGelu(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
+
+// z + gate.unsqueeze(1) · linear(x, w, b): an adaLN-Zero gated residual fused into the product.
+// x [B, L, k], z [B, L, n], gate [B or 1, n].
+torch::Tensor linearGatedAdd(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
+                             const torch::Tensor& z, const torch::Tensor& gate);
+
+// z + gate.unsqueeze(1) · y in one pass: z, y [B, L, C], gate [B or 1, C].
+torch::Tensor gatedAdd(const torch::Tensor& z, const torch::Tensor& gate, const torch::Tensor& y);
+
+// DiT's modulate(LayerNorm(x), shift, scale) = LN(x) · (1 + scale) + shift in one pass over each row;
+// LayerNorm without affine parameters, over the last dimension. x [B, L, C], shift/scale [B or 1, C].
+torch::Tensor normModulate(const torch::Tensor& x, const torch::Tensor& shift, const torch::Tensor& scale,
+                           double eps);
+
+// Whether the fast paths apply on this thread: no gradient recorded, no PlainLinearScope, and not
+// TD_LINEAR=plain. Each op also checks its inputs (CPU, float) and otherwise composes LibTorch's ops.
+bool fastPathsEnabled();
+
 // Plain: LibTorch's linear. Split: columns over threads, OpenBLAS in each. Dnnl: the same with oneDNN.
-enum class LinearBackend { Plain, Split, Dnnl };
+// Packed: the engine's own GEMM (AVX-512 or AVX2) on weights packed once into 32-column panels, split by
+// panels over threads, for products of up to kPackedMaxRows rows (larger ones take Dnnl or Split).
+enum class LinearBackend { Plain, Split, Dnnl, Packed };
+constexpr int64_t kPackedMaxRows = 512;
+
+// Packed weights held for inference (each packed the first time a fast linear uses it, repacked when the
+// tensor is written to, dropped once it is freed): how many, and their floats.
+struct PackedCacheStats {
+  int64_t entries = 0, floats = 0;
+};
+PackedCacheStats packedCacheStats();
+
+// The packed GEMM's kernel on this CPU: "avx512", "avx2" (also with TD_GEMM_ISA=avx2) or "none".
+const char* packedGemmIsa();
 
 // The backend inference linears use in this process (from TD_LINEAR and what is loaded).
 LinearBackend linearBackend();
@@ -60,7 +96,7 @@ class PlainLinearScope {
 torch::Tensor smallAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                              double scale, torch::Tensor* probs = nullptr);
 
-// Whether smallAttention() serves these tensors (inference, CPU, float, Lk·d ≤ 4096, not TD_LINEAR=plain).
+// Whether smallAttention() serves these tensors (fastPathsEnabled(), CPU, float, Lk·d ≤ 4096).
 bool smallAttentionApplies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
 
 // GELU, tanh approximation (torch.nn.functional.gelu(x, approximate="tanh")).

@@ -14,10 +14,6 @@ torch::nn::LayerNorm plainNorm(int64_t dim) {  // DiT: LayerNorm without affine,
 torch::nn::LayerNorm affineNorm(int64_t dim) {
   return torch::nn::LayerNorm(torch::nn::LayerNormOptions({dim}));
 }
-// adaLN modulation: x * (1 + scale) + shift, broadcast over tokens.
-torch::Tensor modulate(const torch::Tensor& x, const torch::Tensor& shift, const torch::Tensor& scale) {
-  return x * (1 + scale.unsqueeze(1)) + shift.unsqueeze(1);
-}
 }  // namespace
 
 TimestepEmbedderImpl::TimestepEmbedderImpl(int64_t dim, int64_t f) : freqDim(f) {
@@ -74,20 +70,25 @@ DitBlockImpl::DitBlockImpl(int64_t dim, int64_t heads, int64_t ffn, bool crossAt
 torch::Tensor DitBlockImpl::forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& c,
                                     const ForwardContext* ctx, const torch::Tensor& crossK,
                                     const torch::Tensor& crossV) {
+  // modulate(norm(z), shift, scale) and z + gate · f(h) run as fused kernels at inference
+  // (ops::normModulate, ops::gatedAdd, the MLP's GELU and gated residual inside its products); with
+  // gradients they are LibTorch's ops.
+  const double eps = norm1->options.eps();
   auto m = ops::linear(adaLN_modulation, torch::silu(c)).chunk(9, 1);
   // Eq. 8: temporal self-attention over the T_f waypoint tokens.
-  auto h = modulate(norm1(z), m[0], m[1]);
-  z = z + m[2].unsqueeze(1) * self_attn(h, h, h, ctx);
+  auto h = ops::normModulate(z, m[0], m[1], eps);
+  z = ops::gatedAdd(z, m[2], self_attn(h, h, h, ctx));
   // Eq. 9: BEV cross-attention onto the Q-former queries.
   if (hasCross) {
-    h = modulate(norm2(z), m[3], m[4]);
+    h = ops::normModulate(z, m[3], m[4], eps);
     auto ca = crossK.defined() ? cross_attn->attendProjected(h, crossK, crossV, ctx)
                                : cross_attn(h, qbev, qbev, ctx);
-    z = z + m[5].unsqueeze(1) * ca;
+    z = ops::gatedAdd(z, m[5], ca);
   }
   // Eq. 10: MLP.
-  h = modulate(norm3(z), m[6], m[7]);
-  return z + m[8].unsqueeze(1) * ops::linear(mlp_fc2, ops::geluTanh(ops::linear(mlp_fc1, h)));
+  h = ops::normModulate(z, m[6], m[7], eps);
+  return ops::linearGatedAdd(ops::linearGelu(h, mlp_fc1->weight, mlp_fc1->bias), mlp_fc2->weight, mlp_fc2->bias, z,
+                             m[8]);
 }
 
 DitCondition DitCondition::repeat(int64_t k) const {
@@ -172,13 +173,13 @@ torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t
   // Eq. 7. With one timestep and one scene for the whole batch (sampling), c is [1, C] and every
   // adaLN modulation below broadcasts over the K samples.
   auto c = t_embedder(t) + cond.ego;
-  auto z = traj_fc2(torch::silu(traj_fc1(xt))) + traj_pos;
+  auto z = ops::linear(traj_fc2, torch::silu(traj_fc1(xt))) + traj_pos;
   const bool cached = cond.crossK.size() == blocks->size();
   for (size_t i = 0; i < blocks->size(); ++i)
     z = blocks[i]->as<DitBlock>()->forward(z, cond.qbev, c, ctx, cached ? cond.crossK[i] : torch::Tensor(),
                                            cached ? cond.crossV[i] : torch::Tensor());
   auto m = ops::linear(final_adaLN, torch::silu(c)).chunk(2, 1);
-  return ops::linear(final_linear, modulate(final_norm(z), m[0], m[1]));
+  return ops::linear(final_linear, ops::normModulate(z, m[0], m[1], final_norm->options.eps()));
 }
 
 }  // namespace td::engine::model

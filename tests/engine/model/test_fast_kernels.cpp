@@ -1,0 +1,234 @@
+// The fused inference kernels (engine/model/fast_kernels.*): the packed GEMM and its weight cache, the
+// fused epilogues, LayerNorm + modulation, gated residuals and the short-attention kernel, against
+// hand-computed values and float64 references; and that the DiT's step really runs through them.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "engine/model/config.hpp"
+#include "engine/model/fast_ops.hpp"
+#include "engine/model/tb_dit.hpp"
+
+using namespace td::engine::model;
+
+namespace {
+double relErr(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a.to(torch::kDouble) - b.to(torch::kDouble)).abs().max().item<double>() /
+         std::max(1.0, b.abs().max().item<double>());
+}
+torch::Tensor reference(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  auto y = torch::matmul(x.to(torch::kDouble), w.to(torch::kDouble).t());
+  if (b.defined()) y = y + b.to(torch::kDouble);
+  return y;
+}
+torch::Tensor geluRef(const torch::Tensor& x) {
+  auto d = x.to(torch::kDouble);
+  return 0.5 * d * (1 + torch::tanh(std::sqrt(2.0 / M_PI) * (d + 0.044715 * d * d * d)));
+}
+}  // namespace
+
+// Weights here are made outside inference mode, as a module's parameters are: the packed path caches
+// only tensors with a version counter. Products run under NoGradGuard.
+TEST(FastKernels, PackedLinearHandComputed) {
+  auto w = torch::tensor({1.f, 0.f, -1.f, 2.f, 1.f, 0.f}).view({2, 3});
+  auto b = torch::tensor({0.5f, -1.f});
+  torch::NoGradGuard ng;
+  auto x = torch::tensor({1.f, 2.f, 3.f, -1.f, 0.f, 0.5f}).view({2, 3});
+  const auto before = ops::packedCacheStats();
+  // row 0: 1 - 3 + 0.5 = -1.5, 2 + 2 - 1 = 3; row 1: -1 - 0.5 + 0.5 = -1, -2 + 0 - 1 = -3
+  EXPECT_TRUE(torch::equal(ops::linear(x, w, b), torch::tensor({-1.5f, 3.f, -1.f, -3.f}).view({2, 2})));
+  if (ops::linearBackend() == ops::LinearBackend::Packed) {
+    // One panel of 32 columns (2 real, 30 zero) per input feature.
+    EXPECT_EQ(ops::packedCacheStats().entries, before.entries + 1);
+    EXPECT_EQ(ops::packedCacheStats().floats, before.floats + 3 * 32);
+  }
+}
+
+TEST(FastKernels, PackedLinearMatchesReferenceOverShapes) {
+  at::set_num_threads(2);
+  torch::manual_seed(10);
+  // Rows around the 8-row tiles and the 512-row limit, columns around the 32-column panels, one to
+  // a thousand input features.
+  for (int64_t m : {1, 3, 8, 9, 80, 333, 600})
+    for (int64_t n : {3, 31, 32, 33, 100, 768})
+      for (int64_t k : {1, 7, 256, 1000}) {
+        auto w = torch::randn({n, k}) * 0.05, b = torch::randn({n});
+        torch::NoGradGuard ng;
+        auto x = torch::randn({m, k});
+        EXPECT_LT(relErr(ops::linear(x, w, b), reference(x, w, b)), 1e-5) << m << "x" << k << " -> " << n;
+        EXPECT_LT(relErr(ops::linear(x, w, {}), reference(x, w, {})), 1e-5) << m << "x" << k << " -> " << n;
+      }
+}
+
+TEST(FastKernels, PackedCacheFollowsWritesViewsAndFrees) {
+  if (ops::linearBackend() != ops::LinearBackend::Packed) GTEST_SKIP() << "no packed GEMM on this CPU";
+  torch::manual_seed(11);
+  auto big = torch::randn({768, 256}) * 0.05, bias = torch::randn({768});
+  torch::NoGradGuard ng;
+  auto x = torch::randn({80, 256});
+  // The chunks attention takes of in_proj_weight are new views each call: they find one entry.
+  auto y1 = ops::linear(x, big.chunk(3, 0)[1], bias.chunk(3, 0)[1]);
+  const auto st = ops::packedCacheStats();
+  auto y2 = ops::linear(x, big.chunk(3, 0)[1], bias.chunk(3, 0)[1]);
+  EXPECT_TRUE(torch::equal(y1, y2));
+  EXPECT_EQ(ops::packedCacheStats().entries, st.entries);
+  // A different block of the same storage is a different weight.
+  EXPECT_LT(relErr(ops::linear(x, big.chunk(3, 0)[2], {}), reference(x, big.chunk(3, 0)[2], {})), 1e-5);
+  EXPECT_EQ(ops::packedCacheStats().entries, st.entries + 1);
+  // An in-place write (an optimiser step, a checkpoint load) is seen: the weight is packed again.
+  big.mul_(2);
+  auto y3 = ops::linear(x, big.chunk(3, 0)[1], bias.chunk(3, 0)[1]);
+  EXPECT_LT(relErr(y3, reference(x, big.chunk(3, 0)[1], bias.chunk(3, 0)[1])), 1e-5);
+  EXPECT_GT((y3 - y1).abs().max().item<float>(), 0.1f);
+  EXPECT_EQ(ops::packedCacheStats().entries, st.entries + 1);
+  // A freed weight's packing is no longer counted (nor found: its storage address may be reused).
+  big = torch::Tensor();
+  EXPECT_EQ(ops::packedCacheStats().entries, st.entries - 1);
+}
+
+TEST(FastKernels, InferenceTensorsAndGradientsSkipThePackedCache) {
+  torch::manual_seed(12);
+  auto w = torch::randn({64, 32}, torch::requires_grad()), b = torch::randn({64});
+  auto x = torch::randn({8, 32}, torch::requires_grad());
+  const auto st = ops::packedCacheStats();
+  auto y = ops::linear(x, w, b);  // grad mode: LibTorch's linear, differentiable
+  y.sum().backward();
+  EXPECT_TRUE(w.grad().defined());
+  EXPECT_EQ(ops::packedCacheStats().entries, st.entries);
+  c10::InferenceMode im;
+  auto wi = torch::randn({64, 32});  // an inference tensor: no version counter, so not cached
+  auto xi = torch::randn({8, 32});
+  EXPECT_LT(relErr(ops::linear(xi, wi, {}), reference(xi, wi, {})), 1e-5);
+  EXPECT_EQ(ops::packedCacheStats().entries, st.entries);
+}
+
+TEST(FastKernels, LinearGeluAndGatedAddEpilogues) {
+  at::set_num_threads(2);
+  torch::manual_seed(13);
+  for (int64_t B : {1, 10})
+    for (int64_t n : {48, 256, 1024}) {
+      const int64_t L = 8, k = 256;
+      auto w = torch::randn({n, k}) * 0.1, b = torch::randn({n});
+      torch::NoGradGuard ng;
+      auto x = torch::randn({B, L, k});
+      auto ref = reference(x, w, b);
+      EXPECT_LT(relErr(ops::linearGelu(x, w, b), geluRef(ref)), 2e-5) << B << " " << n;
+      auto z = torch::randn({B, L, n});
+      // Gate rows: one shared by the batch (a single timestep and scene) or one per sample; a chunk
+      // of a wider modulation output (row stride 9n), as the DiT's adaLN hands it over.
+      for (int64_t gb : {int64_t(1), B}) {
+        auto gate = torch::randn({gb, 9 * n}).chunk(9, 1)[8];
+        auto want = z.to(torch::kDouble) + gate.to(torch::kDouble).unsqueeze(1) * ref;
+        EXPECT_LT(relErr(ops::linearGatedAdd(x, w, b, z, gate), want), 1e-5) << B << " " << n << " " << gb;
+        auto y = torch::randn({B, L, n});
+        EXPECT_LT(relErr(ops::gatedAdd(z, gate, y), z + gate.unsqueeze(1) * y), 1e-6);
+      }
+    }
+  // gatedAdd by hand: z + g·y with g = [2, -1]: [1, 1] + [2·3, -1·4] = [7, -3].
+  torch::NoGradGuard ng;
+  auto r = ops::gatedAdd(torch::ones({1, 1, 2}), torch::tensor({2.f, -1.f}).view({1, 2}),
+                         torch::tensor({3.f, 4.f}).view({1, 1, 2}));
+  EXPECT_TRUE(torch::equal(r, torch::tensor({7.f, -3.f}).view({1, 1, 2})));
+}
+
+TEST(FastKernels, EpiloguesWithGradientsAreLibTorchsOps) {
+  torch::manual_seed(14);
+  auto w = torch::randn({64, 32}, torch::requires_grad()), b = torch::randn({64});
+  auto x = torch::randn({2, 8, 32}), z = torch::randn({2, 8, 64}), g = torch::randn({1, 64});
+  auto y = ops::linearGatedAdd(ops::linearGelu(x, torch::eye(32), {}), w, b, z, g);
+  auto want = z + g.unsqueeze(1) * torch::nn::functional::linear(at::gelu(x, "tanh"), w, b);
+  EXPECT_LT(relErr(y, want), 1e-6);
+  y.sum().backward();
+  EXPECT_TRUE(w.grad().defined());
+}
+
+TEST(FastKernels, NormModulateHandComputedAndMatchesLibTorch) {
+  torch::NoGradGuard ng;
+  // Row [1, 2, 3, 4]: mean 2.5, variance 1.25 -> (x - 2.5) / sqrt(1.25 + 1e-6) = ±0.447213, ±1.341640;
+  // scale 1 doubles it, shift 0.5 moves it: [-2.183280, -0.394427, 1.394427, 3.183280].
+  auto x = torch::tensor({1.f, 2.f, 3.f, 4.f}).view({1, 1, 4});
+  auto y = ops::normModulate(x, torch::full({1, 4}, 0.5f), torch::ones({1, 4}), 1e-6);
+  const float expected[] = {-2.183280f, -0.394427f, 1.394427f, 3.183280f};
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(y[0][0][i].item<float>(), expected[i], 2e-6) << i;
+  torch::manual_seed(15);
+  for (int64_t B : {1, 10})
+    for (int64_t C : {32, 256}) {
+      auto z = torch::randn({B, 8, C}) * 3 + 1;
+      for (int64_t mb : {int64_t(1), B}) {
+        auto m = torch::randn({mb, 9 * C}).chunk(9, 1);
+        auto want = torch::layer_norm(z.to(torch::kDouble), {C}, {}, {}, 1e-6) *
+                        (1 + m[1].to(torch::kDouble).unsqueeze(1)) +
+                    m[0].to(torch::kDouble).unsqueeze(1);
+        EXPECT_LT(relErr(ops::normModulate(z, m[0], m[1], 1e-6), want), 2e-6) << B << " " << C << " " << mb;
+      }
+    }
+}
+
+TEST(FastKernels, SmallAttentionOverHeadSizesAndKeyCounts) {
+  at::set_num_threads(2);
+  torch::manual_seed(16);
+  c10::InferenceMode im;
+  // Head sizes and key counts with their own kernel instances (8, 16, 32 / 8, 16, 64) and others
+  // (the general one), keys per sample or shared by the batch; weights checked when captured.
+  for (int64_t d : {8, 16, 32, 24})
+    for (int64_t Lk : {8, 16, 64, 5, 100})
+      for (bool shared : {false, true}) {
+        const int64_t B = 3, Lq = 8, H = 2;
+        auto q = torch::randn({B, Lq, H, d}), k = torch::randn({shared ? 1 : B, H, Lk, d}) * 2;
+        auto v = torch::randn({shared ? 1 : B, H, Lk, d});
+        ASSERT_TRUE(ops::smallAttentionApplies(q, k, v));
+        const double scale = 1.0 / std::sqrt(double(d));
+        torch::Tensor p;
+        auto o = ops::smallAttention(q, k, v, scale, &p);
+        auto qh = q.to(torch::kDouble).transpose(1, 2);
+        auto kd = k.to(torch::kDouble).expand({B, -1, -1, -1}), vd = v.to(torch::kDouble).expand({B, -1, -1, -1});
+        auto pr = torch::softmax(torch::matmul(qh, kd.transpose(-2, -1)) * scale, -1);
+        auto orf = torch::matmul(pr, vd).transpose(1, 2).reshape({B, Lq, H * d});
+        EXPECT_LT(relErr(o, orf), 1e-5) << d << " " << Lk << " " << shared;
+        EXPECT_LT(relErr(p, pr), 1e-6) << d << " " << Lk << " " << shared;
+      }
+}
+
+// The DiT's denoising step runs through the packed GEMM (its weights are cached once and found again
+// at the next step), and the fused step equals the step with every fast path off.
+TEST(FastKernels, DitStepUsesTheFastPathsAndMatchesLibTorch) {
+  at::set_num_threads(2);
+  torch::manual_seed(17);
+  auto cfg = loadModelConfig("tiny");
+  TbDit dit(cfg);
+  dit->eval();
+  {
+    torch::NoGradGuard ng;  // adaLN-Zero starts at zero; give the blocks something to do
+    for (auto& p : dit->parameters()) p.normal_(0, 0.2);
+  }
+  torch::NoGradGuard ng;
+  const int64_t C = cfg.dModel, K = 10;
+  DitCondition cond;
+  cond.ego = torch::randn({1, C});
+  if (cfg.useBevCrossAttn) {
+    cond.qbev = torch::randn({1, cfg.qformerQueries, C});
+    for (auto& b : *dit->blocks) {
+      auto kv = b->as<DitBlock>()->cross_attn->projectKeyValue(cond.qbev, cond.qbev);
+      cond.crossK.push_back(kv.first);
+      cond.crossV.push_back(kv.second);
+    }
+  }
+  auto rep = cond.repeat(K);
+  auto xt = torch::randn({K, cfg.numPoses, 3});
+  auto t = torch::full({1}, int64_t(400));
+  auto fast = dit->forward(xt, t, rep, nullptr);
+  if (ops::linearBackend() == ops::LinearBackend::Packed) {
+    const auto st = ops::packedCacheStats();
+    EXPECT_GT(st.entries, int64_t(4 * cfg.ditDepth));  // at least each block's MLP and attention linears
+    auto again = dit->forward(xt, t, rep, nullptr);
+    EXPECT_TRUE(torch::equal(fast, again));
+    EXPECT_EQ(ops::packedCacheStats().entries, st.entries);  // found again, not packed anew
+  }
+  torch::Tensor plain;
+  {
+    ops::PlainLinearScope scope;
+    plain = dit->forward(xt, t, rep, nullptr);
+  }
+  EXPECT_LT(relErr(fast, plain), 1e-5);
+}
