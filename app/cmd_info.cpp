@@ -7,6 +7,7 @@
 
 #include "app/args.hpp"
 #include "app/commands.hpp"
+#include "engine/core/allocator.hpp"
 #include "engine/core/blas_threads.hpp"
 #include "engine/model/fast_ops.hpp"
 #include "engine/model/trajdiff.hpp"
@@ -30,6 +31,7 @@ int cmdInfo(int argc, char** argv) {
                        "." + std::to_string(TORCH_VERSION_PATCH);
   j["threads"] = at::get_num_threads();
   j["blas"] = engine::blasDescription();
+  j["allocator"] = engine::allocatorDescription();
   // How inference linear layers run (engine/model/fast_ops.hpp).
   switch (model::ops::linearBackend()) {
     case model::ops::LinearBackend::Packed:

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "app/commands.hpp"
+#include "engine/core/allocator.hpp"
 #include "engine/core/blas_threads.hpp"
 #include "engine/core/error.hpp"
 
@@ -37,6 +38,7 @@ void usage(std::ostream& os) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  td::engine::tuneAllocator();  // before the first tensor: freed activations stay in the heap
   td::engine::configureBlasThreads();
   if (argc < 2) {
     usage(std::cerr);

@@ -1,5 +1,6 @@
 # engine/core: errors, SE2 geometry, RNG, logging, progress bars, atomic file writes.
 add_library(td_engine_core STATIC
+  allocator.cpp
   atomic_file.cpp
   blas_threads.cpp
   log.cpp

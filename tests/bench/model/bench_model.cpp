@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 
+#include "engine/core/allocator.hpp"
 #include "engine/core/blas_threads.hpp"
 #include "engine/diffusion/sampler.hpp"
 #include "engine/model/fast_ops.hpp"
@@ -154,8 +155,10 @@ BENCHMARK_CAPTURE(BM_DitStep, paper, std::string("paper"))->Arg(1)->Arg(10)->Uni
 BENCHMARK_CAPTURE(BM_DenoiseLoop, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Plan, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
 int main(int argc, char** argv) {
+  td::engine::tuneAllocator();         // first thing, as the trajdiff binary does
   td::engine::configureBlasThreads();  // before any matrix product, as the trajdiff binary does
   benchmark::AddCustomContext("blas", td::engine::blasDescription());
+  benchmark::AddCustomContext("allocator", td::engine::allocatorDescription());
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -1,2 +1,2 @@
-td_add_test(NAME test_engine_core SOURCES test_se2.cpp test_rng.cpp test_atomic_file.cpp
+td_add_test(NAME test_engine_core SOURCES test_se2.cpp test_rng.cpp test_atomic_file.cpp test_allocator.cpp
             LIBS td::engine_core LABELS engine)
