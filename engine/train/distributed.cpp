@@ -3,6 +3,8 @@
 
 #include <cstdlib>
 
+#include <torch/csrc/autograd/variable.h>
+
 #include "engine/core/error.hpp"
 #include "engine/core/log.hpp"
 
@@ -155,6 +157,9 @@ void Distributed::broadcast(const std::vector<torch::Tensor>& tensors) {
     std::vector<torch::Tensor> v{t.contiguous()};
     m->pg->broadcast(v)->wait();
     if (!t.is_contiguous()) t.copy_(v[0]);
+    // Gloo wrote into the memory behind autograd's back: bump the version counter, as an in-place op
+    // would, so whoever cached this tensor's contents (the inference packed weights) sees the write.
+    else torch::autograd::impl::bump_version(t);
   }
 }
 
