@@ -39,8 +39,12 @@ constexpr int64_t kMinMacs = 2 * 1024 * 1024;
 constexpr int64_t kDnnlMinWeightElems = 32 * 1024;
 constexpr int64_t kDnnlMinMacs = 1024 * 1024;
 constexpr int64_t kDnnlSplitMacs = 2 * 1024 * 1024;
-// The packed GEMM has no per-call setup; its split pays from about half a million multiply-adds.
-constexpr int64_t kPackedSplitMacs = 512 * 1024;
+// The packed GEMM's split over threads pays from two million multiply-adds, or from 128 k weights
+// (half a megabyte: a few-row product streaming them is bound by memory, which two cores share out);
+// measured on the `small` DiT at K = 10 (1 M multiply-adds over 12 k weights: the split lost 20 %)
+// and the `paper` DiT at K = 1 (1.5 M over 196 k weights: the split won 5 %).
+constexpr int64_t kPackedSplitMacs = 2048 * 1024;
+constexpr int64_t kPackedSplitWeights = 128 * 1024;
 constexpr int64_t kMinColumnsPerThread = 64;
 constexpr int64_t kColumnAlign = 16;  // 64 bytes: no two threads write the same cache line of a row
 // Elementwise kernels run on one thread below this many elements (the fork/join would cost more).
@@ -156,7 +160,8 @@ bool splitsFor(LinearBackend backend, int64_t m, int64_t n, int64_t k) {
   const int64_t threads = at::get_num_threads();
   switch (backend) {
     case LinearBackend::Plain: return false;
-    case LinearBackend::Packed: return n >= threads * detail::kPanel && m * n * k >= kPackedSplitMacs;
+    case LinearBackend::Packed:
+      return n >= threads * detail::kPanel && (m * n * k >= kPackedSplitMacs || n * k >= kPackedSplitWeights);
     case LinearBackend::Dnnl: return n >= threads * kMinColumnsPerThread && m * n * k >= kDnnlSplitMacs;
     case LinearBackend::Split:
       return n >= threads * kMinColumnsPerThread && (n * k >= kMinWeightElems || m * n * k >= kMinMacs);
