@@ -418,10 +418,12 @@ torch::Tensor smallAttention(const torch::Tensor& q, const torch::Tensor& k, con
   a.vs0 = shared ? 0 : v.stride(0), a.vs1 = v.stride(1), a.vs2 = v.stride(2);
   a.scale = static_cast<float>(scale);
   // Tasks: (head, batch rows). Shared keys: one task per head over the whole batch, so each head's keys
-  // are transposed once; otherwise one task per (batch, head). Small problems stay on this thread.
+  // are transposed once; otherwise one task per (batch, head). Below 128 k multiply-adds per chunk the
+  // work stays on this thread (the `small` DiT's attentions at K = 10, ≈ 10-20 k per head, lost 12 % of
+  // the loop to the fork/join at a 32 k grain; results.md "Session 4").
   const int64_t rowsPerTask = shared ? a.B : 1, batchChunks = (a.B + rowsPerTask - 1) / rowsPerTask;
   const int64_t tasks = batchChunks * a.H, work = rowsPerTask * a.Lq * a.Lk * a.d;
-  const int64_t grain = std::max<int64_t>(1, 32768 / std::max<int64_t>(1, work));
+  const int64_t grain = std::max<int64_t>(1, 131072 / std::max<int64_t>(1, work));
   at::parallel_for(0, tasks, grain, [&](int64_t t0, int64_t t1) {
     for (int64_t t = t0; t < t1; ++t) {
       const int64_t h = t % a.H, b0 = (t / a.H) * rowsPerTask;

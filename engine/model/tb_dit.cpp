@@ -1,6 +1,10 @@
 // TB-DiT modules: adaLN-Zero blocks over the trajectory tokens conditioned on F_t + Q̂_ego.
 #include "engine/model/tb_dit.hpp"
 
+#include <ATen/Parallel.h>
+#include <c10/core/InferenceMode.h>
+
+#include <algorithm>
 #include <cmath>
 
 #include "engine/model/fast_ops.hpp"
@@ -162,6 +166,13 @@ DitCondition TbDitImpl::condition(const torch::Tensor& trajBev, const torch::Ten
   return out;
 }
 
+namespace {
+// Rows [b0, b0 + n) of a batch-major tensor whose batch is B; one row shared by the batch stays as it is.
+torch::Tensor batchRows(const torch::Tensor& t, int64_t B, int64_t b0, int64_t n) {
+  return t.defined() && t.size(0) == B && B > 1 ? t.narrow(0, b0, n) : t;
+}
+}  // namespace
+
 torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t,
                                  const DitCondition& cond, const ForwardContext* ctx) {
   TORCH_CHECK(xt.dim() == 3 && xt.size(1) == cfg.numPoses && xt.size(2) == 3,
@@ -170,6 +181,37 @@ torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t
   TORCH_CHECK(t.dim() == 1 && (t.size(0) == B || t.size(0) == 1), "t must be [B] or [1] with B = ", B);
   TORCH_CHECK(cond.ego.size(0) == B || cond.ego.size(0) == 1, "condition batch ", cond.ego.size(0),
               " != x_t batch ", B, " (repeat the condition K times)");
+  // CPU inference on several samples: each of LibTorch's threads runs the whole step on its share of
+  // the batch, every op inside on one thread. One fork/join per step instead of one per product and
+  // attention, and no op runs while the other core waits. With the packed GEMM every sample's arithmetic
+  // is the same as in the unsplit batch (all its kernels work row by row), so the results are
+  // bit-identical; oneDNN and BLAS products agree to rounding. Not with attention capture (one sink for
+  // the whole batch).
+  const int64_t threads = std::min<int64_t>(at::get_num_threads(), B);
+  if (threads > 1 && !at::in_parallel_region() && ops::fastPathsEnabled() && xt.device().is_cpu() &&
+      !(ctx && ctx->capture)) {
+    std::vector<torch::Tensor> parts(threads);
+    const bool inference = c10::InferenceMode::is_enabled();
+    at::parallel_for(0, threads, 1, [&](int64_t p0, int64_t p1) {
+      c10::InferenceMode im(inference);  // thread-local state: the workers must match the caller
+      c10::AutoGradMode noGrad(false);
+      for (int64_t p = p0; p < p1; ++p) {
+        const int64_t b0 = B * p / threads, n = B * (p + 1) / threads - b0;
+        DitCondition part;
+        part.ego = batchRows(cond.ego, B, b0, n);
+        part.qbev = batchRows(cond.qbev, B, b0, n);
+        for (const auto& k : cond.crossK) part.crossK.push_back(batchRows(k, B, b0, n));
+        for (const auto& v : cond.crossV) part.crossV.push_back(batchRows(v, B, b0, n));
+        parts[p] = denoiseRows(xt.narrow(0, b0, n), batchRows(t, B, b0, n), part, ctx);
+      }
+    });
+    return torch::cat(parts, 0);
+  }
+  return denoiseRows(xt, t, cond, ctx);
+}
+
+torch::Tensor TbDitImpl::denoiseRows(const torch::Tensor& xt, const torch::Tensor& t, const DitCondition& cond,
+                                     const ForwardContext* ctx) {
   // Eq. 7. With one timestep and one scene for the whole batch (sampling), c is [1, C] and every
   // adaLN modulation below broadcasts over the K samples.
   auto c = t_embedder(t) + cond.ego;

@@ -84,6 +84,11 @@ class TbDitImpl : public torch::nn::Module {
   torch::nn::ModuleList blocks{nullptr};
   torch::nn::LayerNorm final_norm{nullptr};
   torch::nn::Linear final_adaLN{nullptr}, final_linear{nullptr};
+
+ private:
+  // forward() on one share of the batch (the whole batch unless it runs split over the threads).
+  torch::Tensor denoiseRows(const torch::Tensor& xt, const torch::Tensor& t, const DitCondition& cond,
+                            const ForwardContext* ctx);
 };
 TORCH_MODULE(TbDit);
 

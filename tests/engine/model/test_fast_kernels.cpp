@@ -231,4 +231,24 @@ TEST(FastKernels, DitStepUsesTheFastPathsAndMatchesLibTorch) {
     plain = dit->forward(xt, t, rep, nullptr);
   }
   EXPECT_LT(relErr(fast, plain), 1e-5);
+  // The K samples split over the two threads (each runs the whole step on 5) give what one thread
+  // running all 10 gives: the same bits with the packed GEMM (its arithmetic is row by row), the same
+  // up to rounding with oneDNN or a BLAS (their kernels block differently for 5 and 10 rows).
+  const bool packed = ops::linearBackend() == ops::LinearBackend::Packed;
+  auto same = [&](const torch::Tensor& a, const torch::Tensor& b) {
+    return packed ? torch::equal(a, b) : relErr(a, b) < 1e-6;
+  };
+  at::set_num_threads(1);
+  auto single = dit->forward(xt, t, rep, nullptr);
+  at::set_num_threads(2);
+  EXPECT_TRUE(same(fast, single));
+  // Per-sample conditions (several scenes) are split with their samples.
+  DitCondition perSample = cond;
+  perSample.ego = torch::randn({K, C});
+  auto split = dit->forward(xt, t, perSample.repeat(1), nullptr);
+  at::set_num_threads(1);
+  auto whole = dit->forward(xt, t, perSample.repeat(1), nullptr);
+  at::set_num_threads(2);
+  EXPECT_TRUE(same(split, whole));
+  EXPECT_GT((split - fast).abs().max().item<float>(), 1e-3f);  // the per-sample condition mattered
 }
