@@ -1,6 +1,7 @@
-// The raw float kernels of the inference fast paths: short attentions, LayerNorm + adaLN modulation,
-// gated residuals, GELU(tanh). Loops are written for the compiler to vectorise (omp simd, head sizes as
-// template constants); each entry point is cloned for AVX-512, AVX2 and the baseline.
+// The raw float kernels of the inference fast paths: the packed-weight GEMM, short attentions,
+// LayerNorm + adaLN modulation, gated residuals, GELU(tanh). Written with GCC vector types or for the
+// compiler to vectorise (omp simd, sizes as template constants); each entry point is compiled for
+// AVX-512, AVX2 + FMA and (except the GEMM) the baseline, and picked by the CPU's features.
 #include <ATen/Parallel.h>
 #include <c10/core/GradMode.h>
 
@@ -443,7 +444,6 @@ bool modRows(const torch::Tensor& m, const torch::Tensor& x) {
   return m.dim() == 2 && m.device().is_cpu() && m.scalar_type() == torch::kFloat && m.size(1) == x.size(2) &&
          (m.size(0) == 1 || m.size(0) == x.size(0)) && m.stride(1) == 1;
 }
-constexpr int64_t kElementwiseGrain = 32 * 1024;  // elements below which one thread does it all
 }  // namespace
 
 torch::Tensor gatedAdd(const torch::Tensor& z, const torch::Tensor& gate, const torch::Tensor& y) {
@@ -454,7 +454,7 @@ torch::Tensor gatedAdd(const torch::Tensor& z, const torch::Tensor& gate, const 
   const int64_t gs0 = gate.size(0) == 1 ? 0 : gate.stride(0);
   float* op = out.data_ptr<float>();
   const float *yp = y.data_ptr<float>(), *zp = z.data_ptr<float>(), *gp = gate.data_ptr<float>();
-  at::parallel_for(0, rows, std::max<int64_t>(1, kElementwiseGrain / std::max<int64_t>(1, C)),
+  at::parallel_for(0, rows, std::max<int64_t>(1, detail::kElementwiseGrain / std::max<int64_t>(1, C)),
                    [&](int64_t r0, int64_t r1) { detail::gatedAddColumns(op, yp, zp, C, gp, gs0, L, r0, r1, 0, C); });
   return out;
 }
@@ -471,7 +471,7 @@ torch::Tensor normModulate(const torch::Tensor& x, const torch::Tensor& shift, c
   const int64_t ms0 = shift.size(0) == 1 ? 0 : shift.stride(0);
   const float *xp = x.data_ptr<float>(), *sp = shift.data_ptr<float>(), *cp = scale.data_ptr<float>();
   float* yp = y.data_ptr<float>();
-  at::parallel_for(0, rows, std::max<int64_t>(1, kElementwiseGrain / std::max<int64_t>(1, C)), [&](int64_t r0, int64_t r1) {
+  at::parallel_for(0, rows, std::max<int64_t>(1, detail::kElementwiseGrain / std::max<int64_t>(1, C)), [&](int64_t r0, int64_t r1) {
     detail::normModulateRows(xp, yp, C, L, sp, cp, ms0, float(eps), r0, r1);
   });
   return y;

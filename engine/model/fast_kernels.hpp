@@ -5,6 +5,9 @@
 
 namespace td::engine::model::ops::detail {
 
+// Elementwise kernels run on one thread below this many elements (the fork/join would cost more).
+constexpr int64_t kElementwiseGrain = 32 * 1024;
+
 // y[r, c] = GELU_tanh(y[r, c]) for rows [0, rows), columns [c0, c1); row stride ld.
 void geluColumns(float* y, int64_t ld, int64_t rows, int64_t c0, int64_t c1);
 

@@ -47,8 +47,6 @@ constexpr int64_t kPackedSplitMacs = 2048 * 1024;
 constexpr int64_t kPackedSplitWeights = 128 * 1024;
 constexpr int64_t kMinColumnsPerThread = 64;
 constexpr int64_t kColumnAlign = 16;  // 64 bytes: no two threads write the same cache line of a row
-// Elementwise kernels run on one thread below this many elements (the fork/join would cost more).
-constexpr int64_t kElementwiseGrain = 32 * 1024;
 
 LinearBackend chooseBackend() {
   const char* e = std::getenv("TD_LINEAR");
@@ -337,7 +335,7 @@ torch::Tensor geluTanh(const torch::Tensor& x) {
   auto y = x.contiguous().clone();
   const int64_t n = y.size(-1), rows = n > 0 ? y.numel() / n : 0;
   float* yp = y.data_ptr<float>();
-  at::parallel_for(0, rows, std::max<int64_t>(1, kElementwiseGrain / std::max<int64_t>(1, n)),
+  at::parallel_for(0, rows, std::max<int64_t>(1, detail::kElementwiseGrain / std::max<int64_t>(1, n)),
                    [&](int64_t r0, int64_t r1) { detail::geluColumns(yp + r0 * n, n, r1 - r0, 0, n); });
   return y;
 }
