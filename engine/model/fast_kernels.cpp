@@ -85,6 +85,13 @@ struct AttnArgs {
 
 constexpr int64_t kMaxKeyElems = 4096;  // Lk·d: the scaled, transposed keys live on the stack
 
+// The keys of one (batch, head), scaled and transposed: kT[e·Lk + j] = k[j, e] · scale. Inlined with the
+// callers' sizes, so the register kernel's loops keep their constant trip counts.
+TD_INLINE void scaledKeysT(const AttnArgs& a, const float* k, int64_t d, int64_t Lk, float* kT) {
+  for (int64_t j = 0; j < Lk; ++j)
+    for (int64_t e = 0; e < d; ++e) kT[e * Lk + j] = k[j * a.ks2 + e] * a.scale;
+}
+
 // Head h for batch rows [b0, b1), any head size and key count: the keys, scaled and transposed to
 // [d, Lk], are built once per batch row (once for the whole range when they are shared); each query row
 // then takes its scores as a vectorised sweep over the keys, a softmax, and the weighted sum of values.
@@ -95,9 +102,7 @@ TD_INLINE void attendHeadGeneral(const AttnArgs& a, int64_t h, int64_t b0, int64
   for (int64_t b = b0; b < b1; ++b) {
     const float* k = a.k + b * a.ks0 + h * a.ks1;
     const float* v = a.v + b * a.vs0 + h * a.vs1;
-    if (b == b0 || a.ks0 != 0)
-      for (int64_t j = 0; j < Lk; ++j)
-        for (int64_t e = 0; e < d; ++e) kT[e * Lk + j] = k[j * a.ks2 + e] * a.scale;
+    if (b == b0 || a.ks0 != 0) scaledKeysT(a, k, d, Lk, kT);
     for (int64_t i = 0; i < a.Lq; ++i) {
       const float* qi = a.q + b * a.qs0 + i * a.qs1 + h * a.qs2;
 #pragma omp simd
@@ -145,9 +150,7 @@ TD_INLINE void attendHeadVec(const AttnArgs& a, int64_t h, int64_t b0, int64_t b
   for (int64_t b = b0; b < b1; ++b) {
     const float* k = a.k + b * a.ks0 + h * a.ks1;
     const float* v = a.v + b * a.vs0 + h * a.vs1;
-    if (b == b0 || a.ks0 != 0)
-      for (int j = 0; j < LK; ++j)
-        for (int e = 0; e < D; ++e) kT[e * LK + j] = k[j * a.ks2 + e] * a.scale;
+    if (b == b0 || a.ks0 != 0) scaledKeysT(a, k, D, LK, kT);
     for (int64_t i = 0; i < a.Lq; ++i) {
       const float* qi = a.q + b * a.qs0 + i * a.qs1 + h * a.qs2;
       // P partial sums per score vector, so that few keys still leave enough independent FMA chains.

@@ -88,10 +88,11 @@ class PlainLinearScope {
   bool previous_;
 };
 
-// softmax(q·kᵀ·scale)·v for short key sets, in one pass over each (batch, head), without the
-// transposes, copies and tiny batched products of the general path (the DiT's 8-token self-attention,
-// and its cross-attention onto the 64 cached Q_BEV keys for one sample). q [B, Lq, H, d]; k, v [Bk, H, Lk, d] with
-// Bk = B or 1 (shared by the batch); any strides with a contiguous last dimension. Returns
+// softmax(q·kᵀ·scale)·v for short key sets, in one pass over each head, without the transposes,
+// copies and tiny batched products of the general path (the DiT's 8-token self-attention, its
+// cross-attention onto the cached Q_BEV keys, shared by the K samples, the Q-former's self-attention).
+// q [B, Lq, H, d]; k, v [Bk, H, Lk, d] with Bk = B or 1 (shared by the batch: each head's keys are
+// transposed once); any strides with a contiguous last dimension. Returns
 // [B, Lq, H·d]; when probs is given, also the attention weights [B, H, Lq, Lk] into *probs.
 torch::Tensor smallAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                              double scale, torch::Tensor* probs = nullptr);
