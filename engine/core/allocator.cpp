@@ -1,9 +1,11 @@
 // See allocator.hpp.
 #include "engine/core/allocator.hpp"
 
+#include <atomic>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <mutex>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -32,18 +34,24 @@ AllocatorTuning apply() {
 #endif
   return t;
 }
+
+std::atomic<bool> tunedOnce{false};
+AllocatorTuning tuned;  // written once, before tunedOnce is set
 }  // namespace
 
 AllocatorTuning tuneAllocator() {
-  static const AllocatorTuning t = apply();
-  return t;
+  static std::once_flag once;
+  std::call_once(once, [] {
+    tuned = apply();
+    tunedOnce = true;
+  });
+  return tuned;
 }
 
 std::string allocatorDescription() {
 #if defined(__GLIBC__)
-  const auto t = tuneAllocator();
-  if (!t.applied) return "glibc defaults";
-  return "glibc, mmap above " + std::to_string(t.mmapThreshold >> 20) + " MiB, no trim";
+  if (!tunedOnce || !tuned.applied) return "glibc defaults";
+  return "glibc, mmap above " + std::to_string(tuned.mmapThreshold >> 20) + " MiB, no trim";
 #else
   return "not glibc";
 #endif

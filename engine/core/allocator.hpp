@@ -22,7 +22,8 @@ struct AllocatorTuning {
 // binary and the benchmarks call it first thing; TD_MALLOC_TUNE=0 keeps glibc's defaults.
 AllocatorTuning tuneAllocator();
 
-// For reports: "glibc, mmap above 32 MiB, no trim", "glibc defaults" or "not glibc".
+// For reports: "glibc, mmap above 32 MiB, no trim" once tuneAllocator() has applied it, "glibc
+// defaults" otherwise, or "not glibc". Changes nothing itself.
 std::string allocatorDescription();
 
 }  // namespace td::engine
