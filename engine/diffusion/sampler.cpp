@@ -35,17 +35,19 @@ void append(std::vector<float>& dst, const torch::Tensor& t) {
 }
 }  // namespace
 
+std::vector<int> samplingTimesteps(const NoiseScheduler& sched, const SampleOptions& opt) {
+  if (opt.sampler != "ddim" && opt.sampler != "ddpm")
+    throw Error("sampler: unknown sampler '" + opt.sampler + "' (ddim or ddpm)");
+  if (opt.sampler == "ddim") return sched.ddimTimesteps(opt.steps);
+  std::vector<int> ts;
+  for (int t = sched.trainSteps() - 1; t >= 0; --t) ts.push_back(t);
+  return ts;
+}
+
 SampleResult sample(const NoiseScheduler& sched, const TrajectoryNormalizer& norm,
                     const Denoiser& denoiser, const SampleOptions& opt) {
   if (opt.k < 1) throw Error("sampler: K must be >= 1");
-  if (opt.sampler != "ddim" && opt.sampler != "ddpm")
-    throw Error("sampler: unknown sampler '" + opt.sampler + "' (ddim or ddpm)");
-  std::vector<int> ts;
-  if (opt.sampler == "ddim") {
-    ts = sched.ddimTimesteps(opt.steps);
-  } else {
-    for (int t = sched.trainSteps() - 1; t >= 0; --t) ts.push_back(t);
-  }
+  const std::vector<int> ts = samplingTimesteps(sched, opt);
   const int S = static_cast<int>(ts.size());
   if (opt.startStep < 0 || opt.startStep >= S)
     throw Error("sampler: start step " + std::to_string(opt.startStep) + " outside [0, " +

@@ -38,6 +38,10 @@ struct SampleResult {
   StepTrace trace;
 };
 
+// The timesteps sample() visits, in order: the DDIM schedule, or every training step for DDPM. Throws
+// for an unknown sampler.
+std::vector<int> samplingTimesteps(const NoiseScheduler& sched, const SampleOptions& opt);
+
 SampleResult sample(const NoiseScheduler& sched, const TrajectoryNormalizer& norm,
                     const Denoiser& denoiser, const SampleOptions& opt);
 

@@ -71,14 +71,18 @@ DitBlockImpl::DitBlockImpl(int64_t dim, int64_t heads, int64_t ffn, bool crossAt
   adaLN_modulation->bias.zero_();
 }
 
-torch::Tensor DitBlockImpl::forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& c,
+torch::Tensor DitBlockImpl::modulation(const torch::Tensor& c) {
+  return ops::linear(adaLN_modulation, torch::silu(c));
+}
+
+torch::Tensor DitBlockImpl::forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& mod,
                                     const ForwardContext* ctx, const torch::Tensor& crossK,
                                     const torch::Tensor& crossV) {
   // modulate(norm(z), shift, scale) and z + gate · f(h) run as fused kernels at inference
   // (ops::normModulate, ops::gatedAdd, the MLP's GELU and gated residual inside its products); with
   // gradients they are LibTorch's ops.
   const double eps = norm1->options.eps();
-  auto m = ops::linear(adaLN_modulation, torch::silu(c)).chunk(9, 1);
+  auto m = mod.chunk(9, 1);
   // Eq. 8: temporal self-attention over the T_f waypoint tokens.
   auto h = ops::normModulate(z, m[0], m[1], eps);
   z = ops::gatedAdd(z, m[2], self_attn(h, h, h, ctx));
@@ -104,6 +108,7 @@ DitCondition DitCondition::repeat(int64_t k) const {
   // One scene: broadcast (no copy); several: each scene's keys k times.
   for (const auto& t : crossK) r.crossK.push_back(t.size(0) == 1 ? t : t.repeat_interleave(k, 0));
   for (const auto& t : crossV) r.crossV.push_back(t.size(0) == 1 ? t : t.repeat_interleave(k, 0));
+  if (ego.size(0) == 1) r.schedule = schedule;
   return r;
 }
 
@@ -166,6 +171,43 @@ DitCondition TbDitImpl::condition(const torch::Tensor& trajBev, const torch::Ten
   return out;
 }
 
+void TbDitImpl::prepareSchedule(DitCondition& cond, const std::vector<int>& timesteps) {
+  cond.schedule.reset();
+  const int64_t S = static_cast<int64_t>(timesteps.size());
+  if (torch::GradMode::is_enabled() || S == 0 || !cond.ego.defined()) return;
+  const int64_t B = cond.ego.size(0), C = cfg.dModel;
+  if (S * B > kMaxScheduleRows) return;
+  auto sched = std::make_shared<DitSchedule>();
+  sched->timesteps.assign(timesteps.begin(), timesteps.end());
+  auto t = torch::tensor(sched->timesteps, torch::TensorOptions().dtype(torch::kLong)).to(cond.ego.device());
+  // Row s·B + b: c for timestep s and scene b, as modulations() computes it for one step.
+  auto c = (t_embedder(t).unsqueeze(1) + cond.ego.unsqueeze(0)).reshape({S * B, C});
+  for (auto& b : *blocks) sched->blocks.push_back(b->as<DitBlock>()->modulation(c).view({S, B, -1}));
+  sched->final = ops::linear(final_adaLN, torch::silu(c)).view({S, B, -1});
+  cond.schedule = std::move(sched);
+}
+
+TbDitImpl::StepModulation TbDitImpl::modulations(const torch::Tensor& t, const DitCondition& cond) {
+  StepModulation out;
+  const auto& sc = cond.schedule;
+  if (sc && t.numel() == 1 && !torch::GradMode::is_enabled() && sc->blocks.size() == blocks->size() &&
+      sc->final.size(1) == cond.ego.size(0)) {
+    const auto it = std::find(sc->timesteps.begin(), sc->timesteps.end(), t.item<int64_t>());
+    if (it != sc->timesteps.end()) {
+      const int64_t s = it - sc->timesteps.begin();
+      for (const auto& m : sc->blocks) out.blocks.push_back(m.select(0, s));
+      out.final = sc->final.select(0, s);
+      return out;
+    }
+  }
+  // Eq. 7. With one timestep and one scene for the whole batch (sampling), c is [1, C] and every
+  // modulation broadcasts over the K samples.
+  auto c = t_embedder(t) + cond.ego;
+  for (auto& b : *blocks) out.blocks.push_back(b->as<DitBlock>()->modulation(c));
+  out.final = ops::linear(final_adaLN, torch::silu(c));
+  return out;
+}
+
 namespace {
 // Rows [b0, b0 + n) of a batch-major tensor whose batch is B; one row shared by the batch stays as it is.
 torch::Tensor batchRows(const torch::Tensor& t, int64_t B, int64_t b0, int64_t n) {
@@ -187,6 +229,8 @@ torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t
   // is the same as in the unsplit batch (all its kernels work row by row), so the results are
   // bit-identical; oneDNN and BLAS products agree to rounding. Not with attention capture (one sink for
   // the whole batch).
+  // The modulations once for the whole batch (shared rows are not computed again per thread).
+  const StepModulation mod = modulations(t, cond);
   const int64_t threads = std::min<int64_t>(at::get_num_threads(), B);
   if (threads > 1 && !at::in_parallel_region() && ops::fastPathsEnabled() && xt.device().is_cpu() &&
       !(ctx && ctx->capture)) {
@@ -202,25 +246,26 @@ torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t
         part.qbev = batchRows(cond.qbev, B, b0, n);
         for (const auto& k : cond.crossK) part.crossK.push_back(batchRows(k, B, b0, n));
         for (const auto& v : cond.crossV) part.crossV.push_back(batchRows(v, B, b0, n));
-        parts[p] = denoiseRows(xt.narrow(0, b0, n), batchRows(t, B, b0, n), part, ctx);
+        StepModulation pm;
+        for (const auto& m : mod.blocks) pm.blocks.push_back(batchRows(m, B, b0, n));
+        pm.final = batchRows(mod.final, B, b0, n);
+        parts[p] = denoiseRows(xt.narrow(0, b0, n), pm, part, ctx);
       }
     });
     return torch::cat(parts, 0);
   }
-  return denoiseRows(xt, t, cond, ctx);
+  return denoiseRows(xt, mod, cond, ctx);
 }
 
-torch::Tensor TbDitImpl::denoiseRows(const torch::Tensor& xt, const torch::Tensor& t, const DitCondition& cond,
-                                     const ForwardContext* ctx) {
-  // Eq. 7. With one timestep and one scene for the whole batch (sampling), c is [1, C] and every
-  // adaLN modulation below broadcasts over the K samples.
-  auto c = t_embedder(t) + cond.ego;
+torch::Tensor TbDitImpl::denoiseRows(const torch::Tensor& xt, const StepModulation& mod,
+                                     const DitCondition& cond, const ForwardContext* ctx) {
   auto z = ops::linear(traj_fc2, torch::silu(traj_fc1(xt))) + traj_pos;
   const bool cached = cond.crossK.size() == blocks->size();
   for (size_t i = 0; i < blocks->size(); ++i)
-    z = blocks[i]->as<DitBlock>()->forward(z, cond.qbev, c, ctx, cached ? cond.crossK[i] : torch::Tensor(),
+    z = blocks[i]->as<DitBlock>()->forward(z, cond.qbev, mod.blocks[i], ctx,
+                                           cached ? cond.crossK[i] : torch::Tensor(),
                                            cached ? cond.crossV[i] : torch::Tensor());
-  auto m = ops::linear(final_adaLN, torch::silu(c)).chunk(2, 1);
+  auto m = mod.final.chunk(2, 1);
   return ops::linear(final_linear, ops::normModulate(z, m[0], m[1], final_norm->options.eps()));
 }
 

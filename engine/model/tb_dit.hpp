@@ -4,6 +4,7 @@
 #pragma once
 #include <torch/torch.h>
 
+#include <memory>
 #include <vector>
 
 #include "engine/model/attention.hpp"
@@ -37,10 +38,12 @@ TORCH_MODULE(EgoBevLayer);
 class DitBlockImpl : public torch::nn::Module {
  public:
   DitBlockImpl(int64_t dim, int64_t heads, int64_t ffn, bool crossAttn, int layer);
-  // z [B, T, C], qbev [B, M, C] (undefined when crossAttn is off), c [B, C].
+  // The block's adaLN modulations for condition c [B, C]: adaLN_modulation(SiLU(c)) [B, 9C].
+  torch::Tensor modulation(const torch::Tensor& c);
+  // z [B, T, C], qbev [B, M, C] (undefined when crossAttn is off), mod = modulation(c) [B or 1, 9C].
   // crossK/crossV: this block's cross-attention keys/values of Q_BEV, precomputed once per plan
   // (undefined: projected here from qbev).
-  torch::Tensor forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& c,
+  torch::Tensor forward(torch::Tensor z, const torch::Tensor& qbev, const torch::Tensor& mod,
                         const ForwardContext* ctx, const torch::Tensor& crossK = {},
                         const torch::Tensor& crossV = {});
   bool hasCross;
@@ -51,6 +54,15 @@ class DitBlockImpl : public torch::nn::Module {
 };
 TORCH_MODULE(DitBlock);
 
+// The adaLN modulations of every step of one sampling schedule (TbDit::prepareSchedule). They depend
+// on the timestep and the scene only, not on x_t or the sample, so a plan computes them for all its
+// timesteps in one product per block instead of one matrix-vector product per block and step.
+struct DitSchedule {
+  std::vector<int64_t> timesteps;     // S timesteps; row s below belongs to timesteps[s]
+  std::vector<torch::Tensor> blocks;  // per DiT block [S, B, 9C] (B: the condition's ego rows)
+  torch::Tensor final;                // the final layer's [S, B, 2C]
+};
+
 // What the scene encoder hands the denoiser; computed once per plan, reused at every step.
 struct DitCondition {
   torch::Tensor ego;   // Q̂_ego [B, C]
@@ -58,7 +70,10 @@ struct DitCondition {
   // Per DiT block: Q_BEV's cross-attention keys and values [B, heads, M, d]. They do not depend on the
   // step or the sample, so they are projected once per plan instead of K × steps times.
   std::vector<torch::Tensor> crossK, crossV;
-  // Repeats each scene k times along the batch (K rollouts as one batch).
+  // Set by TbDit::prepareSchedule for the plan's timesteps; null: computed at each step.
+  std::shared_ptr<const DitSchedule> schedule;
+  // Repeats each scene k times along the batch (K rollouts as one batch). A schedule is kept for one
+  // scene (its rows broadcast over the samples) and dropped for several (prepare it after repeating).
   DitCondition repeat(int64_t k) const;
 };
 
@@ -68,6 +83,12 @@ class TbDitImpl : public torch::nn::Module {
   // Scene part: ego query through G_EB and the Q-former over TrajBEV (+ F_ego token).
   DitCondition condition(const torch::Tensor& trajBev, const torch::Tensor& ego,
                          const ForwardContext* ctx);
+  // Computes cond.schedule: the adaLN modulations of every given timestep, for the condition as it is
+  // now (call it after repeat()). forward() then looks a step's modulations up by its timestep instead
+  // of computing them: the same numbers (bit for bit with the packed GEMM). Nothing is prepared with
+  // gradients on (training needs them through the adaLN), or beyond kMaxScheduleRows timesteps × scenes.
+  void prepareSchedule(DitCondition& cond, const std::vector<int>& timesteps);
+  static constexpr int64_t kMaxScheduleRows = 512;
   // Denoising part: x_t [B, T_f, 3] (normalised), t [B] -> predicted noise [B, T_f, 3].
   torch::Tensor forward(const torch::Tensor& xt, const torch::Tensor& t, const DitCondition& cond,
                         const ForwardContext* ctx);
@@ -86,8 +107,16 @@ class TbDitImpl : public torch::nn::Module {
   torch::nn::Linear final_adaLN{nullptr}, final_linear{nullptr};
 
  private:
+  // One step's adaLN modulations: per block [B or 1, 9C], the final layer's [B or 1, 2C].
+  struct StepModulation {
+    std::vector<torch::Tensor> blocks;
+    torch::Tensor final;
+  };
+  // From cond.schedule when it holds timestep t (one timestep for the batch, gradients off), else
+  // computed from c = F_t + Q̂_ego (Eq. 7).
+  StepModulation modulations(const torch::Tensor& t, const DitCondition& cond);
   // forward() on one share of the batch (the whole batch unless it runs split over the threads).
-  torch::Tensor denoiseRows(const torch::Tensor& xt, const torch::Tensor& t, const DitCondition& cond,
+  torch::Tensor denoiseRows(const torch::Tensor& xt, const StepModulation& mod, const DitCondition& cond,
                             const ForwardContext* ctx);
 };
 TORCH_MODULE(TbDit);

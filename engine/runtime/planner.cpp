@@ -165,6 +165,8 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
   }
   auto t1 = std::chrono::steady_clock::now();
   auto net = m->net;
+  // Every step's adaLN modulations at once (they depend on t and the scene only).
+  net->dit->prepareSchedule(cond, diffusion::samplingTimesteps(*m->sched, opt));
   auto res = diffusion::sample(*m->sched, *m->norm,
                                [&](const torch::Tensor& xt, const torch::Tensor& t, int step) {
                                  capture.currentStep = step;

@@ -65,12 +65,14 @@ Bundle& bundle(const std::string& preset) {
   return *b;
 }
 
-// 20 DDIM steps with K rollouts as one batch, recording the trace as the planner does.
-torch::Tensor denoise(Bundle& b, const model::DitCondition& cond, int k) {
+// 20 DDIM steps with K rollouts as one batch, recording the trace and preparing the schedule's adaLN
+// modulations as the planner does.
+torch::Tensor denoise(Bundle& b, model::DitCondition cond, int k) {
   diffusion::SampleOptions o;
   o.k = k;
   o.steps = 20;
   o.recordTrace = true;
+  b.net->dit->prepareSchedule(cond, diffusion::samplingTimesteps(*b.sched, o));
   return diffusion::sample(*b.sched, *b.norm,
                            [&](const torch::Tensor& xt, const torch::Tensor& t, int) {
                              return b.net->denoise(xt, t, cond);

@@ -1,6 +1,7 @@
 // Sampler: an oracle denoiser recovers the clean trajectory; same seed, same bits; trace layout.
 #include <gtest/gtest.h>
 
+#include "engine/core/error.hpp"
 #include "engine/diffusion/sampler.hpp"
 
 using namespace td::engine;
@@ -97,4 +98,28 @@ TEST(Sampler, ResumeFromAStepMatchesTheFullRun) {
   auto resumed = sample(f.sched, f.norm, d, o);
   EXPECT_TRUE(torch::allclose(resumed.trajectories, full.trajectories, 1e-4, 1e-4));
   EXPECT_EQ(resumed.trace.numSteps, 13);
+}
+
+TEST(Sampler, SamplingTimestepsAreTheOnesSampleVisits) {
+  Fixture f;
+  SampleOptions o;
+  o.k = 2;
+  o.steps = 5;
+  const auto ddim = samplingTimesteps(f.sched, o);
+  EXPECT_EQ(ddim, f.sched.ddimTimesteps(5));
+  std::vector<int> seen;
+  Denoiser d = [&](const torch::Tensor& xt, const torch::Tensor& t, int) {
+    seen.push_back(int(t[0].item<int64_t>()));
+    return 0.1 * xt;
+  };
+  auto r = sample(f.sched, f.norm, d, o);
+  EXPECT_EQ(seen, ddim);
+  EXPECT_EQ(r.trace.timesteps, ddim);
+  o.sampler = "ddpm";
+  const auto ddpm = samplingTimesteps(f.sched, o);
+  ASSERT_EQ(ddpm.size(), size_t(f.sched.trainSteps()));
+  EXPECT_EQ(ddpm.front(), f.sched.trainSteps() - 1);
+  EXPECT_EQ(ddpm.back(), 0);
+  o.sampler = "euler";
+  EXPECT_THROW(samplingTimesteps(f.sched, o), Error);
 }

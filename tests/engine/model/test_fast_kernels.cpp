@@ -252,3 +252,92 @@ TEST(FastKernels, DitStepUsesTheFastPathsAndMatchesLibTorch) {
   EXPECT_TRUE(same(split, whole));
   EXPECT_GT((split - fast).abs().max().item<float>(), 1e-3f);  // the per-sample condition mattered
 }
+
+TEST(FastKernels, ScheduledModulationsEqualTheStepsOwn) {
+  // prepareSchedule computes every step's adaLN modulations in one product per block; forward() looks
+  // them up by timestep. The step must not change: the same bits with the packed GEMM (row by row),
+  // the same to rounding on the other backends.
+  at::set_num_threads(2);
+  torch::manual_seed(23);
+  auto cfg = loadModelConfig("tiny");
+  TbDit dit(cfg);
+  dit->eval();
+  {
+    torch::NoGradGuard ng;
+    for (auto& p : dit->parameters()) p.normal_(0, 0.2);
+  }
+  const bool packed = ops::linearBackend() == ops::LinearBackend::Packed;
+  // (oneDNN and a BLAS block a 1-row and a 5-row product differently: ~1e-6 after the four blocks.)
+  auto same = [&](const torch::Tensor& a, const torch::Tensor& b) {
+    return packed ? torch::equal(a, b) : relErr(a, b) < 1e-5;
+  };
+  const int64_t C = cfg.dModel, K = 10;
+  const std::vector<int> ts = {950, 900, 500, 400, 0};
+  DitCondition cond;
+  cond.ego = torch::randn({1, C});
+  if (cfg.useBevCrossAttn) {
+    torch::NoGradGuard ng;
+    cond.qbev = torch::randn({1, cfg.qformerQueries, C});
+    for (auto& b : *dit->blocks) {
+      auto kv = b->as<DitBlock>()->cross_attn->projectKeyValue(cond.qbev, cond.qbev);
+      cond.crossK.push_back(kv.first);
+      cond.crossV.push_back(kv.second);
+    }
+  }
+  auto xt = torch::randn({K, cfg.numPoses, 3});
+  auto step = [&](int t, const DitCondition& c) { return dit->forward(xt, torch::full({1}, int64_t(t)), c, nullptr); };
+  {
+    torch::AutoGradMode grad(true);  // training: nothing is prepared (the adaLN needs its gradients)
+    auto g = cond.repeat(K);
+    dit->prepareSchedule(g, ts);
+    EXPECT_FALSE(g.schedule);
+  }
+  torch::NoGradGuard ng;
+  auto rep = cond.repeat(K);
+  auto prepared = rep;
+  dit->prepareSchedule(prepared, ts);
+  ASSERT_TRUE(prepared.schedule);
+  ASSERT_EQ(prepared.schedule->blocks.size(), size_t(cfg.ditDepth));
+  EXPECT_EQ(prepared.schedule->blocks[0].sizes(), (std::vector<int64_t>{5, 1, 9 * C}));
+  EXPECT_EQ(prepared.schedule->final.sizes(), (std::vector<int64_t>{5, 1, 2 * C}));
+  std::vector<torch::Tensor> before;
+  for (int t : ts) {
+    before.push_back(step(t, prepared));
+    EXPECT_TRUE(same(before.back(), step(t, rep))) << "t = " << t;
+  }
+  EXPECT_GT((before[0] - before[4]).abs().max().item<float>(), 1e-3f);  // the timestep mattered
+  // A timestep outside the schedule is computed as without one.
+  EXPECT_TRUE(same(step(123, prepared), step(123, rep)));
+  // The lookup is real: after the adaLN weights change, the prepared condition still gives the old
+  // modulations (it belongs to the plan it was prepared for), a fresh step the new ones.
+  dit->blocks[0]->as<DitBlock>()->adaLN_modulation->weight.mul_(2);
+  EXPECT_TRUE(torch::equal(step(500, prepared), before[2]));
+  EXPECT_GT((step(500, rep) - before[2]).abs().max().item<float>(), 1e-4f);
+  dit->blocks[0]->as<DitBlock>()->adaLN_modulation->weight.div_(2);
+  // Several scenes (one condition row per sample), split over the two threads with their samples.
+  DitCondition perSample = cond;
+  perSample.ego = torch::randn({K, C});
+  auto psRep = perSample.repeat(1);
+  auto psPrepared = psRep;
+  dit->prepareSchedule(psPrepared, ts);
+  ASSERT_TRUE(psPrepared.schedule);
+  EXPECT_EQ(psPrepared.schedule->final.sizes(), (std::vector<int64_t>{5, K, 2 * C}));
+  EXPECT_TRUE(same(step(400, psPrepared), step(400, psRep)));
+  at::set_num_threads(1);
+  auto one = step(400, psPrepared);
+  at::set_num_threads(2);
+  EXPECT_TRUE(same(step(400, psPrepared), one));
+  // repeat() keeps a one-scene schedule (its rows broadcast) and drops one whose rows it multiplies.
+  EXPECT_EQ(prepared.repeat(3).schedule, prepared.schedule);
+  DitCondition two = cond;
+  two.ego = torch::randn({2, C});
+  dit->prepareSchedule(two, ts);
+  ASSERT_TRUE(two.schedule);
+  EXPECT_FALSE(two.repeat(3).schedule);
+  // Too many rows for one product: nothing prepared (DDPM's thousand steps run as before).
+  std::vector<int> ddpm(1000);
+  for (int i = 0; i < 1000; ++i) ddpm[i] = 999 - i;
+  auto big = rep;
+  dit->prepareSchedule(big, ddpm);
+  EXPECT_FALSE(big.schedule);
+}
