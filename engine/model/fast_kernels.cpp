@@ -229,8 +229,12 @@ typedef float v16fu __attribute__((vector_size(64), aligned(4)));
 TD_INLINE v16f load16(const float* p) { return *reinterpret_cast<const v16fu*>(p); }
 TD_INLINE void store16(float* p, v16f x) { *reinterpret_cast<v16fu*>(p) = x; }
 
-template <int MR>
-TD_INLINE void gemmTile(const float* a, int64_t lda, const float* bp, int64_t k, float* c, int64_t ldc, int64_t nc) {
+// next: the panel after this one, prefetched into cache along the k loop (gemmTile: null for none). The first row
+// block of each panel does it, so the next panel's weights arrive from memory while the other blocks
+// compute on this one.
+template <int MR, bool Prefetch>
+TD_INLINE void gemmTileP(const float* a, int64_t lda, const float* bp, int64_t k, float* c, int64_t ldc,
+                         int64_t nc, const float* next) {
   alignas(64) float tile[MR][32];
   float* cp = c;
   int64_t ld = ldc;
@@ -246,6 +250,10 @@ TD_INLINE void gemmTile(const float* a, int64_t lda, const float* bp, int64_t k,
     acc[r][1] = load16(cp + r * ld + 16);
   }
   for (int64_t e = 0; e < k; ++e) {
+    if constexpr (Prefetch) {  // the two cache lines of row e of the next panel
+      __builtin_prefetch(next + e * 32);
+      __builtin_prefetch(next + e * 32 + 16);
+    }
     const v16f b0 = load16(bp + e * 32), b1 = load16(bp + e * 32 + 16);
     for (int r = 0; r < MR; ++r) {
       const v16f x = v16f{} + a[r * lda + e];
@@ -262,6 +270,15 @@ TD_INLINE void gemmTile(const float* a, int64_t lda, const float* bp, int64_t k,
       for (int j = 0; j < nc; ++j) c[r * ldc + j] = tile[r][j];
 }
 
+template <int MR>
+TD_INLINE void gemmTile(const float* a, int64_t lda, const float* bp, int64_t k, float* c, int64_t ldc, int64_t nc,
+                        const float* next) {
+  if (next)
+    gemmTileP<MR, true>(a, lda, bp, k, c, ldc, nc, next);
+  else
+    gemmTileP<MR, false>(a, lda, bp, k, c, ldc, nc, nullptr);
+}
+
 // Rows in blocks of MR (the register budget of the ISA), then one block of the remaining rows.
 template <int MR>
 TD_INLINE void gemmPanels(const float* a, int64_t m, int64_t lda, const float* packed, int64_t k, int64_t n,
@@ -270,20 +287,24 @@ TD_INLINE void gemmPanels(const float* a, int64_t m, int64_t lda, const float* p
     const float* bp = packed + p * k * 32;
     const int64_t nc = std::min<int64_t>(32, n - p * 32);
     float* cp = c + p * 32;
+    // Only where the panel serves several row blocks: a single block is too short to hide the
+    // prefetches (one 8-row product measured slower with them).
+    const float* next = p + 1 < p1 && m > MR ? bp + k * 32 : nullptr;
     int64_t r = 0;
-    for (; r + MR <= m; r += MR) gemmTile<MR>(a + r * lda, lda, bp, k, cp + r * ldc, ldc, nc);
+    for (; r + MR <= m; r += MR) gemmTile<MR>(a + r * lda, lda, bp, k, cp + r * ldc, ldc, nc, r == 0 ? next : nullptr);
     const int64_t rest = m - r;
     const float* ar = a + r * lda;
     float* cr = cp + r * ldc;
+    const float* nr = r == 0 ? next : nullptr;
     switch (rest) {
       case 0: break;
-      case 1: gemmTile<1>(ar, lda, bp, k, cr, ldc, nc); break;
-      case 2: gemmTile<2>(ar, lda, bp, k, cr, ldc, nc); break;
-      case 3: if constexpr (MR > 3) gemmTile<3>(ar, lda, bp, k, cr, ldc, nc); break;
-      case 4: if constexpr (MR > 4) gemmTile<4>(ar, lda, bp, k, cr, ldc, nc); break;
-      case 5: if constexpr (MR > 5) gemmTile<5>(ar, lda, bp, k, cr, ldc, nc); break;
-      case 6: if constexpr (MR > 6) gemmTile<6>(ar, lda, bp, k, cr, ldc, nc); break;
-      default: if constexpr (MR > 7) gemmTile<7>(ar, lda, bp, k, cr, ldc, nc); break;
+      case 1: gemmTile<1>(ar, lda, bp, k, cr, ldc, nc, nr); break;
+      case 2: gemmTile<2>(ar, lda, bp, k, cr, ldc, nc, nr); break;
+      case 3: if constexpr (MR > 3) gemmTile<3>(ar, lda, bp, k, cr, ldc, nc, nr); break;
+      case 4: if constexpr (MR > 4) gemmTile<4>(ar, lda, bp, k, cr, ldc, nc, nr); break;
+      case 5: if constexpr (MR > 5) gemmTile<5>(ar, lda, bp, k, cr, ldc, nc, nr); break;
+      case 6: if constexpr (MR > 6) gemmTile<6>(ar, lda, bp, k, cr, ldc, nc, nr); break;
+      default: if constexpr (MR > 7) gemmTile<7>(ar, lda, bp, k, cr, ldc, nc, nr); break;
     }
   }
 }
