@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <type_traits>
 
 #include "engine/model/fast_kernels.hpp"
 #include "engine/model/fast_ops.hpp"
@@ -44,31 +45,49 @@ TD_INLINE float geluTanhScalar(float x) {
   return x / (1.f + expApprox(-x * (a + c * x * x)));
 }
 
-// GCC's generic 8-float vectors: AVX registers in the AVX2 and AVX-512 clones, SSE pairs in the baseline.
+// GCC's generic float vectors, 8 and 16 lanes: ymm / zmm registers in the AVX-512 clone, ymm (pairs)
+// in the AVX2 one, SSE registers in the baseline. The helpers take either.
+typedef float v4f __attribute__((vector_size(16)));
 typedef float v8f __attribute__((vector_size(32)));
-typedef float v8fu __attribute__((vector_size(32), aligned(4)));  // unaligned loads and stores
-typedef int32_t v8i __attribute__((vector_size(32)));
-TD_INLINE v8f load8(const float* p) { return *reinterpret_cast<const v8fu*>(p); }
-TD_INLINE void store8(float* p, v8f x) { *reinterpret_cast<v8fu*>(p) = x; }
-TD_INLINE v8f splat8(float x) { return v8f{} + x; }
-TD_INLINE v8f max8(v8f a, v8f b) { return a > b ? a : b; }
-TD_INLINE v8f min8(v8f a, v8f b) { return a < b ? a : b; }
-TD_INLINE float hmax8(v8f x) {
-  float m = x[0];
-  for (int i = 1; i < 8; ++i) m = std::max(m, x[i]);
-  return m;
+typedef float v16f __attribute__((vector_size(64)));
+template <typename V> struct VecInt;
+template <> struct VecInt<v8f> { typedef int32_t type __attribute__((vector_size(32))); };
+template <> struct VecInt<v16f> { typedef int32_t type __attribute__((vector_size(64))); };
+template <typename V> constexpr int kLanes = sizeof(V) / sizeof(float);
+template <typename V> TD_INLINE V loadv(const float* p) {  // unaligned
+  V x;
+  std::memcpy(&x, p, sizeof x);
+  return x;
 }
-TD_INLINE float hsum8(v8f x) { return ((x[0] + x[4]) + (x[1] + x[5])) + ((x[2] + x[6]) + (x[3] + x[7])); }
-// expApprox on 8 lanes.
-TD_INLINE v8f exp8(v8f x) {
-  x = min8(max8(x, splat8(-87.f)), splat8(88.f));
-  const v8f t = x * 1.44269504088896341f;
-  const v8f n = (t + 12582912.f) - 12582912.f;
-  const v8f f = (t - n) * 0.693147180559945309f;
-  const v8f p =
+template <typename V> TD_INLINE void storev(float* p, V x) { std::memcpy(p, &x, sizeof x); }
+// A broadcast. (GCC 12 keeps the + 0, an add before the broadcast; the forms it folds, x - V{} or a
+// braced list, it builds lane by lane with masked broadcasts in the AVX-512 clone: 3x slower here.)
+template <typename V> TD_INLINE V splatv(float x) { return V{} + x; }
+template <typename V> TD_INLINE V maxv(V a, V b) { return a > b ? a : b; }
+template <typename V> TD_INLINE V minv(V a, V b) { return a < b ? a : b; }
+// Horizontal max and sum by halving (log2(lanes) vector steps, not a scalar loop over the lanes).
+TD_INLINE v4f halves(v8f x, bool hi) {
+  return hi ? __builtin_shufflevector(x, x, 4, 5, 6, 7) : __builtin_shufflevector(x, x, 0, 1, 2, 3);
+}
+TD_INLINE v8f halves(v16f x, bool hi) {
+  return hi ? __builtin_shufflevector(x, x, 8, 9, 10, 11, 12, 13, 14, 15)
+            : __builtin_shufflevector(x, x, 0, 1, 2, 3, 4, 5, 6, 7);
+}
+TD_INLINE float hmaxv(v4f x) { return std::max(std::max(x[0], x[1]), std::max(x[2], x[3])); }
+TD_INLINE float hsumv(v4f x) { return (x[0] + x[2]) + (x[1] + x[3]); }
+template <typename V> TD_INLINE float hmaxv(V x) { return hmaxv(maxv(halves(x, false), halves(x, true))); }
+template <typename V> TD_INLINE float hsumv(V x) { return hsumv(halves(x, false) + halves(x, true)); }
+// expApprox on every lane.
+template <typename V> TD_INLINE V expv(V x) {
+  using VI = typename VecInt<V>::type;
+  x = minv(maxv(x, splatv<V>(-87.f)), splatv<V>(88.f));
+  const V t = x * 1.44269504088896341f;
+  const V n = (t + 12582912.f) - 12582912.f;
+  const V f = (t - n) * 0.693147180559945309f;
+  const V p =
       1.f + f * (1.f + f * (0.5f + f * (1.f / 6 + f * (1.f / 24 + f * (1.f / 120 + f * (1.f / 720))))));
-  const v8i bits = (__builtin_convertvector(n, v8i) + 127) << 23;
-  v8f scale;
+  const VI bits = (__builtin_convertvector(n, VI) + 127) << 23;
+  V scale;
   std::memcpy(&scale, &bits, sizeof scale);
   return p * scale;
 }
@@ -138,65 +157,76 @@ TD_INLINE void attendHeadGeneral(const AttnArgs& a, int64_t h, int64_t b0, int64
   }
 }
 
-// attendHead for head sizes and key counts that are multiples of 8, both fixed: the scores of a query
-// row (LK/8 vectors) and its output (D/8 vectors) stay in registers.
+// RR query rows of one (batch, head) against its scaled, transposed keys kT [D, LK] and values v: the
+// rows' scores (RR × LK/W vectors) and outputs stay in registers, and each key and value vector loaded
+// serves all RR rows. q/out/probs: the first row's pointers, rows a.qs1 / H·D / LK floats apart.
+template <int D, int LK, int RR>
+TD_INLINE void attendRowsVec(const AttnArgs& a, const float* kT, const float* v, const float* q, float* out,
+                             float* probs) {
+  using VS = std::conditional_t<LK % 16 == 0, v16f, v8f>;  // score vectors
+  using VO = std::conditional_t<D % 16 == 0, v16f, v8f>;   // output vectors
+  constexpr int WS = kLanes<VS>, WO = kLanes<VO>, NV = LK / WS, ND = D / WO;
+  const int64_t C = a.H * D;
+  VS S[RR][NV];
+  for (int r = 0; r < RR; ++r)
+    for (int u = 0; u < NV; ++u) S[r][u] = VS{};
+  for (int e = 0; e < D; ++e) {
+    VS kv[NV];
+    for (int u = 0; u < NV; ++u) kv[u] = loadv<VS>(kT + e * LK + WS * u);
+    for (int r = 0; r < RR; ++r) {
+      const VS qe = splatv<VS>(q[r * a.qs1 + e]);
+      for (int u = 0; u < NV; ++u) S[r][u] += qe * kv[u];
+    }
+  }
+  alignas(64) float w[RR][LK];
+  for (int r = 0; r < RR; ++r) {
+    VS m = S[r][0];
+    for (int u = 1; u < NV; ++u) m = maxv(m, S[r][u]);
+    const VS mx = splatv<VS>(hmaxv(m));
+    VS sum = VS{};
+    for (int u = 0; u < NV; ++u) {
+      S[r][u] = expv(S[r][u] - mx);
+      sum += S[r][u];
+    }
+    const VS inv = splatv<VS>(1.f / hsumv(sum));
+    for (int u = 0; u < NV; ++u) storev(w[r] + WS * u, S[r][u] * inv);
+    if (probs) std::memcpy(probs + r * LK, w[r], sizeof w[r]);
+  }
+  VO acc[RR][ND];
+  for (int r = 0; r < RR; ++r)
+    for (int u = 0; u < ND; ++u) acc[r][u] = VO{};
+  for (int j = 0; j < LK; ++j) {
+    VO vv[ND];
+    for (int u = 0; u < ND; ++u) vv[u] = loadv<VO>(v + j * a.vs2 + WO * u);
+    for (int r = 0; r < RR; ++r) {
+      const VO wj = splatv<VO>(w[r][j]);
+      for (int u = 0; u < ND; ++u) acc[r][u] += wj * vv[u];
+    }
+  }
+  for (int r = 0; r < RR; ++r)
+    for (int u = 0; u < ND; ++u) storev(out + r * C + WO * u, acc[r][u]);
+}
+
+// attendHead for head sizes and key counts that are multiples of 8, both fixed: the query rows of a
+// batch row in blocks of RR (enough independent FMA chains even with 8 keys), the rest one by one.
 template <int D, int LK>
 TD_INLINE void attendHeadVec(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1) {
   static_assert(D % 8 == 0 && D <= 64 && LK % 8 == 0 && D * LK <= kMaxKeyElems, "vector attention sizes");
-  constexpr int NV = LK / 8, ND = D / 8;
+  constexpr int RR = LK % 16 == 0 ? 4 : 8;
   const int64_t C = a.H * D;
-  alignas(32) float kT[D * LK];
-  alignas(32) float w[LK];
+  alignas(64) float kT[D * LK];
   for (int64_t b = b0; b < b1; ++b) {
     const float* k = a.k + b * a.ks0 + h * a.ks1;
     const float* v = a.v + b * a.vs0 + h * a.vs1;
     if (b == b0 || a.ks0 != 0) scaledKeysT(a, k, D, LK, kT);
-    for (int64_t i = 0; i < a.Lq; ++i) {
-      const float* qi = a.q + b * a.qs0 + i * a.qs1 + h * a.qs2;
-      // P partial sums per score vector, so that few keys still leave enough independent FMA chains.
-      constexpr int P = NV >= 4 ? 1 : 4;
-      v8f Sp[P][NV];
-      for (int p = 0; p < P; ++p)
-        for (int u = 0; u < NV; ++u) Sp[p][u] = v8f{};
-      for (int e = 0; e < D; e += P)
-        for (int p = 0; p < P; ++p) {
-          const v8f qe = splat8(qi[e + p]);
-          for (int u = 0; u < NV; ++u) Sp[p][u] += qe * load8(kT + (e + p) * LK + 8 * u);
-        }
-      v8f S[NV];
-      for (int u = 0; u < NV; ++u) {
-        S[u] = Sp[0][u];
-        for (int p = 1; p < P; ++p) S[u] += Sp[p][u];
-      }
-      v8f m = S[0];
-      for (int u = 1; u < NV; ++u) m = max8(m, S[u]);
-      const v8f mx = splat8(hmax8(m));
-      v8f sum = v8f{};
-      for (int u = 0; u < NV; ++u) {
-        S[u] = exp8(S[u] - mx);
-        sum += S[u];
-      }
-      const v8f inv = splat8(1.f / hsum8(sum));
-      for (int u = 0; u < NV; ++u) store8(w + 8 * u, S[u] * inv);
-      if (a.probs) std::memcpy(a.probs + ((b * a.H + h) * a.Lq + i) * LK, w, sizeof w);
-      // Q interleaved partial sums over the keys: at least 8 independent FMA chains.
-      constexpr int Q = ND >= 8 ? 1 : 8 / ND;
-      v8f acc[Q][ND];
-      for (int p = 0; p < Q; ++p)
-        for (int u = 0; u < ND; ++u) acc[p][u] = v8f{};
-      for (int j = 0; j < LK; j += Q)
-        for (int p = 0; p < Q; ++p) {
-          const v8f wj = splat8(w[j + p]);
-          const float* vj = v + (j + p) * a.vs2;
-          for (int u = 0; u < ND; ++u) acc[p][u] += wj * load8(vj + 8 * u);
-        }
-      float* oi = a.out + (b * a.Lq + i) * C + h * D;
-      for (int u = 0; u < ND; ++u) {
-        v8f o = acc[0][u];
-        for (int p = 1; p < Q; ++p) o += acc[p][u];
-        store8(oi + 8 * u, o);
-      }
-    }
+    const float* q = a.q + b * a.qs0 + h * a.qs2;
+    float* out = a.out + b * a.Lq * C + h * D;
+    float* probs = a.probs ? a.probs + (b * a.H + h) * a.Lq * LK : nullptr;
+    int64_t i = 0;
+    for (; i + RR <= a.Lq; i += RR)
+      attendRowsVec<D, LK, RR>(a, kT, v, q + i * a.qs1, out + i * C, probs ? probs + i * LK : nullptr);
+    for (; i < a.Lq; ++i)
+      attendRowsVec<D, LK, 1>(a, kT, v, q + i * a.qs1, out + i * C, probs ? probs + i * LK : nullptr);
   }
 }
 
@@ -224,7 +254,6 @@ TD_CLONES void attendHeads(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1)
 // The packed GEMM's micro-kernel: MR rows of C times one 32-column panel, accumulated over k in
 // registers (MR x 2 16-float vectors: zmm registers in the AVX-512 build, ymm pairs in the AVX2 one).
 // nc < 32 (the last panel) goes through a stack tile so nothing beyond column n is touched.
-typedef float v16f __attribute__((vector_size(64)));
 typedef float v16fu __attribute__((vector_size(64), aligned(4)));
 TD_INLINE v16f load16(const float* p) { return *reinterpret_cast<const v16fu*>(p); }
 TD_INLINE void store16(float* p, v16f x) { *reinterpret_cast<v16fu*>(p) = x; }
@@ -256,7 +285,7 @@ TD_INLINE void gemmTileP(const float* a, int64_t lda, const float* bp, int64_t k
     }
     const v16f b0 = load16(bp + e * 32), b1 = load16(bp + e * 32 + 16);
     for (int r = 0; r < MR; ++r) {
-      const v16f x = v16f{} + a[r * lda + e];
+      const v16f x = splatv<v16f>(a[r * lda + e]);
       acc[r][0] += x * b0;
       acc[r][1] += x * b1;
     }

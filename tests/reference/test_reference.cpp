@@ -186,7 +186,9 @@ TEST_F(PyTorchReference, DdimPlansMatch) {
   auto& r = reference();
   c10::InferenceMode guard;
   auto e = encodeReference(r);
-  model::DitCondition scene0{e.cond.ego.narrow(0, 0, 1), e.cond.qbev.narrow(0, 0, 1)};
+  model::DitCondition scene0;
+  scene0.ego = e.cond.ego.narrow(0, 0, 1);
+  scene0.qbev = e.cond.qbev.narrow(0, 0, 1);
   diffusion::NoiseScheduler sched(r.cfg.diffusion);
   diffusion::TrajectoryNormalizer norm(r.cfg.norm);
   for (const auto& p : r.meta.at("plans")) {

@@ -111,8 +111,9 @@ TEST_F(TrainDdp, TorchrunStyleEnvironmentLaunch) {
                           common("env") + " --threads 1 > /dev/null & p1=$!; wait $p0 && wait $p1)";
   ASSERT_EQ(run("bash -c '" + cmd + "'"), 0);
   ASSERT_TRUE(fs::exists(workDir() + "/env/last.ckpt"));
-  if (fs::exists(workDir() + "/two/last.ckpt"))  // same ranks, same threads: the same bits as --nproc 2
+  if (fs::exists(workDir() + "/two/last.ckpt")) {  // same ranks, same threads: the same bits as --nproc 2
     EXPECT_EQ(maxAbsDiff(workDir() + "/env/last.ckpt", workDir() + "/two/last.ckpt"), 0.0);
+  }
 }
 
 TEST_F(TrainDdp, ClearErrors) {

@@ -170,24 +170,26 @@ TEST(FastKernels, SmallAttentionOverHeadSizesAndKeyCounts) {
   torch::manual_seed(16);
   c10::InferenceMode im;
   // Head sizes and key counts with their own kernel instances (8, 16, 32 / 8, 16, 64) and others
-  // (the general one), keys per sample or shared by the batch; weights checked when captured.
+  // (the general one), keys per sample or shared by the batch; weights checked when captured. 8 and 7
+  // queries: whole blocks of the register kernel's rows, and a block with rows left over.
   for (int64_t d : {8, 16, 32, 24})
     for (int64_t Lk : {8, 16, 64, 5, 100})
-      for (bool shared : {false, true}) {
-        const int64_t B = 3, Lq = 8, H = 2;
-        auto q = torch::randn({B, Lq, H, d}), k = torch::randn({shared ? 1 : B, H, Lk, d}) * 2;
-        auto v = torch::randn({shared ? 1 : B, H, Lk, d});
-        ASSERT_TRUE(ops::smallAttentionApplies(q, k, v));
-        const double scale = 1.0 / std::sqrt(double(d));
-        torch::Tensor p;
-        auto o = ops::smallAttention(q, k, v, scale, &p);
-        auto qh = q.to(torch::kDouble).transpose(1, 2);
-        auto kd = k.to(torch::kDouble).expand({B, -1, -1, -1}), vd = v.to(torch::kDouble).expand({B, -1, -1, -1});
-        auto pr = torch::softmax(torch::matmul(qh, kd.transpose(-2, -1)) * scale, -1);
-        auto orf = torch::matmul(pr, vd).transpose(1, 2).reshape({B, Lq, H * d});
-        EXPECT_LT(relErr(o, orf), 1e-5) << d << " " << Lk << " " << shared;
-        EXPECT_LT(relErr(p, pr), 1e-6) << d << " " << Lk << " " << shared;
-      }
+      for (bool shared : {false, true})
+        for (int64_t Lq : {8, 7}) {
+          const int64_t B = 3, H = 2;
+          auto q = torch::randn({B, Lq, H, d}), k = torch::randn({shared ? 1 : B, H, Lk, d}) * 2;
+          auto v = torch::randn({shared ? 1 : B, H, Lk, d});
+          ASSERT_TRUE(ops::smallAttentionApplies(q, k, v));
+          const double scale = 1.0 / std::sqrt(double(d));
+          torch::Tensor p;
+          auto o = ops::smallAttention(q, k, v, scale, &p);
+          auto qh = q.to(torch::kDouble).transpose(1, 2);
+          auto kd = k.to(torch::kDouble).expand({B, -1, -1, -1}), vd = v.to(torch::kDouble).expand({B, -1, -1, -1});
+          auto pr = torch::softmax(torch::matmul(qh, kd.transpose(-2, -1)) * scale, -1);
+          auto orf = torch::matmul(pr, vd).transpose(1, 2).reshape({B, Lq, H * d});
+          EXPECT_LT(relErr(o, orf), 1e-5) << d << " " << Lk << " " << shared << " " << Lq;
+          EXPECT_LT(relErr(p, pr), 1e-6) << d << " " << Lk << " " << shared << " " << Lq;
+        }
 }
 
 // The DiT's denoising step runs through the packed GEMM (its weights are cached once and found again

@@ -83,7 +83,9 @@ TEST(Modules, AttentionCaptureOffByDefaultAndComplete) {
       EXPECT_EQ(r.weights.size(2), 8);
       EXPECT_EQ(r.step, 0);
     }
-    if (r.module == "dit.cross") EXPECT_EQ(r.weights.size(3), c.qformerQueries);
+    if (r.module == "dit.cross") {
+      EXPECT_EQ(r.weights.size(3), c.qformerQueries);
+    }
   }
   EXPECT_EQ(seen["heatmap_encoder.cross"], c.heatmapLayers);
   EXPECT_EQ(seen["heatmap_encoder.self"], c.heatmapLayers);

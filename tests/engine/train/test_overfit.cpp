@@ -84,7 +84,9 @@ TEST(Overfit, TinyPresetMemorisesOneBatch) {
   auto enc = net->encode(b.inputs);
   double worst = 0;
   for (int s = 0; s < B; ++s) {
-    model::DitCondition c{enc.cond.ego.narrow(0, s, 1), enc.cond.qbev.narrow(0, s, 1)};
+    model::DitCondition c;
+    c.ego = enc.cond.ego.narrow(0, s, 1);
+    c.qbev = enc.cond.qbev.narrow(0, s, 1);
     auto cond = c.repeat(4);
     diffusion::SampleOptions o;
     o.k = 4;
