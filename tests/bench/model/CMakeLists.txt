@@ -3,3 +3,6 @@
 add_executable(bench_model bench_model.cpp)
 td_target_defaults(bench_model)
 target_link_libraries(bench_model PRIVATE td_engine_diffusion benchmark::benchmark)
+# BM_FmaPeak runs at::parallel_for, which is inline: it needs LibTorch's OpenMP to use every thread.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+target_link_libraries(bench_model PRIVATE OpenMP::OpenMP_CXX)

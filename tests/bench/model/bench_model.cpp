@@ -91,6 +91,7 @@ void BM_Encoder(benchmark::State& st, const std::string& preset) {
   c10::InferenceMode im;
   auto fn = [&] { benchmark::DoNotOptimize(b.net->encode(b.in).cond.ego); };
   const uint64_t flops = countFlops(fn);
+  fn();  // untimed: the first fast-path forward grows the heap to its working size (docs/results.md)
   for (auto _ : st) fn();
   report(st, flops);
 }
@@ -145,8 +146,53 @@ void BM_Sgemm(benchmark::State& st) {
   td::engine::configureBlasThreads();
   report(st, uint64_t(2 * n * n * n));
 }
+
+// The cores' arithmetic peak: independent FMA chains in registers on every thread, no memory traffic.
+// Every GFLOP/s above is bounded by it (the OpenBLAS sgemm above is held to AVX2 by this workplace's
+// OPENBLAS_CORETYPE, so it is not the ceiling on an AVX-512 CPU). AVX-512 where the CPU has it, else AVX2.
+typedef float v8f __attribute__((vector_size(32)));
+typedef float v16f __attribute__((vector_size(64)));
+template <typename V, int N>
+inline __attribute__((always_inline)) float fmaChains(int64_t iters) {
+  V acc[N];
+  const V x = V{} + 0.9999999f, y = V{} + 1e-7f;
+  for (int i = 0; i < N; ++i) acc[i] = V{} + float(i);
+  for (int64_t it = 0; it < iters; ++it) {
+#pragma GCC unroll 32
+    for (int i = 0; i < N; ++i) acc[i] = acc[i] * x + y;  // contracted to one FMA per vector
+  }
+  float sum = 0.f;
+  for (int i = 0; i < N; ++i) sum += acc[i][0];
+  return sum;
+}
+__attribute__((target("arch=x86-64-v4"), noinline)) float fmaPeakAvx512(int64_t iters) {
+  return fmaChains<v16f, 24>(iters);
+}
+__attribute__((target("arch=x86-64-v3"), noinline)) float fmaPeakAvx2(int64_t iters) {
+  return fmaChains<v8f, 12>(iters);
+}
+
+void BM_FmaPeak(benchmark::State& st) {
+  __builtin_cpu_init();
+  const bool avx512 = __builtin_cpu_supports("avx512f");
+  if (!avx512 && !(__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))) {
+    st.SkipWithError("no AVX2 + FMA");
+    return;
+  }
+  at::set_num_threads(2);  // as the model benchmarks run
+  const int threads = at::get_num_threads();
+  const int64_t iters = 2000000;
+  for (auto _ : st)
+    at::parallel_for(0, threads, 1, [&](int64_t t0, int64_t t1) {
+      for (int64_t t = t0; t < t1; ++t) benchmark::DoNotOptimize(avx512 ? fmaPeakAvx512(iters) : fmaPeakAvx2(iters));
+    });
+  const int64_t perIter = avx512 ? 24 * 16 : 12 * 8;  // lanes per chain step
+  st.SetLabel(avx512 ? "avx512" : "avx2");
+  report(st, uint64_t(threads) * iters * perIter * 2);
+}
 }  // namespace
 
+BENCHMARK(BM_FmaPeak)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Sgemm)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Encoder, small, std::string("small"))->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_DitStep, small, std::string("small"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
