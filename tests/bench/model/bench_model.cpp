@@ -4,6 +4,7 @@
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <map>
 #include <memory>
 
@@ -147,6 +148,25 @@ void BM_Sgemm(benchmark::State& st) {
   report(st, uint64_t(2 * n * n * n));
 }
 
+// The `paper` DiT's short attentions on one thread, as each thread runs them in a K = 10 step split
+// over two: 5 samples × 8 waypoint queries × 8 heads of 32, onto the 64 Q_BEV keys shared by the
+// samples (range 64) or onto each sample's own 8 tokens (range 8).
+void BM_Attention(benchmark::State& st) {
+  const int64_t B = 5, L = 8, H = 8, d = 32, keys = st.range(0);
+  const bool shared = keys == 64;
+  torch::manual_seed(3);
+  auto q = torch::randn({B, L, H, d});
+  auto k = torch::randn({shared ? 1 : B, H, keys, d}), v = torch::randn({shared ? 1 : B, H, keys, d});
+  const int threads = at::get_num_threads();
+  at::set_num_threads(1);
+  {
+    c10::InferenceMode im;
+    for (auto _ : st) benchmark::DoNotOptimize(model::ops::smallAttention(q, k, v, 1.0 / std::sqrt(double(d))));
+  }
+  at::set_num_threads(threads);
+  report(st, uint64_t(2 * 2 * B * L * H * keys * d));  // q·kᵀ and p·v
+}
+
 // The cores' arithmetic peak: independent FMA chains in registers on every thread, no memory traffic.
 // Every GFLOP/s above is bounded by it (the OpenBLAS sgemm above is held to AVX2 by this workplace's
 // OPENBLAS_CORETYPE, so it is not the ceiling on an AVX-512 CPU). AVX-512 where the CPU has it, else AVX2.
@@ -193,6 +213,7 @@ void BM_FmaPeak(benchmark::State& st) {
 }  // namespace
 
 BENCHMARK(BM_FmaPeak)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Attention)->Arg(64)->Arg(8)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Sgemm)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Encoder, small, std::string("small"))->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_DitStep, small, std::string("small"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
