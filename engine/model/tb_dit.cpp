@@ -192,6 +192,7 @@ TbDitImpl::StepModulation TbDitImpl::modulations(const torch::Tensor& t, const D
   const auto& sc = cond.schedule;
   if (sc && t.numel() == 1 && !torch::GradMode::is_enabled() && sc->blocks.size() == blocks->size() &&
       sc->final.size(1) == cond.ego.size(0)) {
+    // (t is one value; on a GPU reading it back is one small copy per step.)
     const auto it = std::find(sc->timesteps.begin(), sc->timesteps.end(), t.item<int64_t>());
     if (it != sc->timesteps.end()) {
       const int64_t s = it - sc->timesteps.begin();
