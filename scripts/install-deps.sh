@@ -10,6 +10,7 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-torch python3-numpy python3-scipy
   xvfb x11-utils imagemagick xdotool
+  qemu-user
 )
 
 missing=()

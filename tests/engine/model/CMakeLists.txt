@@ -10,3 +10,17 @@ foreach(variant "blas_split;TD_LINEAR=split" "onednn;TD_LINEAR=dnnl" "avx2;TD_GE
   set_tests_properties(test_engine_fast_ops_${name} PROPERTIES LABELS engine TIMEOUT 120
     ENVIRONMENT "OMP_NUM_THREADS=2;${env}")
 endforeach()
+# The kernels' AVX2 clones as a CPU without AVX-512 picks them (target_clones dispatch, not forced):
+# the fast-path tests under qemu's emulation of a Haswell CPU (qemu-user, from scripts/install-deps.sh).
+# The two shape sweeps are left out: emulated they take a minute and a half, and the AVX2 GEMM kernel
+# already runs them natively above.
+find_program(QEMU_X86_64 qemu-x86_64)
+if(QEMU_X86_64)
+  add_test(NAME test_engine_fast_kernels_qemu_haswell
+           COMMAND ${QEMU_X86_64} -cpu Haswell $<TARGET_FILE:test_engine_model>
+                   --gtest_filter=FastOps.*:FastKernels.*:-FastOps.LinearMatchesLibTorchOverShapes:FastKernels.PackedLinearMatchesReferenceOverShapes)
+  set_tests_properties(test_engine_fast_kernels_qemu_haswell PROPERTIES LABELS engine TIMEOUT 300
+    ENVIRONMENT "OMP_NUM_THREADS=2")
+else()
+  message(STATUS "qemu-x86_64 not found: the AVX2-clone test under emulation is skipped")
+endif()
