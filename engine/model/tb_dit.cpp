@@ -182,13 +182,20 @@ void TbDitImpl::prepareSchedule(DitCondition& cond, const std::vector<int>& time
   auto t = torch::tensor(sched->timesteps, torch::TensorOptions().dtype(torch::kLong)).to(cond.ego.device());
   // Row s·B + b: c for timestep s and scene b, as modulations() computes it for one step.
   auto c = (t_embedder(t).unsqueeze(1) + cond.ego.unsqueeze(0)).reshape({S * B, C});
-  for (auto& b : *blocks) sched->blocks.push_back(b->as<DitBlock>()->modulation(c).view({S, B, -1}));
-  sched->final = ops::linear(final_adaLN, torch::silu(c)).view({S, B, -1});
+  const StepModulation all = modulationsOf(c);
+  for (const auto& m : all.blocks) sched->blocks.push_back(m.view({S, B, -1}));
+  sched->final = all.final.view({S, B, -1});
   cond.schedule = std::move(sched);
 }
 
-TbDitImpl::StepModulation TbDitImpl::modulations(const torch::Tensor& t, const DitCondition& cond) {
+TbDitImpl::StepModulation TbDitImpl::modulationsOf(const torch::Tensor& c) {
   StepModulation out;
+  for (auto& b : *blocks) out.blocks.push_back(b->as<DitBlock>()->modulation(c));
+  out.final = ops::linear(final_adaLN, torch::silu(c));
+  return out;
+}
+
+TbDitImpl::StepModulation TbDitImpl::modulations(const torch::Tensor& t, const DitCondition& cond) {
   const auto& sc = cond.schedule;
   if (sc && t.numel() == 1 && !torch::GradMode::is_enabled() && sc->blocks.size() == blocks->size() &&
       sc->final.size(1) == cond.ego.size(0)) {
@@ -196,6 +203,7 @@ TbDitImpl::StepModulation TbDitImpl::modulations(const torch::Tensor& t, const D
     const auto it = std::find(sc->timesteps.begin(), sc->timesteps.end(), t.item<int64_t>());
     if (it != sc->timesteps.end()) {
       const int64_t s = it - sc->timesteps.begin();
+      StepModulation out;
       for (const auto& m : sc->blocks) out.blocks.push_back(m.select(0, s));
       out.final = sc->final.select(0, s);
       return out;
@@ -203,10 +211,7 @@ TbDitImpl::StepModulation TbDitImpl::modulations(const torch::Tensor& t, const D
   }
   // Eq. 7. With one timestep and one scene for the whole batch (sampling), c is [1, C] and every
   // modulation broadcasts over the K samples.
-  auto c = t_embedder(t) + cond.ego;
-  for (auto& b : *blocks) out.blocks.push_back(b->as<DitBlock>()->modulation(c));
-  out.final = ops::linear(final_adaLN, torch::silu(c));
-  return out;
+  return modulationsOf(t_embedder(t) + cond.ego);
 }
 
 namespace {

@@ -115,6 +115,8 @@ class TbDitImpl : public torch::nn::Module {
   // From cond.schedule when it holds timestep t (one timestep for the batch, gradients off), else
   // computed from c = F_t + Q̂_ego (Eq. 7).
   StepModulation modulations(const torch::Tensor& t, const DitCondition& cond);
+  // The modulations for conditions c [R, C] (one row per step and scene): per block [R, 9C], final [R, 2C].
+  StepModulation modulationsOf(const torch::Tensor& c);
   // forward() on one share of the batch (the whole batch unless it runs split over the threads).
   torch::Tensor denoiseRows(const torch::Tensor& xt, const StepModulation& mod, const DitCondition& cond,
                             const ForwardContext* ctx);
