@@ -20,7 +20,7 @@ if(QEMU_X86_64)
            COMMAND ${QEMU_X86_64} -cpu Haswell $<TARGET_FILE:test_engine_model>
                    --gtest_filter=FastOps.*:FastKernels.*:-FastOps.LinearMatchesLibTorchOverShapes:FastKernels.PackedLinearMatchesReferenceOverShapes)
   set_tests_properties(test_engine_fast_kernels_qemu_haswell PROPERTIES LABELS engine TIMEOUT 300
-    ENVIRONMENT "OMP_NUM_THREADS=2")
+    ENVIRONMENT "OMP_NUM_THREADS=2;TD_EXPECT_GEMM_ISA=avx2")
 else()
   message(STATUS "qemu-x86_64 not found: the AVX2-clone test under emulation is skipped")
 endif()

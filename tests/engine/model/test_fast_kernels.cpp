@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <cstdlib>
 
 #include "engine/model/config.hpp"
 #include "engine/model/fast_ops.hpp"
@@ -21,6 +22,31 @@ torch::Tensor reference(const torch::Tensor& x, const torch::Tensor& w, const to
   auto y = torch::matmul(x.to(torch::kDouble), w.to(torch::kDouble).t());
   if (b.defined()) y = y + b.to(torch::kDouble);
   return y;
+}
+// A tiny-preset TB-DiT in eval mode with every weight drawn from N(0, 0.2) (adaLN-Zero starts at zero:
+// give the blocks something to do).
+TbDit randomTinyDit(const ModelConfig& cfg) {
+  TbDit dit(cfg);
+  dit->eval();
+  torch::NoGradGuard ng;
+  for (auto& p : dit->parameters()) p.normal_(0, 0.2);
+  return dit;
+}
+// One scene's condition as TbDit::condition() hands it over: Q̂_ego [1, C], Q_BEV [1, M, C] and each
+// block's cross-attention keys and values projected from it.
+DitCondition randomScene(TbDit& dit, const ModelConfig& cfg) {
+  torch::NoGradGuard ng;
+  DitCondition cond;
+  cond.ego = torch::randn({1, cfg.dModel});
+  if (cfg.useBevCrossAttn) {
+    cond.qbev = torch::randn({1, cfg.qformerQueries, cfg.dModel});
+    for (auto& b : *dit->blocks) {
+      auto kv = b->as<DitBlock>()->cross_attn->projectKeyValue(cond.qbev, cond.qbev);
+      cond.crossK.push_back(kv.first);
+      cond.crossV.push_back(kv.second);
+    }
+  }
+  return cond;
 }
 torch::Tensor geluRef(const torch::Tensor& x) {
   auto d = x.to(torch::kDouble);
@@ -198,24 +224,10 @@ TEST(FastKernels, DitStepUsesTheFastPathsAndMatchesLibTorch) {
   at::set_num_threads(2);
   torch::manual_seed(17);
   auto cfg = loadModelConfig("tiny");
-  TbDit dit(cfg);
-  dit->eval();
-  {
-    torch::NoGradGuard ng;  // adaLN-Zero starts at zero; give the blocks something to do
-    for (auto& p : dit->parameters()) p.normal_(0, 0.2);
-  }
+  TbDit dit = randomTinyDit(cfg);
   torch::NoGradGuard ng;
   const int64_t C = cfg.dModel, K = 10;
-  DitCondition cond;
-  cond.ego = torch::randn({1, C});
-  if (cfg.useBevCrossAttn) {
-    cond.qbev = torch::randn({1, cfg.qformerQueries, C});
-    for (auto& b : *dit->blocks) {
-      auto kv = b->as<DitBlock>()->cross_attn->projectKeyValue(cond.qbev, cond.qbev);
-      cond.crossK.push_back(kv.first);
-      cond.crossV.push_back(kv.second);
-    }
-  }
+  DitCondition cond = randomScene(dit, cfg);
   auto rep = cond.repeat(K);
   auto xt = torch::randn({K, cfg.numPoses, 3});
   auto t = torch::full({1}, int64_t(400));
@@ -262,12 +274,7 @@ TEST(FastKernels, ScheduledModulationsEqualTheStepsOwn) {
   at::set_num_threads(2);
   torch::manual_seed(23);
   auto cfg = loadModelConfig("tiny");
-  TbDit dit(cfg);
-  dit->eval();
-  {
-    torch::NoGradGuard ng;
-    for (auto& p : dit->parameters()) p.normal_(0, 0.2);
-  }
+  TbDit dit = randomTinyDit(cfg);
   const bool packed = ops::linearBackend() == ops::LinearBackend::Packed;
   // (oneDNN and a BLAS block a 1-row and a 5-row product differently: ~1e-6 after the four blocks.)
   auto same = [&](const torch::Tensor& a, const torch::Tensor& b) {
@@ -275,17 +282,7 @@ TEST(FastKernels, ScheduledModulationsEqualTheStepsOwn) {
   };
   const int64_t C = cfg.dModel, K = 10;
   const std::vector<int> ts = {950, 900, 500, 400, 0};
-  DitCondition cond;
-  cond.ego = torch::randn({1, C});
-  if (cfg.useBevCrossAttn) {
-    torch::NoGradGuard ng;
-    cond.qbev = torch::randn({1, cfg.qformerQueries, C});
-    for (auto& b : *dit->blocks) {
-      auto kv = b->as<DitBlock>()->cross_attn->projectKeyValue(cond.qbev, cond.qbev);
-      cond.crossK.push_back(kv.first);
-      cond.crossV.push_back(kv.second);
-    }
-  }
+  DitCondition cond = randomScene(dit, cfg);
   auto xt = torch::randn({K, cfg.numPoses, 3});
   auto step = [&](int t, const DitCondition& c) { return dit->forward(xt, torch::full({1}, int64_t(t)), c, nullptr); };
   {
@@ -342,4 +339,13 @@ TEST(FastKernels, ScheduledModulationsEqualTheStepsOwn) {
   auto big = rep;
   dit->prepareSchedule(big, ddpm);
   EXPECT_FALSE(big.schedule);
+}
+
+// A ctest run that means a particular GEMM kernel (the one under qemu's Haswell emulation) names it in
+// TD_EXPECT_GEMM_ISA, so a run that silently picked another kernel fails here. The same CPU-feature
+// check picks the target_clones copies of the other kernels.
+TEST(FastKernels, GemmKernelIsTheOneTheRunExpects) {
+  const char* expected = std::getenv("TD_EXPECT_GEMM_ISA");
+  if (!expected) GTEST_SKIP() << "TD_EXPECT_GEMM_ISA not set";
+  EXPECT_STREQ(ops::packedGemmIsa(), expected);
 }
