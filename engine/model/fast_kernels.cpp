@@ -254,10 +254,6 @@ TD_CLONES void attendHeads(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1)
 // The packed GEMM's micro-kernel: MR rows of C times one 32-column panel, accumulated over k in
 // registers (MR x 2 16-float vectors: zmm registers in the AVX-512 build, ymm pairs in the AVX2 one).
 // nc < 32 (the last panel) goes through a stack tile so nothing beyond column n is touched.
-typedef float v16fu __attribute__((vector_size(64), aligned(4)));
-TD_INLINE v16f load16(const float* p) { return *reinterpret_cast<const v16fu*>(p); }
-TD_INLINE void store16(float* p, v16f x) { *reinterpret_cast<v16fu*>(p) = x; }
-
 // next: the panel after this one, prefetched into cache along the k loop (gemmTile: null for none). The first row
 // block of each panel does it, so the next panel's weights arrive from memory while the other blocks
 // compute on this one.
@@ -275,15 +271,15 @@ TD_INLINE void gemmTileP(const float* a, int64_t lda, const float* bp, int64_t k
   }
   v16f acc[MR][2];
   for (int r = 0; r < MR; ++r) {
-    acc[r][0] = load16(cp + r * ld);
-    acc[r][1] = load16(cp + r * ld + 16);
+    acc[r][0] = loadv<v16f>(cp + r * ld);
+    acc[r][1] = loadv<v16f>(cp + r * ld + 16);
   }
   for (int64_t e = 0; e < k; ++e) {
     if constexpr (Prefetch) {  // the two cache lines of row e of the next panel
       __builtin_prefetch(next + e * 32);
       __builtin_prefetch(next + e * 32 + 16);
     }
-    const v16f b0 = load16(bp + e * 32), b1 = load16(bp + e * 32 + 16);
+    const v16f b0 = loadv<v16f>(bp + e * 32), b1 = loadv<v16f>(bp + e * 32 + 16);
     for (int r = 0; r < MR; ++r) {
       const v16f x = splatv<v16f>(a[r * lda + e]);
       acc[r][0] += x * b0;
@@ -291,8 +287,8 @@ TD_INLINE void gemmTileP(const float* a, int64_t lda, const float* bp, int64_t k
     }
   }
   for (int r = 0; r < MR; ++r) {
-    store16(cp + r * ld, acc[r][0]);
-    store16(cp + r * ld + 16, acc[r][1]);
+    storev(cp + r * ld, acc[r][0]);
+    storev(cp + r * ld + 16, acc[r][1]);
   }
   if (nc < 32)
     for (int r = 0; r < MR; ++r)
