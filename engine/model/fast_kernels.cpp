@@ -39,6 +39,22 @@ TD_INLINE float expApprox(float x) {
   return p * scaleBits;
 }
 
+TD_INLINE float bitsToFloat(uint32_t b) {
+  float f;
+  std::memcpy(&f, &b, sizeof f);
+  return f;
+}
+// float -> bfloat16 bits as VCVTNEPS2BF16 converts: to nearest, ties to even; zeros and denormals to a
+// zero of their sign; a NaN to a quiet NaN (written as selects, so the row conversion vectorises).
+TD_INLINE uint16_t bf16RoundBits(float x) {
+  uint32_t b;
+  std::memcpy(&b, &x, sizeof b);
+  const uint32_t rounded = (b + 0x7fffu + ((b >> 16) & 1u)) >> 16;
+  const uint32_t nan = (b >> 16) | 0x40u, zero = (b >> 16) & 0x8000u;
+  const uint32_t mag = b & 0x7fffffffu;
+  return static_cast<uint16_t>(mag > 0x7f800000u ? nan : (b & 0x7f800000u) == 0 ? zero : rounded);
+}
+
 // 0.5·x·(1 + tanh(√(2/π)(x + 0.044715 x³))) = x·sigmoid(2√(2/π)(x + 0.044715 x³)).
 TD_INLINE float geluTanhScalar(float x) {
   constexpr float a = 1.5957691216057308f, c = 0.0713548162726009f;
@@ -53,8 +69,11 @@ typedef float v16f __attribute__((vector_size(64)));
 template <typename V> struct VecInt;
 template <> struct VecInt<v8f> { typedef int32_t type __attribute__((vector_size(32))); };
 template <> struct VecInt<v16f> { typedef int32_t type __attribute__((vector_size(64))); };
+template <typename V> struct VecUint;
+template <> struct VecUint<v8f> { typedef uint32_t type __attribute__((vector_size(32))); };
+template <> struct VecUint<v16f> { typedef uint32_t type __attribute__((vector_size(64))); };
 template <typename V> constexpr int kLanes = sizeof(V) / sizeof(float);
-template <typename V> TD_INLINE V loadv(const float* p) {  // unaligned
+template <typename V> TD_INLINE V loadv(const void* p) {  // unaligned
   V x;
   std::memcpy(&x, p, sizeof x);
   return x;
@@ -251,103 +270,243 @@ TD_CLONES void attendHeads(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1)
   }
 }
 
-// The packed GEMM's micro-kernel: MR rows of C times one 32-column panel, accumulated over k in
-// registers (MR x 2 16-float vectors: zmm registers in the AVX-512 build, ymm pairs in the AVX2 one).
-// nc < 32 (the last panel) goes through a stack tile so nothing beyond column n is touched.
-// next: the panel after this one, prefetched into cache along the k loop (gemmTile: null for none). The first row
-// block of each panel does it, so the next panel's weights arrive from memory while the other blocks
-// compute on this one.
-template <int MR, bool Prefetch>
-TD_INLINE void gemmTileP(const float* a, int64_t lda, const float* bp, int64_t k, float* c, int64_t ldc,
-                         int64_t nc, const float* next) {
-  alignas(64) float tile[MR][32];
-  float* cp = c;
-  int64_t ld = ldc;
-  if (nc < 32) {
-    for (int r = 0; r < MR; ++r)
-      for (int j = 0; j < 32; ++j) tile[r][j] = j < nc ? c[r * ldc + j] : 0.f;
-    cp = &tile[0][0];
-    ld = 32;
-  }
-  v16f acc[MR][2];
-  for (int r = 0; r < MR; ++r) {
-    acc[r][0] = loadv<v16f>(cp + r * ld);
-    acc[r][1] = loadv<v16f>(cp + r * ld + 16);
-  }
-  for (int64_t e = 0; e < k; ++e) {
-    if constexpr (Prefetch) {  // the two cache lines of row e of the next panel
-      __builtin_prefetch(next + e * 32);
-      __builtin_prefetch(next + e * 32 + 16);
+// ---- The packed GEMMs ----------------------------------------------------------------------------------
+// C[:, panels] += A · Wᵀ on one 32-column panel of W at a time, MR rows of C at a time, the MR x 32 tile
+// accumulated over k in registers (MR x 2 16-float vectors: zmm registers in the AVX-512 build, ymm pairs
+// in the AVX2 one). A tile policy gives the inner loop over k for one weight format:
+// - TileF32: float weights [k][32] per panel, one FMA per row, column vector and k.
+// - TileBf16Emulated / TileBf16Native: bfloat16 weights [ceil(k/2)][32][2] per panel and bfloat16 rows
+//   of A, one k pair per step. Native runs VDPBF16PS (AVX512_BF16); Emulated widens each bf16 to a float
+//   (its high half) and runs two FMAs per pair in the instruction's order, odd element first, under
+//   MXCSR's DAZ and FTZ, as the instruction does. A product of two bf16 values is exact in float, so
+//   both give the same bits (tests/engine/model: FastKernels.Bf16NativeAndEmulatedAgreeBitwise).
+// next: the panel after this one, prefetched into cache along the k loop (null for none); the first row
+// block of each panel does it, so the next panel's weights arrive while the other blocks compute.
+constexpr int kPanelCols = 32;
+typedef uint32_t v16u __attribute__((vector_size(64)));
+
+// The MR x 32 tile of C at c (row stride ldc) in acc (NV = 32 / lanes vectors a row) and back; the last
+// panel's nc < 32 columns go through a zero-padded stack copy, so nothing beyond column n is touched.
+template <typename V, int MR>
+struct CTile {
+  static constexpr int NV = kPanelCols / kLanes<V>;
+  alignas(64) float tile[MR][kPanelCols];
+  float* c;
+  int64_t ldc, nc;
+  CTile(float* c_, int64_t ldc_, int64_t nc_, V (&acc)[MR][NV]) : c(c_), ldc(ldc_), nc(nc_) {
+    const float* cp = c;
+    int64_t ld = ldc;
+    if (nc < kPanelCols) {
+      for (int r = 0; r < MR; ++r)
+        for (int j = 0; j < kPanelCols; ++j) tile[r][j] = j < nc ? c[r * ldc + j] : 0.f;
+      cp = &tile[0][0];
+      ld = kPanelCols;
     }
-    const v16f b0 = loadv<v16f>(bp + e * 32), b1 = loadv<v16f>(bp + e * 32 + 16);
+    for (int r = 0; r < MR; ++r)
+      for (int u = 0; u < NV; ++u) acc[r][u] = loadv<V>(cp + r * ld + u * kLanes<V>);
+  }
+  void store(V (&acc)[MR][NV]) {
+    const bool direct = nc >= kPanelCols;
     for (int r = 0; r < MR; ++r) {
-      const v16f x = splatv<v16f>(a[r * lda + e]);
-      acc[r][0] += x * b0;
-      acc[r][1] += x * b1;
+      float* row = direct ? c + r * ldc : &tile[r][0];
+      for (int u = 0; u < NV; ++u) storev(row + u * kLanes<V>, acc[r][u]);
+      if (!direct)
+        for (int j = 0; j < nc; ++j) c[r * ldc + j] = tile[r][j];
     }
   }
-  for (int r = 0; r < MR; ++r) {
-    storev(cp + r * ld, acc[r][0]);
-    storev(cp + r * ld + 16, acc[r][1]);
+};
+
+// Float weights, [k][32] a panel: one FMA per row, column vector and k.
+template <typename V>
+struct TileF32 {
+  using Elem = float;
+  static constexpr int64_t kStep = kPanelCols;  // weight elements per k step of a panel
+  static constexpr int NV = kPanelCols / kLanes<V>, W = kLanes<V>;
+  // A row r's element e at a[r · lda + e].
+  template <int MR, bool Prefetch>
+  static TD_INLINE void run(const float* a, int64_t lda, const float* bp, int64_t k, V (&acc)[MR][NV],
+                            const float* next) {
+    for (int64_t e = 0; e < k; ++e) {
+      if constexpr (Prefetch) {  // the two cache lines of row e of the next panel
+        __builtin_prefetch(next + e * 32);
+        __builtin_prefetch(next + e * 32 + 16);
+      }
+      V b[NV];
+      for (int u = 0; u < NV; ++u) b[u] = loadv<V>(bp + e * 32 + u * W);
+      for (int r = 0; r < MR; ++r) {
+        const V x = splatv<V>(a[r * lda + e]);
+        for (int u = 0; u < NV; ++u) acc[r][u] += x * b[u];
+      }
+    }
   }
-  if (nc < 32)
-    for (int r = 0; r < MR; ++r)
-      for (int j = 0; j < nc; ++j) c[r * ldc + j] = tile[r][j];
+};
+
+TD_INLINE uint32_t loadPair(const uint16_t* p) {
+  uint32_t x;
+  std::memcpy(&x, p, sizeof x);
+  return x;
 }
 
-template <int MR>
-TD_INLINE void gemmTile(const float* a, int64_t lda, const float* bp, int64_t k, float* c, int64_t ldc, int64_t nc,
-                        const float* next) {
+// bf16 weights, [ceil(k/2)][32][2] a panel, each bf16 widened to the float it is the high half of, two
+// FMAs per pair, odd element first.
+template <typename V>
+struct TileBf16Emulated {
+  using Elem = uint16_t;
+  using U = typename VecUint<V>::type;
+  static constexpr int64_t kStep = 2 * kPanelCols;  // a k pair of 32 columns
+  static constexpr int NV = kPanelCols / kLanes<V>, W = kLanes<V>;
+  // A row r's pair e at a[r · lda + 2e]; kp pairs.
+  template <int MR, bool Prefetch>
+  static TD_INLINE void run(const uint16_t* a, int64_t lda, const uint16_t* bp, int64_t kp, V (&acc)[MR][NV],
+                            const uint16_t* next) {
+    for (int64_t e = 0; e < kp; ++e) {
+      if constexpr (Prefetch) {
+        __builtin_prefetch(next + e * 64);
+        __builtin_prefetch(next + e * 64 + 32);
+      }
+      // The rows' pairs, broadcast and widened in the vector unit. (A cast between vectors of one size
+      // reinterprets the bits.)
+      V xh[MR], xl[MR];
+      for (int r = 0; r < MR; ++r) {
+        const U pr = U{} + loadPair(a + r * lda + 2 * e);
+        xh[r] = (V)(pr & 0xffff0000u);
+        xl[r] = (V)(pr << 16);
+      }
+      for (int u = 0; u < NV; ++u) {
+        const U w = loadv<U>(bp + e * 64 + u * 2 * W);
+        const V hi = (V)(w & 0xffff0000u), lo = (V)(w << 16);
+        for (int r = 0; r < MR; ++r) {
+          acc[r][u] += xh[r] * hi;
+          acc[r][u] += xl[r] * lo;
+        }
+      }
+    }
+  }
+};
+
+// bf16 weights with VDPBF16PS (AVX512_BF16): 16-float vectors only.
+struct TileBf16Native {
+  using Elem = uint16_t;
+  static constexpr int64_t kStep = 2 * kPanelCols;
+  static constexpr int NV = 2;
+  typedef short v32bh __attribute__((vector_size(64)));
+  // acc + the pairwise dot products of x and w, lane by lane: VDPBF16PS. (GCC's builtin, expanded in
+  // packedGemmBf16Native, whose target has AVX512_BF16; the intrinsic's wrapper cannot be inlined into
+  // these generic templates.)
+  static TD_INLINE v16f dot(v16f acc, v16u x, v16u w) {
+    return __builtin_ia32_dpbf16ps_v16sf(acc, reinterpret_cast<v32bh>(x), reinterpret_cast<v32bh>(w));
+  }
+  template <int MR, bool Prefetch>
+  static TD_INLINE void run(const uint16_t* a, int64_t lda, const uint16_t* bp, int64_t kp, v16f (&acc)[MR][NV],
+                            const uint16_t* next) {
+    for (int64_t e = 0; e < kp; ++e) {
+      if constexpr (Prefetch) {
+        __builtin_prefetch(next + e * 64);
+        __builtin_prefetch(next + e * 64 + 32);
+      }
+      const v16u u0 = loadv<v16u>(bp + e * 64), u1 = loadv<v16u>(bp + e * 64 + 32);
+      for (int r = 0; r < MR; ++r) {
+        const v16u x = v16u{} + loadPair(a + r * lda + 2 * e);
+        acc[r][0] = dot(acc[r][0], x, u0);
+        acc[r][1] = dot(acc[r][1], x, u1);
+      }
+    }
+  }
+};
+
+// The vector type a tile policy accumulates in.
+template <typename Tile> struct TileVec;
+template <typename V> struct TileVec<TileF32<V>> { using type = V; };
+template <typename V> struct TileVec<TileBf16Emulated<V>> { using type = V; };
+template <> struct TileVec<TileBf16Native> { using type = v16f; };
+
+template <typename Tile, int MR>
+TD_INLINE void gemmTile(const typename Tile::Elem* a, int64_t lda, const typename Tile::Elem* bp, int64_t ks,
+                        float* c, int64_t ldc, int64_t nc, const typename Tile::Elem* next) {
+  using V = typename TileVec<Tile>::type;
+  V acc[MR][Tile::NV];
+  CTile<V, MR> io(c, ldc, nc, acc);
   if (next)
-    gemmTileP<MR, true>(a, lda, bp, k, c, ldc, nc, next);
+    Tile::template run<MR, true>(a, lda, bp, ks, acc, next);
   else
-    gemmTileP<MR, false>(a, lda, bp, k, c, ldc, nc, nullptr);
+    Tile::template run<MR, false>(a, lda, bp, ks, acc, nullptr);
+  io.store(acc);
 }
 
-// Rows in blocks of MR (the register budget of the ISA), then one block of the remaining rows.
-template <int MR>
-TD_INLINE void gemmPanels(const float* a, int64_t m, int64_t lda, const float* packed, int64_t k, int64_t n,
-                          int64_t p0, int64_t p1, float* c, int64_t ldc) {
+// Panels [p0, p1), each over the rows in blocks of MR (the register budget of the ISA), then one block of
+// the remaining rows. ks: k steps of the weight format (k floats, or ceil(k / 2) bf16 pairs); a row's
+// k step s starts at a + row · lda + s · (Tile::kStep / 32).
+template <typename Tile, int MR>
+TD_INLINE void gemmPanels(const typename Tile::Elem* a, int64_t m, int64_t lda, const typename Tile::Elem* packed,
+                          int64_t ks, int64_t n, int64_t p0, int64_t p1, float* c, int64_t ldc) {
+  using E = typename Tile::Elem;
   for (int64_t p = p0; p < p1; ++p) {
-    const float* bp = packed + p * k * 32;
-    const int64_t nc = std::min<int64_t>(32, n - p * 32);
-    float* cp = c + p * 32;
+    const E* bp = packed + p * ks * Tile::kStep;
+    const int64_t nc = std::min<int64_t>(kPanelCols, n - p * kPanelCols);
+    float* cp = c + p * kPanelCols;
     // Only where the panel serves several row blocks: a single block is too short to hide the
     // prefetches (one 8-row product measured slower with them).
-    const float* next = p + 1 < p1 && m > MR ? bp + k * 32 : nullptr;
+    const E* next = p + 1 < p1 && m > MR ? bp + ks * Tile::kStep : nullptr;
     int64_t r = 0;
-    for (; r + MR <= m; r += MR) gemmTile<MR>(a + r * lda, lda, bp, k, cp + r * ldc, ldc, nc, r == 0 ? next : nullptr);
+    for (; r + MR <= m; r += MR)
+      gemmTile<Tile, MR>(a + r * lda, lda, bp, ks, cp + r * ldc, ldc, nc, r == 0 ? next : nullptr);
     const int64_t rest = m - r;
-    const float* ar = a + r * lda;
+    const E* ar = a + r * lda;
     float* cr = cp + r * ldc;
-    const float* nr = r == 0 ? next : nullptr;
+    const E* nr = r == 0 ? next : nullptr;
     switch (rest) {
       case 0: break;
-      case 1: gemmTile<1>(ar, lda, bp, k, cr, ldc, nc, nr); break;
-      case 2: gemmTile<2>(ar, lda, bp, k, cr, ldc, nc, nr); break;
-      case 3: if constexpr (MR > 3) gemmTile<3>(ar, lda, bp, k, cr, ldc, nc, nr); break;
-      case 4: if constexpr (MR > 4) gemmTile<4>(ar, lda, bp, k, cr, ldc, nc, nr); break;
-      case 5: if constexpr (MR > 5) gemmTile<5>(ar, lda, bp, k, cr, ldc, nc, nr); break;
-      case 6: if constexpr (MR > 6) gemmTile<6>(ar, lda, bp, k, cr, ldc, nc, nr); break;
-      default: if constexpr (MR > 7) gemmTile<7>(ar, lda, bp, k, cr, ldc, nc, nr); break;
+      case 1: gemmTile<Tile, 1>(ar, lda, bp, ks, cr, ldc, nc, nr); break;
+      case 2: gemmTile<Tile, 2>(ar, lda, bp, ks, cr, ldc, nc, nr); break;
+      case 3: if constexpr (MR > 3) gemmTile<Tile, 3>(ar, lda, bp, ks, cr, ldc, nc, nr); break;
+      case 4: if constexpr (MR > 4) gemmTile<Tile, 4>(ar, lda, bp, ks, cr, ldc, nc, nr); break;
+      case 5: if constexpr (MR > 5) gemmTile<Tile, 5>(ar, lda, bp, ks, cr, ldc, nc, nr); break;
+      case 6: if constexpr (MR > 6) gemmTile<Tile, 6>(ar, lda, bp, ks, cr, ldc, nc, nr); break;
+      default: if constexpr (MR > 7) gemmTile<Tile, 7>(ar, lda, bp, ks, cr, ldc, nc, nr); break;
     }
   }
 }
 
-__attribute__((target("arch=x86-64-v4"))) void packedGemmAvx512(const float* a, int64_t m, int64_t lda,
-                                                                 const float* packed, int64_t k, int64_t n,
-                                                                 int64_t p0, int64_t p1, float* c, int64_t ldc) {
-  gemmPanels<8>(a, m, lda, packed, k, n, p0, p1, c, ldc);
+#define TD_GEMM_ARGS(E)                                                                                        \
+  const E *a, int64_t m, int64_t lda, const E *packed, int64_t ks, int64_t n, int64_t p0, int64_t p1, float *c, \
+      int64_t ldc
+#define TD_GEMM_PASS a, m, lda, packed, ks, n, p0, p1, c, ldc
+
+__attribute__((target("arch=x86-64-v4"))) void packedGemmAvx512(TD_GEMM_ARGS(float)) {
+  gemmPanels<TileF32<v16f>, 8>(TD_GEMM_PASS);
+}
+__attribute__((target("arch=x86-64-v3"))) void packedGemmAvx2(TD_GEMM_ARGS(float)) {
+  gemmPanels<TileF32<v8f>, 3>(TD_GEMM_PASS);
 }
 
-__attribute__((target("arch=x86-64-v3"))) void packedGemmAvx2(const float* a, int64_t m, int64_t lda,
-                                                              const float* packed, int64_t k, int64_t n,
-                                                              int64_t p0, int64_t p1, float* c, int64_t ldc) {
-  gemmPanels<3>(a, m, lda, packed, k, n, p0, p1, c, ldc);
+// MXCSR's flush-to-zero and denormals-are-zero for the emulated bf16 kernels (what VDPBF16PS does
+// whatever MXCSR says), restored afterwards.
+class DenormalsAreZero {
+ public:
+  DenormalsAreZero() : saved_(__builtin_ia32_stmxcsr()) { __builtin_ia32_ldmxcsr(saved_ | 0x8040u); }
+  ~DenormalsAreZero() { __builtin_ia32_ldmxcsr(saved_); }
+  DenormalsAreZero(const DenormalsAreZero&) = delete;
+  DenormalsAreZero& operator=(const DenormalsAreZero&) = delete;
+
+ private:
+  unsigned saved_;
+};
+
+__attribute__((target("arch=x86-64-v4,avx512bf16"))) void packedGemmBf16Native(TD_GEMM_ARGS(uint16_t)) {
+  gemmPanels<TileBf16Native, 8>(TD_GEMM_PASS);
+}
+__attribute__((target("arch=x86-64-v4"))) void packedGemmBf16Avx512(TD_GEMM_ARGS(uint16_t)) {
+  DenormalsAreZero daz;
+  gemmPanels<TileBf16Emulated<v16f>, 8>(TD_GEMM_PASS);
+}
+__attribute__((target("arch=x86-64-v3"))) void packedGemmBf16Avx2(TD_GEMM_ARGS(uint16_t)) {
+  DenormalsAreZero daz;
+  gemmPanels<TileBf16Emulated<v8f>, 2>(TD_GEMM_PASS);
 }
 
 // The packed GEMM's instruction set: the best the CPU has; TD_GEMM_ISA=avx2 holds it to AVX2 (the
-// tests run that kernel too on AVX-512 machines).
+// tests run that kernel too on AVX-512 machines). The bf16 kernel: VDPBF16PS where the CPU has
+// AVX512_BF16 (and TD_GEMM_ISA does not hold it back), otherwise emulated on the float kernel's ISA.
 enum class GemmIsa { None, Avx2, Avx512 };
 GemmIsa gemmIsa() {
   static const GemmIsa isa = [] {
@@ -360,6 +519,15 @@ GemmIsa gemmIsa() {
     return avx2 ? GemmIsa::Avx2 : GemmIsa::None;
   }();
   return isa;
+}
+bool bf16Native() {
+  static const bool native = [] {
+    __builtin_cpu_init();
+    const char* e = std::getenv("TD_GEMM_ISA");
+    return gemmIsa() == GemmIsa::Avx512 && __builtin_cpu_supports("avx512bf16") &&
+           !(e && std::strcmp(e, "avx512") == 0);
+  }();
+  return native;
 }
 }  // namespace
 
@@ -374,6 +542,30 @@ void packWeight(const float* w, int64_t ldw, int64_t n, int64_t k, float* packed
       }
 }
 
+uint16_t bf16Bits(float x) { return bf16RoundBits(x); }
+float bf16Float(uint16_t h) { return bitsToFloat(uint32_t(h) << 16); }
+
+void packWeightBf16(const float* w, int64_t ldw, int64_t n, int64_t k, uint16_t* packed) {
+  const int64_t kp = bf16Pairs(k);
+  for (int64_t p = 0; p < packedPanels(n); ++p)
+    for (int64_t e = 0; e < kp; ++e)
+      for (int64_t j = 0; j < kPanel; ++j)
+        for (int64_t h = 0; h < 2; ++h) {
+          const int64_t col = p * kPanel + j, i = 2 * e + h;
+          packed[((p * kp + e) * kPanel + j) * 2 + h] = col < n && i < k ? bf16RoundBits(w[col * ldw + i]) : 0;
+        }
+}
+
+TD_CLONES void toBf16Rows(const float* a, int64_t m, int64_t lda, int64_t k, uint16_t* out, int64_t ldo) {
+  for (int64_t r = 0; r < m; ++r) {
+    const float* ar = a + r * lda;
+    uint16_t* o = out + r * ldo;
+#pragma omp simd
+    for (int64_t i = 0; i < k; ++i) o[i] = bf16RoundBits(ar[i]);
+    for (int64_t i = k; i < ldo; ++i) o[i] = 0;
+  }
+}
+
 bool packedGemmAvailable() { return gemmIsa() != GemmIsa::None; }
 
 }  // namespace detail
@@ -386,16 +578,39 @@ const char* packedGemmIsa() {
   }
 }
 
+const char* bf16GemmKernel() {
+  switch (detail::bf16IsaValue()) {
+    case 3: return "avx512_bf16";
+    case 2: return "avx512-emulated";
+    case 1: return "avx2-emulated";
+    default: return "none";
+  }
+}
+
 namespace detail {
 
 int gemmIsaValue() { return static_cast<int>(gemmIsa()); }
+int bf16IsaValue() { return bf16Native() ? 3 : gemmIsaValue(); }
 
 void packedGemm(const float* a, int64_t m, int64_t lda, const float* packed, int64_t k, int64_t n, int64_t p0,
-                int64_t p1, float* c, int64_t ldc) {
-  switch (gemmIsa()) {
-    case GemmIsa::Avx512: packedGemmAvx512(a, m, lda, packed, k, n, p0, p1, c, ldc); break;
-    case GemmIsa::Avx2: packedGemmAvx2(a, m, lda, packed, k, n, p0, p1, c, ldc); break;
-    case GemmIsa::None: TORCH_CHECK(false, "packedGemm: this CPU has neither AVX2 with FMA nor AVX-512");
+                int64_t p1, float* c, int64_t ldc, int isa) {
+  TORCH_CHECK(gemmIsa() != GemmIsa::None, "packedGemm: this CPU has neither AVX2 with FMA nor AVX-512");
+  if (isa < 0) isa = gemmIsaValue();
+  TORCH_CHECK(isa >= 1 && isa <= gemmIsaValue(), "packedGemm: kernel ", isa, " is not available on this CPU");
+  if (isa == 2)
+    packedGemmAvx512(a, m, lda, packed, k, n, p0, p1, c, ldc);
+  else
+    packedGemmAvx2(a, m, lda, packed, k, n, p0, p1, c, ldc);
+}
+
+void packedGemmBf16(const uint16_t* a, int64_t m, int64_t lda, const uint16_t* packed, int64_t kp, int64_t n,
+                    int64_t p0, int64_t p1, float* c, int64_t ldc, int isa) {
+  if (isa < 0) isa = bf16IsaValue();
+  TORCH_CHECK(isa >= 1 && isa <= bf16IsaValue(), "packedGemmBf16: kernel ", isa, " is not available on this CPU");
+  switch (isa) {
+    case 3: packedGemmBf16Native(a, m, lda, packed, kp, n, p0, p1, c, ldc); break;
+    case 2: packedGemmBf16Avx512(a, m, lda, packed, kp, n, p0, p1, c, ldc); break;
+    default: packedGemmBf16Avx2(a, m, lda, packed, kp, n, p0, p1, c, ldc); break;
   }
 }
 

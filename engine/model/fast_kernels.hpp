@@ -32,8 +32,30 @@ bool packedGemmAvailable();
 int gemmIsaValue();
 
 // C[:, 32p0 : min(n, 32p1)] += A · Wᵀ for panels [p0, p1) of the packed W: A [m, k] (row stride lda),
-// C [m, n] (row stride ldc).
+// C [m, n] (row stride ldc). isa: a gemmIsaValue() kernel no better than this CPU's, -1 the best.
 void packedGemm(const float* a, int64_t m, int64_t lda, const float* packed, int64_t k, int64_t n, int64_t p0,
-                int64_t p1, float* c, int64_t ldc);
+                int64_t p1, float* c, int64_t ldc, int isa = -1);
+
+// ---- bfloat16 products (opt-in: ops::MatmulPrecisionScope) ----
+// float -> bfloat16 bits as VCVTNEPS2BF16 converts (nearest, ties to even; denormals to a signed zero;
+// NaN stays NaN), and back (exact).
+uint16_t bf16Bits(float x);
+float bf16Float(uint16_t h);
+// A row of k values takes bf16Pairs(k) pairs (2 bf16 each, the odd one in the high half).
+inline int64_t bf16Pairs(int64_t k) { return (k + 1) / 2; }
+// W [n, k] (row stride ldw) as packedPanels(n) panels of [bf16Pairs(k)][32 columns][2] bf16, zero beyond
+// n and k: packedPanels(n) · bf16Pairs(k) · 64 values.
+void packWeightBf16(const float* w, int64_t ldw, int64_t n, int64_t k, uint16_t* packed);
+// Rows [0, m) of a (row stride lda, k columns) as bf16 into out (row stride ldo ≥ k, even; zero-padded).
+void toBf16Rows(const float* a, int64_t m, int64_t lda, int64_t k, uint16_t* out, int64_t ldo);
+// The bf16 GEMM's kernel: 3 VDPBF16PS (AVX512_BF16), 2 emulated on AVX-512F, 1 emulated on AVX2, 0 none.
+// TD_GEMM_ISA=avx512 keeps the emulated AVX-512 kernel on an AVX512_BF16 CPU; =avx2 the AVX2 one.
+int bf16IsaValue();
+// C[:, 32p0 : min(n, 32p1)] += A · Wᵀ with A as bf16 rows (row stride lda, even) and W from
+// packWeightBf16 with kp = bf16Pairs(k) pairs; products exact, accumulated in float (each lane
+// c += a_odd·w_odd, then += a_even·w_even, VDPBF16PS's order). Every kernel gives the same bits. isa: a
+// bf16IsaValue() kernel no better than this CPU's, -1 the best.
+void packedGemmBf16(const uint16_t* a, int64_t m, int64_t lda, const uint16_t* packed, int64_t kp, int64_t n,
+                    int64_t p0, int64_t p1, float* c, int64_t ldc, int isa = -1);
 
 }  // namespace td::engine::model::ops::detail

@@ -69,14 +69,15 @@ LinearBackend largeBackend() { return dnnlSgemmAvailable() ? LinearBackend::Dnnl
 struct PackedKey {
   const void* storage;
   int64_t offset, n, k, ldw;
+  bool bf16;  // the bfloat16 packing (packWeightBf16) or the float one
   bool operator==(const PackedKey& o) const {
-    return storage == o.storage && offset == o.offset && n == o.n && k == o.k && ldw == o.ldw;
+    return storage == o.storage && offset == o.offset && n == o.n && k == o.k && ldw == o.ldw && bf16 == o.bf16;
   }
 };
 struct PackedKeyHash {
   size_t operator()(const PackedKey& key) const {
     size_t h = std::hash<const void*>()(key.storage);
-    for (int64_t v : {key.offset, key.n, key.k, key.ldw}) h = h * 1000003u ^ std::hash<int64_t>()(v);
+    for (int64_t v : {key.offset, key.n, key.k, key.ldw, int64_t(key.bf16)}) h = h * 1000003u ^ std::hash<int64_t>()(v);
     return h;
   }
 };
@@ -84,18 +85,18 @@ struct PackedWeight {
   explicit PackedWeight(const c10::Storage& s) : storage(s.getWeakStorageImpl()) {}
   c10::weak_intrusive_ptr<c10::StorageImpl> storage;
   uint32_t version = 0;
-  torch::Tensor packed;  // float [panels · k · 32]
+  torch::Tensor packed;  // float [panels · k · 32], or bf16 bits as int16 [panels · ceil(k / 2) · 64]
 };
 
 std::mutex packedMutex;
 std::unordered_map<PackedKey, std::shared_ptr<const PackedWeight>, PackedKeyHash> packedCache;
 
-// The packed form of w [n, k], or null when w cannot be cached (an inference tensor has no version
-// counter, so a write to it could not be told).
-std::shared_ptr<const PackedWeight> packedWeight(const torch::Tensor& w) {
+// The packed form of w [n, k] (float, or bf16 when bf16), or null when w cannot be cached (an inference
+// tensor has no version counter, so a write to it could not be told).
+std::shared_ptr<const PackedWeight> packedWeight(const torch::Tensor& w, bool bf16) {
   if (w.is_inference() || !w.has_storage()) return nullptr;
   const int64_t n = w.size(0), k = w.size(1), ldw = n > 1 ? w.stride(0) : k;
-  const PackedKey key{w.storage().unsafeGetStorageImpl(), w.storage_offset(), n, k, ldw};
+  const PackedKey key{w.storage().unsafeGetStorageImpl(), w.storage_offset(), n, k, ldw, bf16};
   const uint32_t version = w._version();
   std::lock_guard<std::mutex> lock(packedMutex);
   auto it = packedCache.find(key);
@@ -105,9 +106,15 @@ std::shared_ptr<const PackedWeight> packedWeight(const torch::Tensor& w) {
       e = e->second->storage.expired() ? packedCache.erase(e) : std::next(e);
   auto entry = std::make_shared<PackedWeight>(w.storage());
   entry->version = version;
-  entry->packed = torch::empty({detail::packedPanels(n) * k * detail::kPanel},
-                               torch::TensorOptions().dtype(torch::kFloat));
-  detail::packWeight(w.data_ptr<float>(), ldw, n, k, entry->packed.data_ptr<float>());
+  const int64_t panels = detail::packedPanels(n);
+  if (bf16) {
+    entry->packed = torch::empty({panels * detail::bf16Pairs(k) * 2 * detail::kPanel},
+                                 torch::TensorOptions().dtype(torch::kInt16));
+    detail::packWeightBf16(w.data_ptr<float>(), ldw, n, k, reinterpret_cast<uint16_t*>(entry->packed.data_ptr<int16_t>()));
+  } else {
+    entry->packed = torch::empty({panels * k * detail::kPanel}, torch::TensorOptions().dtype(torch::kFloat));
+    detail::packWeight(w.data_ptr<float>(), ldw, n, k, entry->packed.data_ptr<float>());
+  }
   packedCache[key] = entry;
   return entry;
 }
@@ -127,6 +134,7 @@ std::pair<int64_t, int64_t> columns(int64_t n, int64_t t, int64_t threads) {
 }
 
 thread_local bool forcePlain = false;
+thread_local MatmulPrecision precision = MatmulPrecision::Fp32;
 
 bool canSplit() { return at::get_num_threads() > 1 && !at::in_parallel_region(); }
 }  // namespace
@@ -135,6 +143,10 @@ bool dnnlSgemmAvailable() { return dnnlSgemm() != nullptr; }
 
 PlainLinearScope::PlainLinearScope() : previous_(forcePlain) { forcePlain = true; }
 PlainLinearScope::~PlainLinearScope() { forcePlain = previous_; }
+
+MatmulPrecisionScope::MatmulPrecisionScope(MatmulPrecision p) : previous_(precision) { precision = p; }
+MatmulPrecisionScope::~MatmulPrecisionScope() { precision = previous_; }
+MatmulPrecision matmulPrecision() { return precision; }
 
 LinearBackend linearBackend() {
   static const LinearBackend b = chooseBackend();
@@ -147,7 +159,7 @@ PackedCacheStats packedCacheStats() {
   for (const auto& e : packedCache)
     if (!e.second->storage.expired()) {
       ++st.entries;
-      st.floats += e.second->packed.numel();
+      (e.first.bf16 ? st.bf16Values : st.floats) += e.second->packed.numel();
     }
   return st;
 }
@@ -214,8 +226,10 @@ torch::Tensor linearImpl(const torch::Tensor& x, const torch::Tensor& w, const t
   const int64_t m = k > 0 ? x.numel() / k : 0;
   if (m == 0 || n == 0 || k == 0) return plainLinear(x, w, b, ep);
   std::shared_ptr<const PackedWeight> packed;
+  // bf16 products (MatmulPrecisionScope) where the packed GEMM serves this one; others stay float.
+  const bool bf16 = backend == LinearBackend::Packed && precision == MatmulPrecision::Bf16;
   if (backend == LinearBackend::Packed) {
-    if (m <= kPackedMaxRows && w.stride(1) == 1) packed = packedWeight(w);
+    if (m <= kPackedMaxRows && w.stride(1) == 1) packed = packedWeight(w, bf16);
     if (!packed) backend = largeBackend();
   }
   const bool split = splitsFor(backend, m, n, k);
@@ -234,12 +248,24 @@ torch::Tensor linearImpl(const torch::Tensor& x, const torch::Tensor& w, const t
   if (packed) {
     // Whole 32-column panels per thread; each applies the epilogue to its columns.
     const float* xp = x2.data_ptr<float>();
-    const float* pp = packed->packed.data_ptr<float>();
     const int64_t lda = m > 1 ? x2.stride(0) : k, panels = detail::packedPanels(n);
+    // bf16: the rows converted once, before the split (the weights were converted when packed).
+    torch::Tensor xb;
+    const uint16_t* xbp = nullptr;
+    const int64_t kp = detail::bf16Pairs(k);
+    if (bf16) {
+      xb = torch::empty({m, 2 * kp}, torch::TensorOptions().dtype(torch::kInt16));
+      xbp = reinterpret_cast<const uint16_t*>(xb.data_ptr<int16_t>());
+      detail::toBf16Rows(xp, m, lda, k, const_cast<uint16_t*>(xbp), 2 * kp);
+    }
     auto run = [&](int64_t t) {
       const int64_t p0 = panels * t / threads, p1 = panels * (t + 1) / threads;
       if (p1 <= p0) return;
-      detail::packedGemm(xp, m, lda, pp, k, n, p0, p1, op, n);
+      if (bf16)
+        detail::packedGemmBf16(xbp, m, 2 * kp, reinterpret_cast<const uint16_t*>(packed->packed.data_ptr<int16_t>()),
+                               kp, n, p0, p1, op, n);
+      else
+        detail::packedGemm(xp, m, lda, packed->packed.data_ptr<float>(), k, n, p0, p1, op, n);
       ep.apply(op, m, n, p0 * detail::kPanel, std::min(n, p1 * detail::kPanel));
     };
     if (threads == 1) {

@@ -59,12 +59,33 @@ constexpr int64_t kPackedMaxRows = 512;
 // Packed weights held for inference (each packed the first time a fast linear uses it, repacked when the
 // tensor is written to, dropped once it is freed): how many, and their floats.
 struct PackedCacheStats {
-  int64_t entries = 0, floats = 0;
+  int64_t entries = 0, floats = 0, bf16Values = 0;  // floats of float packings, values of bf16 ones
 };
 PackedCacheStats packedCacheStats();
 
 // The packed GEMM's kernel on this CPU: "avx512", "avx2" (also with TD_GEMM_ISA=avx2) or "none".
 const char* packedGemmIsa();
+
+// The precision of the products the packed GEMM runs on this thread. Fp32 (the default): float weights
+// and inputs. Bf16: weights and inputs rounded to bfloat16 (8 significant bits), products exact and
+// summed in float, as a GPU's bf16 matrix units do; 2x the float kernel's arithmetic rate on a CPU with
+// AVX512_BF16 (VDPBF16PS), emulated with the same results elsewhere (bf16GemmKernel()). Products the
+// packed GEMM does not serve (more than kPackedMaxRows rows, no AVX2) stay float. Opt-in: the planner
+// sets it for the denoising steps when asked (PlanRequest::precision).
+enum class MatmulPrecision { Fp32, Bf16 };
+MatmulPrecision matmulPrecision();
+class MatmulPrecisionScope {
+ public:
+  explicit MatmulPrecisionScope(MatmulPrecision p);
+  ~MatmulPrecisionScope();
+  MatmulPrecisionScope(const MatmulPrecisionScope&) = delete;
+  MatmulPrecisionScope& operator=(const MatmulPrecisionScope&) = delete;
+
+ private:
+  MatmulPrecision previous_;
+};
+// The bf16 kernel on this CPU: "avx512_bf16" (native), "avx512-emulated", "avx2-emulated" or "none".
+const char* bf16GemmKernel();
 
 // The backend inference linears use in this process (from TD_LINEAR and what is loaded).
 LinearBackend linearBackend();

@@ -242,9 +242,11 @@ torch::Tensor TbDitImpl::forward(const torch::Tensor& xt, const torch::Tensor& t
       !(ctx && ctx->capture)) {
     std::vector<torch::Tensor> parts(threads);
     const bool inference = c10::InferenceMode::is_enabled();
+    const ops::MatmulPrecision precision = ops::matmulPrecision();
     at::parallel_for(0, threads, 1, [&](int64_t p0, int64_t p1) {
       c10::InferenceMode im(inference);  // thread-local state: the workers must match the caller
       c10::AutoGradMode noGrad(false);
+      ops::MatmulPrecisionScope matmuls(precision);
       for (int64_t p = p0; p < p1; ++p) {
         const int64_t b0 = B * p / threads, n = B * (p + 1) / threads - b0;
         DitCondition part;

@@ -9,6 +9,7 @@
 
 #include "engine/core/error.hpp"
 #include "engine/diffusion/sampler.hpp"
+#include "engine/model/fast_ops.hpp"
 #include "engine/model/trajdiff.hpp"
 #include "engine/runtime/checkpoint.hpp"
 
@@ -115,8 +116,12 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
     throw Error("plan: LiDAR histogram must be " + std::to_string(cfg.lidarSize) + "x" +
                 std::to_string(cfg.lidarSize) + " for this model, got " + std::to_string(in.lidarSize));
   if (req.k < 1 || req.k > 1024) throw Error("plan: K must be in [1, 1024]");
-  c10::InferenceMode guard;
   const auto dev = m->device;
+  if (req.precision != "fp32" && req.precision != "bf16")
+    throw Error("plan: unknown precision '" + req.precision + "' (fp32 or bf16)");
+  if (req.precision == "bf16" && !dev.is_cpu())
+    throw Error("plan: precision bf16 runs on the CPU's packed GEMM; on " + dev.str() + " use fp32");
+  c10::InferenceMode guard;
   auto cam = torch::from_blob(const_cast<uint8_t*>(in.cameraRgb.data()), {1, in.camHeight, in.camWidth, 3},
                               torch::kUInt8)
                  .permute({0, 3, 1, 2})
@@ -167,6 +172,8 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
   auto net = m->net;
   // Every step's adaLN modulations at once (they depend on t and the scene only).
   net->dit->prepareSchedule(cond, diffusion::samplingTimesteps(*m->sched, opt));
+  model::ops::MatmulPrecisionScope matmuls(req.precision == "bf16" ? model::ops::MatmulPrecision::Bf16
+                                                                   : model::ops::MatmulPrecision::Fp32);
   auto res = diffusion::sample(*m->sched, *m->norm,
                                [&](const torch::Tensor& xt, const torch::Tensor& t, int step) {
                                  capture.currentStep = step;

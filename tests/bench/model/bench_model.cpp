@@ -7,10 +7,12 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <vector>
 
 #include "engine/core/allocator.hpp"
 #include "engine/core/blas_threads.hpp"
 #include "engine/diffusion/sampler.hpp"
+#include "engine/model/fast_kernels.hpp"
 #include "engine/model/fast_ops.hpp"
 #include "engine/model/trajdiff.hpp"
 
@@ -110,22 +112,30 @@ void BM_DitStep(benchmark::State& st, const std::string& preset) {
   report(st, flops);
 }
 
-// A full plan: the encoder once, then 20 DDIM steps with K rollouts as one batch.
-void BM_Plan(benchmark::State& st, const std::string& preset) {
+// A full plan: the encoder once, then 20 DDIM steps with K rollouts as one batch (_bf16: the steps'
+// products in bfloat16, as the planner runs them; the encoder stays float).
+void BM_Plan(benchmark::State& st, const std::string& preset, model::ops::MatmulPrecision precision) {
   auto& b = bundle(preset);
   const int k = static_cast<int>(st.range(0));
   c10::InferenceMode im;
-  auto fn = [&] { benchmark::DoNotOptimize(denoise(b, b.net->encode(b.in).cond.repeat(k), k)); };
+  auto fn = [&] {
+    auto cond = b.net->encode(b.in).cond.repeat(k);
+    model::ops::MatmulPrecisionScope matmuls(precision);
+    benchmark::DoNotOptimize(denoise(b, cond, k));
+  };
   const uint64_t flops = countFlops(fn);
   for (auto _ : st) fn();
   report(st, flops);
 }
 
-// The denoising loop alone (20 steps, no encoder): the K=10 vs K=1 cost ratio is read from this.
-void BM_DenoiseLoop(benchmark::State& st, const std::string& preset) {
+// The denoising loop alone (20 steps, no encoder): the K=10 vs K=1 cost ratio is read from this. The
+// _bf16 cases run its products in bfloat16 (ops::MatmulPrecision, as `trajdiff plan --precision bf16`).
+void BM_DenoiseLoop(benchmark::State& st, const std::string& preset, model::ops::MatmulPrecision precision) {
   auto& b = bundle(preset);
   const int k = static_cast<int>(st.range(0));
   c10::InferenceMode im;
+  model::ops::MatmulPrecisionScope matmuls(precision);
+  if (precision == model::ops::MatmulPrecision::Bf16) st.SetLabel(model::ops::bf16GemmKernel());
   auto cond = b.net->encode(b.in).cond.repeat(k);
   auto fn = [&] { benchmark::DoNotOptimize(denoise(b, cond, k)); };
   const uint64_t flops = countFlops(fn);
@@ -165,6 +175,62 @@ void BM_Attention(benchmark::State& st) {
   }
   at::set_num_threads(threads);
   report(st, uint64_t(2 * 2 * B * L * H * keys * d));  // q·kᵀ and p·v
+}
+
+// The packed GEMM's kernels on one thread, on the `paper` DiT step's products as one thread runs them in
+// a K = 10 step (40 rows: 5 samples x 8 waypoints) over one block's six weights (QKV, out, cross Q,
+// cross out, MLP up, MLP down), all 24 of the step in turn: range(0) = 2 the AVX-512 float kernel, 1 the
+// AVX2 one; 13, 12, 11 the bf16 kernels (VDPBF16PS, emulated on AVX-512, emulated on AVX2), inputs
+// converted to bf16 inside the timing as linear() does. Kernels the CPU lacks are skipped.
+void BM_PackedGemm(benchmark::State& st) {
+  namespace d = model::ops::detail;
+  const int kernel = static_cast<int>(st.range(0));
+  const bool bf16 = kernel > 10;
+  const int isa = bf16 ? kernel - 10 : kernel;
+  if (isa > (bf16 ? d::bf16IsaValue() : d::gemmIsaValue())) {
+    st.SkipWithError("kernel not available on this CPU");
+    return;
+  }
+  const int64_t m = 40;
+  const std::vector<std::pair<int64_t, int64_t>> shapes{{768, 256}, {256, 256}, {256, 256},
+                                                        {256, 256}, {1024, 256}, {256, 1024}};
+  torch::manual_seed(5);
+  std::vector<std::vector<float>> wf;
+  std::vector<std::vector<uint16_t>> wb;
+  uint64_t flops = 0;
+  for (int blk = 0; blk < 4; ++blk)
+    for (auto [n, k] : shapes) {
+      auto w = torch::randn({n, k});
+      if (bf16) {
+        wb.emplace_back(d::packedPanels(n) * d::bf16Pairs(k) * 64);
+        d::packWeightBf16(w.data_ptr<float>(), k, n, k, wb.back().data());
+      } else {
+        wf.emplace_back(d::packedPanels(n) * k * d::kPanel);
+        d::packWeight(w.data_ptr<float>(), k, n, k, wf.back().data());
+      }
+      flops += 2 * m * n * k;
+    }
+  auto x = torch::randn({m, 1024}) * 0.1;
+  std::vector<float> c(m * 1024);
+  std::vector<uint16_t> xb(m * 1024);
+  for (auto _ : st) {
+    size_t j = 0;
+    for (int blk = 0; blk < 4; ++blk)
+      for (auto [n, k] : shapes) {
+        const int64_t panels = d::packedPanels(n);
+        if (bf16) {
+          d::toBf16Rows(x.data_ptr<float>(), m, 1024, k, xb.data(), k);
+          d::packedGemmBf16(xb.data(), m, k, wb[j].data(), d::bf16Pairs(k), n, 0, panels, c.data(), n, isa);
+        } else {
+          d::packedGemm(x.data_ptr<float>(), m, 1024, wf[j].data(), k, n, 0, panels, c.data(), n, isa);
+        }
+        ++j;
+      }
+    benchmark::DoNotOptimize(c.data());
+  }
+  st.SetLabel(bf16 ? (isa == 3 ? "bf16 avx512_bf16" : isa == 2 ? "bf16 avx512-emulated" : "bf16 avx2-emulated")
+                   : (isa == 2 ? "fp32 avx512" : "fp32 avx2"));
+  report(st, flops);
 }
 
 // The cores' arithmetic peak: independent FMA chains in registers on every thread, no memory traffic.
@@ -212,17 +278,21 @@ void BM_FmaPeak(benchmark::State& st) {
 }
 }  // namespace
 
+constexpr auto kFp32 = model::ops::MatmulPrecision::Fp32, kBf16 = model::ops::MatmulPrecision::Bf16;
 BENCHMARK(BM_FmaPeak)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Attention)->Arg(64)->Arg(8)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_PackedGemm)->Arg(2)->Arg(1)->Arg(13)->Arg(12)->Arg(11)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Sgemm)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Encoder, small, std::string("small"))->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_DitStep, small, std::string("small"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_DenoiseLoop, small, std::string("small"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Plan, small, std::string("small"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DenoiseLoop, small, std::string("small"), kFp32)->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Plan, small, std::string("small"), kFp32)->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Encoder, paper, std::string("paper"))->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_DitStep, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_DenoiseLoop, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Plan, paper, std::string("paper"))->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DenoiseLoop, paper, std::string("paper"), kFp32)->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Plan, paper, std::string("paper"), kFp32)->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_DenoiseLoop, paper_bf16, std::string("paper"), kBf16)->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Plan, paper_bf16, std::string("paper"), kBf16)->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond);
 int main(int argc, char** argv) {
   td::engine::tuneAllocator();         // first thing, as the trajdiff binary does
   td::engine::configureBlasThreads();  // before any matrix product, as the trajdiff binary does

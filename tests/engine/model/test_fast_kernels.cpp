@@ -6,8 +6,12 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <vector>
 
 #include "engine/model/config.hpp"
+#include "engine/model/fast_kernels.hpp"
 #include "engine/model/fast_ops.hpp"
 #include "engine/model/tb_dit.hpp"
 
@@ -348,4 +352,105 @@ TEST(FastKernels, GemmKernelIsTheOneTheRunExpects) {
   const char* expected = std::getenv("TD_EXPECT_GEMM_ISA");
   if (!expected) GTEST_SKIP() << "TD_EXPECT_GEMM_ISA not set";
   EXPECT_STREQ(ops::packedGemmIsa(), expected);
+}
+
+// ---- bfloat16 products (ops::MatmulPrecisionScope) ---------------------------------------------------
+
+TEST(FastKernels, Bf16RoundingHandComputed) {
+  using ops::detail::bf16Bits;
+  using ops::detail::bf16Float;
+  EXPECT_EQ(bf16Bits(1.f), 0x3f80);
+  EXPECT_EQ(bf16Bits(-2.f), 0xc000);
+  // 8 significant bits: 1 + 2^-7 is the next value after 1. Halfway cases go to the even neighbour.
+  EXPECT_EQ(bf16Bits(1.f + 1.f / 256), 0x3f80);  // halfway between 0x3f80 and 0x3f81: down to even
+  EXPECT_EQ(bf16Bits(1.f + 3.f / 256), 0x3f82);  // halfway between 0x3f81 and 0x3f82: up to even
+  EXPECT_EQ(bf16Bits(1.f + 1.f / 512), 0x3f80);  // below halfway
+  EXPECT_EQ(bf16Bits(1.f + 3.f / 512), 0x3f81);  // above halfway
+  EXPECT_EQ(bf16Float(0x4049), 3.140625f);        // π to 8 bits
+  EXPECT_EQ(bf16Bits(3.14159265f), 0x4049);
+  EXPECT_EQ(bf16Bits(-1e-39f), 0x8000);  // a denormal: a zero of its sign
+  EXPECT_EQ(bf16Bits(3.4e38f), 0x7f80);  // rounds past the largest bf16: infinity
+  EXPECT_EQ(bf16Bits(std::numeric_limits<float>::infinity()), 0x7f80);
+  float signalling;
+  const uint32_t sNaN = 0x7f800001u;
+  std::memcpy(&signalling, &sNaN, sizeof signalling);
+  EXPECT_EQ(bf16Bits(signalling), 0x7fc0);  // a NaN stays a NaN (quiet), never infinity
+}
+
+TEST(FastKernels, Bf16LinearHandComputed) {
+  if (ops::linearBackend() != ops::LinearBackend::Packed) GTEST_SKIP() << "no packed GEMM on this CPU";
+  // Values bf16 holds exactly give the float result; 1 + 2^-9 is rounded to 1 before the product.
+  auto w = torch::tensor({1.f, 0.f, -1.f, 2.f, 1.f, 0.f}).view({2, 3});
+  auto b = torch::tensor({0.5f, -1.f});
+  torch::NoGradGuard ng;
+  auto x = torch::tensor({1.f, 2.f, 3.f, -1.f, 0.f, 1.f + 1.f / 512}).view({2, 3});
+  const auto before = ops::packedCacheStats();
+  torch::Tensor y;
+  {
+    ops::MatmulPrecisionScope bf16(ops::MatmulPrecision::Bf16);
+    EXPECT_EQ(ops::matmulPrecision(), ops::MatmulPrecision::Bf16);
+    y = ops::linear(x, w, b);
+  }
+  EXPECT_EQ(ops::matmulPrecision(), ops::MatmulPrecision::Fp32);
+  // row 0: 1 - 3 + 0.5 = -1.5, 2 + 2 - 1 = 3; row 1: -1 - 1 + 0.5 = -1.5 (not -1.501953), -2 + 0 - 1 = -3
+  EXPECT_TRUE(torch::equal(y, torch::tensor({-1.5f, 3.f, -1.5f, -3.f}).view({2, 2}))) << y;
+  EXPECT_NEAR(ops::linear(x, w, b)[1][0].item<float>(), -1.5f - 1.f / 512, 1e-7);  // float again
+  // A second packing of the same weight, bf16: one panel of 32 columns by 2 pairs of k.
+  EXPECT_EQ(ops::packedCacheStats().bf16Values, before.bf16Values + 2 * 64);
+}
+
+// Every bf16 kernel the CPU can run (VDPBF16PS, the AVX-512 and the AVX2 emulation) gives the same bits,
+// which are the exact products of the rounded inputs summed in float: within float rounding of a float64
+// sum of the same rounded values.
+TEST(FastKernels, Bf16KernelsAgreeBitwiseAndSumTheRoundedProducts) {
+  namespace d = ops::detail;
+  if (d::bf16IsaValue() == 0) GTEST_SKIP() << "no packed GEMM on this CPU";
+  torch::manual_seed(21);
+  for (int64_t n : {33, 100})
+    for (int64_t k : {7, 257})
+      for (int64_t m : {1, 5, 8, 13, 40}) {
+        auto w = torch::randn({n, k}), x = torch::randn({m, k}), bias = torch::randn({n});
+        const int64_t kp = d::bf16Pairs(k), panels = d::packedPanels(n);
+        std::vector<uint16_t> pw(panels * kp * 64), xb(m * 2 * kp);
+        d::packWeightBf16(w.data_ptr<float>(), k, n, k, pw.data());
+        d::toBf16Rows(x.data_ptr<float>(), m, k, k, xb.data(), 2 * kp);
+        std::vector<torch::Tensor> outs;
+        for (int isa = 1; isa <= d::bf16IsaValue(); ++isa) {
+          auto c = bias.unsqueeze(0).repeat({m, 1}).contiguous();
+          d::packedGemmBf16(xb.data(), m, 2 * kp, pw.data(), kp, n, 0, panels, c.data_ptr<float>(), n, isa);
+          outs.push_back(c);
+        }
+        for (size_t i = 1; i < outs.size(); ++i)
+          EXPECT_TRUE(torch::equal(outs[i], outs[0])) << "kernel " << i + 1 << " vs 1 at " << m << "x" << k << "x" << n;
+        auto rounded = [](const torch::Tensor& t) { return t.to(torch::kBFloat16).to(torch::kFloat); };
+        auto ref = reference(rounded(x), rounded(w), bias);
+        EXPECT_LT(relErr(outs.back(), ref), 2e-6) << m << "x" << k << "x" << n;
+        EXPECT_GT(relErr(outs.back(), reference(x, w, bias)), 1e-4);  // and it is not the float product
+      }
+}
+
+// The DiT's step in bf16: deterministic, the same bits split over threads or not, and close to the
+// float step (8 significant bits in each product's inputs).
+TEST(FastKernels, Bf16DitStepIsDeterministicAndCloseToFloat) {
+  if (ops::linearBackend() != ops::LinearBackend::Packed) GTEST_SKIP() << "no packed GEMM on this CPU";
+  at::set_num_threads(2);
+  torch::manual_seed(23);
+  auto cfg = loadModelConfig("tiny");
+  TbDit dit = randomTinyDit(cfg);
+  torch::NoGradGuard ng;
+  const int64_t K = 10;
+  auto rep = randomScene(dit, cfg).repeat(K);
+  auto xt = torch::randn({K, cfg.numPoses, 3});
+  auto t = torch::full({1}, int64_t(400));
+  auto fp32 = dit->forward(xt, t, rep, nullptr);
+  ops::MatmulPrecisionScope bf16(ops::MatmulPrecision::Bf16);
+  auto a = dit->forward(xt, t, rep, nullptr), b = dit->forward(xt, t, rep, nullptr);
+  at::set_num_threads(1);
+  auto single = dit->forward(xt, t, rep, nullptr);
+  at::set_num_threads(2);
+  EXPECT_TRUE(torch::equal(a, b));
+  EXPECT_TRUE(torch::equal(a, single));  // the split's workers ran in bf16 too
+  const double err = relErr(a, fp32);
+  EXPECT_LT(err, 3e-2);
+  EXPECT_GT(err, 1e-5);
 }
