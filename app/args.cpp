@@ -45,6 +45,16 @@ std::vector<std::string> Args::getAll(const std::string& name) const {
   return it == m_values.end() ? std::vector<std::string>{} : it->second;
 }
 
+std::string Args::getChoice(const std::string& name, const std::vector<std::string>& choices,
+                            const std::string& def) const {
+  const std::string v = get(name, def);
+  for (const auto& c : choices)
+    if (v == c) return v;
+  std::string list;
+  for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
+  throw UsageError("--" + name + " must be one of " + list + ", got '" + v + "'");
+}
+
 int Args::getInt(const std::string& name, int def) const {
   if (!has(name)) return def;
   const std::string v = get(name);

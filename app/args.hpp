@@ -21,6 +21,9 @@ class Args {
   std::vector<std::string> getAll(const std::string& name) const;
   int getInt(const std::string& name, int def) const;
   double getDouble(const std::string& name, double def) const;
+  // The value of `name` (def when absent), which must be one of `choices`; otherwise UsageError.
+  std::string getChoice(const std::string& name, const std::vector<std::string>& choices,
+                        const std::string& def) const;
   const std::vector<std::string>& positional() const { return m_positional; }
   // Throws UsageError naming any flag not in `known`.
   void allowOnly(const std::vector<std::string>& known) const;

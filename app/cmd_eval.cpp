@@ -32,7 +32,8 @@ namespace {
 
 constexpr const char* kEvalHelp =
     "usage: trajdiff eval --data DIR --split NAME --planner P --csv OUT.csv [--json OUT.json]\n"
-    "                     [--ckpt FILE [--k K] [--steps S] [--seed N] [--device cpu]]\n"
+    "                     [--ckpt FILE [--k K] [--steps S] [--seed N] [--device cpu]\n"
+    "                      [--precision fp32|bf16]]\n"
     "                     [--shard i/n] [--limit N] [--quiet]\n"
     "  Scores a planner on every scene of a split with the NAVSIM v1.1 PDM score\n"
     "  (docs/metrics.md) and writes one CSV row per scene with NAVSIM's column names:\n"
@@ -55,6 +56,8 @@ constexpr const char* kEvalHelp =
     "                mean over scenes of the standard deviation of the K samples' PDMS)\n"
     "  --k K, --steps S, --seed N, --device D   ckpt sampling: samples (10), DDIM steps (config),\n"
     "                seed (0; scene j of the split list uses N + j), device (cpu, cuda, cuda:N)\n"
+    "  --precision fp32|bf16   ckpt: the denoising steps' matrix products in float (default) or\n"
+    "                bfloat16 (CPU only; faster, not bit-identical to fp32; docs/model.md)\n"
     "  --split NAME  train, val, test or all\n"
     "  --limit N     only the first N scenes of the split (applied before sharding)\n"
     "  --shard i/n   only scenes j with j mod n = i (0 <= i < n); join the shards' CSVs with\n"
@@ -85,7 +88,7 @@ int cmdEval(int argc, char** argv) {
     std::cout << kEvalHelp;
     return 0;
   }
-  args.allowOnly({"data", "split", "planner", "ckpt", "k", "steps", "seed", "device", "csv", "json",
+  args.allowOnly({"data", "split", "planner", "ckpt", "k", "steps", "seed", "device", "precision", "csv", "json",
                   "shard", "limit", "quiet", "select"});
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional().front() + "'");
@@ -98,7 +101,7 @@ int cmdEval(int argc, char** argv) {
   if (kind == PlannerKind::Checkpoint && !args.has("ckpt"))
     throw UsageError("--planner ckpt needs --ckpt FILE");
   if (kind != PlannerKind::Checkpoint) {
-    for (const char* f : {"ckpt", "k", "steps", "seed", "device", "select"})
+    for (const char* f : {"ckpt", "k", "steps", "seed", "device", "precision", "select"})
       if (args.has(f)) throw UsageError(std::string("--") + f + " only applies to --planner ckpt");
   }
   const Shard shard = parseShard(args.get("shard", "0/1"));
@@ -111,6 +114,7 @@ int cmdEval(int argc, char** argv) {
   if (args.has("steps") && req.steps < 1) throw UsageError("--steps must be >= 1");
   const int seedArg = args.getInt("seed", 0);
   if (seedArg < 0) throw UsageError("--seed must be a non-negative integer");
+  req.precision = args.getChoice("precision", {"fp32", "bf16"}, "fp32");
 
   std::unique_ptr<engine::runtime::Planner> planner;
   if (kind == PlannerKind::Checkpoint)
@@ -139,6 +143,7 @@ int cmdEval(int argc, char** argv) {
                    {"steps", req.steps},
                    {"seed", seedArg},
                    {"device", args.get("device", "cpu")},
+                   {"precision", req.precision},
                    {"select", job.select},
                    {"plans_per_second", out.planSeconds > 0 ? double(out.plans) / out.planSeconds : 0.0},
                    {"plan_ms_mean", out.plans > 0 ? 1000.0 * out.planSeconds / double(out.plans) : 0.0}};

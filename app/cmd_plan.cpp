@@ -21,15 +21,17 @@ int cmdPlan(int argc, char** argv) {
         << "usage: trajdiff plan --data DIR [--split test] [--token T | --index N]\n"
            "                    (--ckpt FILE | --random-init CONFIG [--init-seed S])\n"
            "                    [--k 10] [--steps 20] [--eta 0] [--seed 0] [--sampler ddim|ddpm]\n"
-           "                    [--device cpu|cuda] [--json] [--trace]\n"
+           "                    [--device cpu|cuda] [--precision fp32|bf16] [--json] [--trace]\n"
            "  Plans one scene: K trajectories of 8 poses (x, y, heading) at 0.5 s in the ego frame\n"
            "  (x forward, y left, metres). The chosen plan is the medoid of the K samples.\n"
            "  --random-init plans with an untrained model of a preset (for testing the pipeline).\n"
+           "  --precision bf16 runs the denoising steps' matrix products in bfloat16 (CPU; about 1.6x\n"
+           "  faster at K = 10 on a CPU with AVX512_BF16, trajectories within centimetres; docs/model.md).\n"
            "  --json prints everything as one JSON object (with --trace: every denoising step).\n";
     return 0;
   }
   args.allowOnly({"data", "split", "token", "index", "ckpt", "random-init", "init-seed", "k", "steps",
-                  "eta", "seed", "sampler", "device", "json", "trace"});
+                  "eta", "seed", "sampler", "device", "precision", "json", "trace"});
   const std::string dataDir = args.require("data");
   if (!args.has("ckpt") && !args.has("random-init"))
     throw UsageError("give a checkpoint (--ckpt FILE) or --random-init CONFIG");
@@ -57,6 +59,7 @@ int cmdPlan(int argc, char** argv) {
   req.eta = args.getDouble("eta", -1.0);
   req.seed = static_cast<uint64_t>(args.getInt("seed", 0));
   req.sampler = args.get("sampler", "ddim");
+  req.precision = args.getChoice("precision", {"fp32", "bf16"}, "fp32");
   auto r = planner->plan(runtime::planInputFrom(feats), req);
 
   auto traj = [&](int i) {
@@ -74,6 +77,7 @@ int cmdPlan(int argc, char** argv) {
     j["chosen"] = r.chosen;
     j["encode_ms"] = r.encodeMs;
     j["denoise_ms"] = r.denoiseMs;
+    j["precision"] = req.precision;
     j["trajectories"] = nlohmann::json::array();
     for (int i = 0; i < r.k; ++i) j["trajectories"].push_back(traj(i));
     nlohmann::json target = nlohmann::json::array();

@@ -280,6 +280,17 @@ TEST_F(CliEval, CheckpointPlanner) {
                " --k 3 --steps 2 --seed 5 --limit 2 --quiet --csv " + csv + ".2");
   ASSERT_EQ(again.rc, 0) << again.err;
   EXPECT_EQ(csvLines(csv + ".2"), rows);
+  // bf16 denoising: runs, says so in the JSON, and is deterministic too.
+  const std::string bf = workDir() + "/ckpt_bf16";
+  for (const char* suffix : {"a", "b"}) {
+    const CmdResult b = trajdiff("eval --data " + dataDir() + " --split test --ckpt " + ckpt +
+                                 " --k 3 --steps 2 --seed 5 --limit 2 --quiet --precision bf16 --csv " + bf +
+                                 suffix + ".csv --json " + bf + suffix + ".json");
+    ASSERT_EQ(b.rc, 0) << b.err;
+  }
+  EXPECT_EQ(csvLines(bf + "a.csv"), csvLines(bf + "b.csv"));
+  EXPECT_EQ(csvLines(bf + "a.csv").size(), 3u);
+  EXPECT_EQ(nlohmann::json::parse(slurp(bf + "a.json"))["ckpt"]["precision"], "bf16");
 }
 
 TEST_F(CliEval, OracleSelectionIsBestOfK) {
@@ -325,6 +336,8 @@ TEST_F(CliEval, EvalUsageErrors) {
       {base + "--planner expert --shard 2/2", "--shard"},
       {base + "--planner expert --shard x", "--shard"},
       {base + "--planner expert --k 4", "only applies to --planner ckpt"},
+      {base + "--planner expert --precision bf16", "only applies to --planner ckpt"},
+      {base + "--planner ckpt --ckpt x.ckpt --precision fp16", "--precision must be one of fp32, bf16"},
       {base + "--planner ckpt", "needs --ckpt"},
       {base, "--planner"},
       {"eval --data " + dataDir() + " --split nope --planner expert --csv " + workDir() + "/u.csv",

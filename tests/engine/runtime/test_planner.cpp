@@ -2,6 +2,9 @@
 // bad inputs rejected with a clear message, the medoid choice.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "engine/core/error.hpp"
 #include "engine/model/config.hpp"
 #include "engine/runtime/planner.hpp"
@@ -70,6 +73,42 @@ TEST(Planner, BadInputsAreClearErrors) {
   EXPECT_THROW(p->plan(input(cfg), req), Error);
   EXPECT_THROW(runtime::Planner::fromConfig(cfg, 1, "tpu"), Error);
   EXPECT_THROW(runtime::Planner::load("/nonexistent/x.ckpt"), InputError);
+}
+
+// bf16 denoising (PlanRequest::precision) with the trained demo checkpoint (small preset): deterministic,
+// a different computation from fp32, and the same plans to within centimetres (docs/model.md
+// "Precision": 2.5 cm median ADE over 30 test scenes); unknown names are clear errors.
+TEST(Planner, Bf16PrecisionIsDeterministicAndCloseToFp32) {
+  auto p = runtime::Planner::load(std::string(TD_SOURCE_DIR) + "/assets/demo/trajdiff_small.ckpt");
+  const auto& cfg = p->config();
+  runtime::PlanRequest req;
+  req.k = 6;
+  req.seed = 99;
+  const auto fp32 = p->plan(input(cfg), req);
+  req.precision = "bf16";
+  const auto a = p->plan(input(cfg), req), b = p->plan(input(cfg), req);
+  EXPECT_EQ(a.trajectories, b.trajectories);
+  ASSERT_EQ(a.trajectories.size(), fp32.trajectories.size());
+  // Displacement between the fp32 and bf16 waypoints, over all samples: mean (ADE) and largest.
+  double sum = 0, largest = 0;
+  const size_t waypoints = a.trajectories.size() / 3;
+  for (size_t i = 0; i < waypoints; ++i) {
+    const double d = std::hypot(a.trajectories[3 * i] - fp32.trajectories[3 * i],
+                                a.trajectories[3 * i + 1] - fp32.trajectories[3 * i + 1]);
+    sum += d;
+    largest = std::max(largest, d);
+  }
+  EXPECT_GT(largest, 0.0);            // the products really ran in bf16
+  EXPECT_LT(sum / waypoints, 0.1);    // metres
+  EXPECT_LT(largest, 0.5);
+  EXPECT_EQ(a.heatmap, fp32.heatmap);  // the scene encoder stays float
+  req.precision = "fp16";
+  try {
+    p->plan(input(cfg), req);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown precision 'fp16'"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Planner, MedoidIsTheCentralSample) {
