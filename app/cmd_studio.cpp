@@ -17,6 +17,7 @@ const char* kHelp =
     "usage: trajdiff studio [--data DIR] [--ckpt A] [--ckpt B ...] [--random-init CONFIG]\n"
     "                       [--run RUN_DIR|train.jsonl ...] [--backend glfw|osmesa|auto]\n"
     "                       [--size WxH] [--k K] [--seed N] [--steps S] [--eta E] [--init-seed N]\n"
+    "                       [--precision fp32|bf16]\n"
     "                       [--frames N] [--script FILE] [--screenshot OUT.png]\n"
     "                       [--dump-state FILE.json] [--settings-dir DIR | --no-settings]\n"
     "  Opens the workstation: scene browser, cameras, BEV, heatmaps, attention, denoising\n"
@@ -28,6 +29,7 @@ const char* kHelp =
     "  --backend auto picks GLFW when DISPLAY is set, else OSMesa (off screen).\n"
     "  --frames N stops after N frames; --screenshot writes the last one; --script drives\n"
     "  scripted input (see app/studio_script.hpp); --dump-state writes the session state at exit.\n"
+    "  --precision bf16 plans with bfloat16 denoising products (also a What-if checkbox).\n"
     "  Layout (imgui.ini) and settings (studio.json) persist in --settings-dir (default\n"
     "  $TD_STUDIO_CONFIG_DIR or ~/.config/trajdiff).\n"
     "  Exit codes: 0 ok, 1 runtime error (no GL context, failed script), 2 bad usage.\n";
@@ -40,7 +42,7 @@ int cmdStudio(int argc, char** argv) {
     return 0;
   }
   args.allowOnly({"data", "ckpt", "random-init", "run", "backend", "size", "k", "seed", "steps",
-                  "eta", "init-seed", "frames", "script", "screenshot", "dump-state",
+                  "eta", "precision", "init-seed", "frames", "script", "screenshot", "dump-state",
                   "settings-dir", "no-settings"});
   StudioOptions o;
   o.settingsDir = args.has("no-settings") ? "" : args.get("settings-dir", defaultSettingsDir());
@@ -80,6 +82,7 @@ int cmdStudio(int argc, char** argv) {
   if (args.has("seed")) o.session.params.seed = uint64_t(args.getInt("seed", 0));
   if (args.has("steps")) o.session.params.steps = args.getInt("steps", -1);
   if (args.has("eta")) o.session.params.eta = args.getDouble("eta", -1);
+  if (args.has("precision")) o.session.params.precision = args.getChoice("precision", {"fp32", "bf16"}, "fp32");
   o.session.initSeed = uint64_t(args.getInt("init-seed", 0));
   o.backend = args.get("backend", "auto");
   if (o.backend != "auto" && o.backend != "glfw" && o.backend != "osmesa")

@@ -145,6 +145,7 @@ rt::PlanRequest requestOf(const PlanParams& p, bool attention) {
   r.steps = p.steps;
   r.eta = p.eta;
   r.seed = p.seed;
+  r.precision = p.precision;
   r.captureAttention = attention;
   return r;
 }

@@ -29,7 +29,8 @@ json settingsToJson(const StudioSettings& s) {
   j["checkpoints"] = s.checkpoints;
   j["params"] = {{"k", s.params.k},       {"steps", s.params.steps},
                  {"eta", s.params.eta},   {"seed", s.params.seed},
-                 {"command", s.params.command}, {"speed", s.params.speed}};
+                 {"command", s.params.command}, {"speed", s.params.speed},
+                 {"precision", s.params.precision}};
   j["panels"] = s.panelsOpen;
   j["window"] = {s.windowWidth, s.windowHeight};
   j["color_by"] = s.colorBy;
@@ -51,6 +52,7 @@ StudioSettings settingsFromJson(const json& j, const std::string& file) {
       s.params.seed = p.value("seed", s.params.seed);
       s.params.command = p.value("command", s.params.command);
       s.params.speed = p.value("speed", s.params.speed);
+      s.params.precision = p.value("precision", s.params.precision);
     }
     if (j.contains("panels")) s.panelsOpen = j.at("panels").get<std::map<std::string, bool>>();
     if (j.contains("window")) {
@@ -65,6 +67,8 @@ StudioSettings settingsFromJson(const json& j, const std::string& file) {
     throw InputError(file, std::string("bad settings: ") + e.what());
   }
   if (s.params.k < 1 || s.params.k > 64) throw InputError(file, field("params.k") + " must be 1..64");
+  if (s.params.precision != "fp32" && s.params.precision != "bf16")
+    throw InputError(file, field("params.precision") + " must be fp32 or bf16");
   return s;
 }
 

@@ -175,6 +175,7 @@ nlohmann::json StudioApp::stateJson() const {
   j["seed"] = s.params().seed;
   j["steps"] = s.params().steps;
   j["eta"] = s.params().eta;
+  j["precision"] = s.params().precision;
   j["command"] = s.params().command;
   j["errors"] = s.errors();
   j["cached_plans"] = s.cachedPlans();

@@ -146,6 +146,7 @@ TEST(Settings, RoundTripAndBadFile) {
   s.checkpoints = {"a.pt"};
   s.params.k = 7;
   s.params.eta = 0.5;
+  s.params.precision = "bf16";
   s.panelsOpen["BEV"] = false;
   s.windowWidth = 800;
   app::saveSettings(dir.string(), s);
@@ -153,10 +154,18 @@ TEST(Settings, RoundTripAndBadFile) {
   EXPECT_EQ(r.dataDir, "/d");
   EXPECT_EQ(r.params.k, 7);
   EXPECT_DOUBLE_EQ(r.params.eta, 0.5);
+  EXPECT_EQ(r.params.precision, "bf16");
   EXPECT_FALSE(r.panelsOpen.at("BEV"));
   EXPECT_EQ(r.windowWidth, 800);
   engine::writeFileAtomic((dir / "studio.json").string(), "{\"params\": {\"k\": 0}}");
   EXPECT_THROW(app::loadSettings(dir.string()), engine::InputError);
+  engine::writeFileAtomic((dir / "studio.json").string(), "{\"params\": {\"precision\": \"fp8\"}}");
+  try {
+    app::loadSettings(dir.string());
+    FAIL();
+  } catch (const engine::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("params.precision"), std::string::npos) << e.what();
+  }
   fs::remove_all(dir);
 }
 
@@ -370,6 +379,22 @@ TEST_F(StudioHeadless, WhatIfReplanAndResumeFromDraggedWaypoint) {
   EXPECT_FLOAT_EQ(tr.xtAt(1, 1)[7 * 3], 30.0f);
   EXPECT_FLOAT_EQ(tr.xtAt(1, 1)[7 * 3 + 1], 5.0f);
   EXPECT_FLOAT_EQ(tr.xtAt(1, 0)[0], base->plan.trace.xtAt(1, 0)[0]);  // other samples untouched
+}
+
+// The What-if panel's bf16 checkbox and Replan: the session plans again with bf16 products.
+TEST_F(StudioHeadless, WhatIfBf16CheckboxReplansInBf16) {
+  auto o = options("settle\nclick What if/bf16\nclick What if/replan\nsettle\nquit\n");
+  o.settingsDir = s_dir + "/whatif_settings";  // the What if panel open (it starts closed)
+  fs::create_directories(o.settingsDir);
+  engine::writeFileAtomic(o.settingsDir + "/studio.json", "{\"panels\": {\"What if\": true}}");
+  app::StudioApp a(o);
+  ASSERT_GE(runAll(a), 0) << "the script never quit";
+  const auto st = a.stateJson();
+  EXPECT_EQ(st["script_error"], "") << st.dump(2);
+  EXPECT_EQ(st["precision"], "bf16");
+  EXPECT_EQ(st["models"][0]["k"], 4);
+  EXPECT_TRUE(st["errors"].empty()) << st.dump(2);
+  EXPECT_GE(int(st["cached_plans"]), 2);  // the fp32 plan and the bf16 one
 }
 
 TEST_F(StudioHeadless, BadInputShowsErrorsAndKeepsRunning) {
