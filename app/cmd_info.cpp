@@ -41,6 +41,9 @@ int cmdInfo(int argc, char** argv) {
     case model::ops::LinearBackend::Split: j["inference_linear"] = "blas-split"; break;
     case model::ops::LinearBackend::Plain: j["inference_linear"] = "libtorch"; break;
   }
+  // The kernel `--precision bf16` runs (none: bf16 falls back to float products).
+  j["bf16_gemm"] = model::ops::linearBackend() == model::ops::LinearBackend::Packed ? model::ops::bf16GemmKernel()
+                                                                                   : "none";
   j["cuda_available"] = torch::cuda::is_available();
   model::ModelConfig cfg;
   bool haveModel = false;
@@ -74,7 +77,8 @@ int cmdInfo(int argc, char** argv) {
   std::cout << "trajdiff " << j["version"].get<std::string>() << "  (LibTorch " << j["torch_version"].get<std::string>()
             << ", " << j["threads"] << " threads"
             << (j["blas"].get<std::string>().empty() ? "" : ", " + j["blas"].get<std::string>())
-            << ", inference linear " << j["inference_linear"].get<std::string>() << ", CUDA " << (j["cuda_available"].get<bool>() ? "yes" : "no") << ")\n";
+            << ", inference linear " << j["inference_linear"].get<std::string>() << ", bf16 "
+            << j["bf16_gemm"].get<std::string>() << ", CUDA " << (j["cuda_available"].get<bool>() ? "yes" : "no") << ")\n";
   if (haveModel) {
     std::cout << "config " << cfg.name << " (" << cfg.variant << "): " << j["parameters"].get<int64_t>()
               << " parameters (" << std::fixed << std::setprecision(2) << j["parameters"].get<int64_t>() / 1e6

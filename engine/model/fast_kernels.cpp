@@ -1,5 +1,5 @@
-// The raw float kernels of the inference fast paths: the packed-weight GEMM, short attentions,
-// LayerNorm + adaLN modulation, gated residuals, GELU(tanh). Written with GCC vector types or for the
+// The raw float kernels of the inference fast paths: the packed-weight GEMM (float and bf16), short
+// attentions, LayerNorm + adaLN modulation, gated residuals, GELU(tanh). Written with GCC vector types or for the
 // compiler to vectorise (omp simd, sizes as template constants); each entry point is compiled for
 // AVX-512, AVX2 + FMA and (except the GEMM) the baseline, and picked by the CPU's features.
 #include <ATen/Parallel.h>
@@ -272,14 +272,16 @@ TD_CLONES void attendHeads(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1)
 
 // ---- The packed GEMMs ----------------------------------------------------------------------------------
 // C[:, panels] += A · Wᵀ on one 32-column panel of W at a time, MR rows of C at a time, the MR x 32 tile
-// accumulated over k in registers (MR x 2 16-float vectors: zmm registers in the AVX-512 build, ymm pairs
-// in the AVX2 one). A tile policy gives the inner loop over k for one weight format:
+// accumulated over k in registers: MR x 2 16-float vectors (zmm) in the AVX-512 kernels, MR x 4 8-float
+// ones (ymm) in the AVX2 kernels. (16-float vectors in an AVX2 function, ymm pairs to GCC 12, are built
+// through the stack there: that AVX2 float kernel ran at 2 GFLOP/s.) A tile policy gives the inner loop
+// over k for one weight format:
 // - TileF32: float weights [k][32] per panel, one FMA per row, column vector and k.
 // - TileBf16Emulated / TileBf16Native: bfloat16 weights [ceil(k/2)][32][2] per panel and bfloat16 rows
 //   of A, one k pair per step. Native runs VDPBF16PS (AVX512_BF16); Emulated widens each bf16 to a float
 //   (its high half) and runs two FMAs per pair in the instruction's order, odd element first, under
 //   MXCSR's DAZ and FTZ, as the instruction does. A product of two bf16 values is exact in float, so
-//   both give the same bits (tests/engine/model: FastKernels.Bf16NativeAndEmulatedAgreeBitwise).
+//   both give the same bits (FastKernels.Bf16KernelsAgreeBitwiseAndSumTheRoundedProducts).
 // next: the panel after this one, prefetched into cache along the k loop (null for none); the first row
 // block of each panel does it, so the next panel's weights arrive while the other blocks compute.
 constexpr int kPanelCols = 32;
@@ -501,8 +503,10 @@ __attribute__((target("arch=x86-64-v4"))) void packedGemmBf16Avx512(TD_GEMM_ARGS
 }
 __attribute__((target("arch=x86-64-v3"))) void packedGemmBf16Avx2(TD_GEMM_ARGS(uint16_t)) {
   DenormalsAreZero daz;
-  gemmPanels<TileBf16Emulated<v8f>, 2>(TD_GEMM_PASS);
+  gemmPanels<TileBf16Emulated<v8f>, 2>(TD_GEMM_PASS);  // 2 rows: 8 accumulators + the widened pairs
 }
+#undef TD_GEMM_ARGS
+#undef TD_GEMM_PASS
 
 // The packed GEMM's instruction set: the best the CPU has; TD_GEMM_ISA=avx2 holds it to AVX2 (the
 // tests run that kernel too on AVX-512 machines). The bf16 kernel: VDPBF16PS where the CPU has

@@ -121,6 +121,9 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
     throw Error("plan: unknown precision '" + req.precision + "' (fp32 or bf16)");
   if (req.precision == "bf16" && !dev.is_cpu())
     throw Error("plan: precision bf16 runs on the CPU's packed GEMM; on " + dev.str() + " use fp32");
+  if (req.precision == "bf16" && model::ops::linearBackend() != model::ops::LinearBackend::Packed)
+    throw Error("plan: precision bf16 needs the packed GEMM (a CPU with AVX2 or AVX-512, TD_LINEAR unset); "
+                "`trajdiff info` shows the inference path");
   c10::InferenceMode guard;
   auto cam = torch::from_blob(const_cast<uint8_t*>(in.cameraRgb.data()), {1, in.camHeight, in.camWidth, 3},
                               torch::kUInt8)
