@@ -25,8 +25,8 @@ int cmdPlan(int argc, char** argv) {
            "  Plans one scene: K trajectories of 8 poses (x, y, heading) at 0.5 s in the ego frame\n"
            "  (x forward, y left, metres). The chosen plan is the medoid of the K samples.\n"
            "  --random-init plans with an untrained model of a preset (for testing the pipeline).\n"
-           "  --precision bf16 runs the denoising steps' matrix products in bfloat16 (CPU; about 1.6x\n"
-           "  faster at K = 10 on a CPU with AVX512_BF16, trajectories within centimetres; docs/model.md).\n"
+           "  --precision bf16 runs the backbone and the matrix products in bfloat16 (CPU; faster on a CPU\n"
+           "  with AVX512_BF16, trajectories within centimetres of fp32; docs/model.md \"Precision\").\n"
            "  --json prints everything as one JSON object (with --trace: every denoising step).\n";
     return 0;
   }

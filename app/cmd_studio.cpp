@@ -29,7 +29,7 @@ const char* kHelp =
     "  --backend auto picks GLFW when DISPLAY is set, else OSMesa (off screen).\n"
     "  --frames N stops after N frames; --screenshot writes the last one; --script drives\n"
     "  scripted input (see app/studio_script.hpp); --dump-state writes the session state at exit.\n"
-    "  --precision bf16 plans with bfloat16 denoising products (also a What-if checkbox).\n"
+    "  --precision bf16 plans in bfloat16 (backbone and products; also a What-if checkbox).\n"
     "  Layout (imgui.ini) and settings (studio.json) persist in --settings-dir (default\n"
     "  $TD_STUDIO_CONFIG_DIR or ~/.config/trajdiff).\n"
     "  Exit codes: 0 ok, 1 runtime error (no GL context, failed script), 2 bad usage.\n";

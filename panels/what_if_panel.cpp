@@ -62,8 +62,8 @@ class WhatIfPanel : public Panel {
     if (ImGui::SliderFloat("eta (-1 default)", &eta, -1.0f, 1.0f, "%.2f"))
       m_edit.eta = eta, m_dirty = true;
     probe("eta");
-    // bf16 denoising products (docs/model.md "Precision"): replan with it on and off to see what the
-    // rounding does to the samples.
+    // bf16 inference (docs/model.md "Precision"): replan with it on and off to see what the rounding
+    // does to the samples.
     bool bf16 = m_edit.precision == "bf16";
     if (ImGui::Checkbox("bf16 products", &bf16)) m_edit.precision = bf16 ? "bf16" : "fp32", m_dirty = true;
     probe("bf16");

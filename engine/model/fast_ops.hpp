@@ -70,8 +70,9 @@ const char* packedGemmIsa();
 // and inputs. Bf16: weights and inputs rounded to bfloat16 (8 significant bits), products exact and
 // summed in float, as a GPU's bf16 matrix units do; 2x the float kernel's arithmetic rate on a CPU with
 // AVX512_BF16 (VDPBF16PS), emulated with the same results elsewhere (bf16GemmKernel()). Products the
-// packed GEMM does not serve (more than kPackedMaxRows rows, no AVX2) stay float. Opt-in: the planner
-// sets it for the denoising steps when asked (PlanRequest::precision).
+// packed GEMM does not serve (more than kPackedMaxRows rows, no AVX2) stay float. TrajDiff::encode also
+// reads it (a bf16 copy of the backbone). Opt-in: the planner sets it for a plan when asked
+// (PlanRequest::precision).
 enum class MatmulPrecision { Fp32, Bf16 };
 MatmulPrecision matmulPrecision();
 class MatmulPrecisionScope {

@@ -1,6 +1,8 @@
 // TrajDiff assembly and the Ego-MLP baseline.
 #include "engine/model/trajdiff.hpp"
 
+#include "engine/model/fast_ops.hpp"
+
 namespace td::engine::model {
 
 SceneBatch SceneBatch::to(const torch::Device& d) const {
@@ -19,8 +21,13 @@ SceneEncoding TrajDiffImpl::encode(const SceneBatch& in, const ForwardContext* c
   TORCH_CHECK(in.status.dim() == 2 && in.status.size(1) == cfg.statusDim,
               "status must be [B, ", cfg.statusDim, "], got ", in.status.sizes());
   SceneEncoding e;
-  auto bb = backbone(in.camera, in.lidar);
-  e.bev = bb.bev;
+  const bool bf16 = ops::matmulPrecision() == ops::MatmulPrecision::Bf16 && !torch::GradMode::is_enabled() &&
+                    in.camera.device().is_cpu();
+  if (bf16) {
+    e.bev = bf16Backbone()(in.camera.to(torch::kBFloat16), in.lidar.to(torch::kBFloat16)).bev.to(torch::kFloat);
+  } else {
+    e.bev = backbone(in.camera, in.lidar).bev;
+  }
   e.ego = status_encoding(in.status);
   if (trajbev) {
     auto tb = trajbev(e.bev, e.ego, ctx);
@@ -31,6 +38,31 @@ SceneEncoding TrajDiffImpl::encode(const SceneBatch& in, const ForwardContext* c
   }
   e.cond = dit->condition(e.traj_bev, e.ego, ctx);
   return e;
+}
+
+TransfuserBackbone& TrajDiffImpl::bf16Backbone() {
+  // Weights made in inference mode have no version counter: then the values are copied at every call.
+  std::vector<uint32_t> versions;
+  bool tracked = true;
+  for (const auto& t : backbone->parameters()) tracked = tracked && !t.is_inference();
+  for (const auto& t : backbone->buffers()) tracked = tracked && !t.is_inference();
+  if (tracked) {
+    for (const auto& p : backbone->parameters()) versions.push_back(p._version());
+    for (const auto& b : backbone->buffers()) versions.push_back(b._version());
+    if (backboneBf16_ && backboneBf16Tracked_ && versions == backboneBf16Versions_) return backboneBf16_;
+  }
+  torch::NoGradGuard ng;
+  if (!backboneBf16_) {
+    backboneBf16_ = TransfuserBackbone(backbone->cfg);
+    backboneBf16_->eval();
+    backboneBf16_->to(torch::kBFloat16);
+  }
+  const auto params = backbone->named_parameters(), buffers = backbone->named_buffers();
+  for (auto& p : backboneBf16_->named_parameters()) p.value().copy_(params[p.key()]);
+  for (auto& b : backboneBf16_->named_buffers()) b.value().copy_(buffers[b.key()]);
+  backboneBf16Tracked_ = tracked;
+  backboneBf16Versions_ = std::move(versions);
+  return backboneBf16_;
 }
 
 torch::Tensor TrajDiffImpl::denoise(const torch::Tensor& xt, const torch::Tensor& t,

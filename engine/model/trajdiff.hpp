@@ -42,6 +42,17 @@ class TrajDiffImpl : public torch::nn::Module {
   StatusEncoder status_encoding{nullptr};
   TrajBevEncoder trajbev{nullptr};  // null when cfg.useTrajBev is false
   TbDit dit{nullptr};
+
+ private:
+  // bf16 inference (ops::MatmulPrecision::Bf16, no gradients, CPU): encode() runs the backbone, the bulk
+  // of a plan's arithmetic, as a bfloat16 copy of it, every op in bf16 (oneDNN's bf16 convolutions on
+  // an AVX512_BF16 CPU), its F_bev back in float for the rest. The copy is not a registered module (no
+  // state_dict entry); it is made on first use and its values copied again once the float weights or
+  // statistics change (their version counters), or at every call for weights made in inference mode.
+  TransfuserBackbone& bf16Backbone();
+  TransfuserBackbone backboneBf16_{nullptr};
+  std::vector<uint32_t> backboneBf16Versions_;
+  bool backboneBf16Tracked_ = false;
 };
 TORCH_MODULE(TrajDiff);
 

@@ -148,6 +148,10 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
   model::AttentionCapture capture;
   model::ForwardContext ctx;
   if (req.captureAttention) ctx.capture = &capture;
+  // bf16: the backbone as its bf16 copy and every packed-GEMM product in bf16 (encoder and steps);
+  // the adaLN schedule below stays float.
+  model::ops::MatmulPrecisionScope matmuls(req.precision == "bf16" ? model::ops::MatmulPrecision::Bf16
+                                                                   : model::ops::MatmulPrecision::Fp32);
   auto t0 = std::chrono::steady_clock::now();
   model::SceneBatch batch{cam.to(dev), lidar.to(dev), status.to(dev)};
   auto enc = m->net->encode(batch, &ctx);
@@ -174,9 +178,10 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
   auto t1 = std::chrono::steady_clock::now();
   auto net = m->net;
   // Every step's adaLN modulations at once (they depend on t and the scene only).
-  net->dit->prepareSchedule(cond, diffusion::samplingTimesteps(*m->sched, opt));
-  model::ops::MatmulPrecisionScope matmuls(req.precision == "bf16" ? model::ops::MatmulPrecision::Bf16
-                                                                   : model::ops::MatmulPrecision::Fp32);
+  {
+    model::ops::MatmulPrecisionScope fp32(model::ops::MatmulPrecision::Fp32);
+    net->dit->prepareSchedule(cond, diffusion::samplingTimesteps(*m->sched, opt));
+  }
   auto res = diffusion::sample(*m->sched, *m->norm,
                                [&](const torch::Tensor& xt, const torch::Tensor& t, int step) {
                                  capture.currentStep = step;

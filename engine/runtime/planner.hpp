@@ -29,9 +29,8 @@ struct PlanRequest {
   uint64_t seed = 0;
   std::string sampler = "ddim";  // ddim | ddpm
   bool captureAttention = false;
-  // The denoising steps' matrix products: "fp32" (default) or "bf16" (bfloat16 inputs, float sums; the
-  // CPU's packed GEMM, VDPBF16PS where the CPU has AVX512_BF16; docs/model.md "Precision"). The scene
-  // encoder and everything outside the products stay float. CPU only.
+  // "fp32" (default) or "bf16": the backbone as a bf16 copy and every packed-GEMM product with bf16
+  // inputs and float sums (VDPBF16PS where the CPU has AVX512_BF16); docs/model.md "Precision". CPU only.
   std::string precision = "fp32";
   // Resume denoising from step `startStep` with x_t given in metres ([K][T_f][3]); empty: from noise.
   std::vector<float> initialXt;

@@ -75,7 +75,10 @@ torch::Tensor denoise(Bundle& b, model::DitCondition cond, int k) {
   o.k = k;
   o.steps = 20;
   o.recordTrace = true;
-  b.net->dit->prepareSchedule(cond, diffusion::samplingTimesteps(*b.sched, o));
+  {
+    model::ops::MatmulPrecisionScope fp32(model::ops::MatmulPrecision::Fp32);  // as the planner: float
+    b.net->dit->prepareSchedule(cond, diffusion::samplingTimesteps(*b.sched, o));
+  }
   return diffusion::sample(*b.sched, *b.norm,
                            [&](const torch::Tensor& xt, const torch::Tensor& t, int) {
                              return b.net->denoise(xt, t, cond);
@@ -112,18 +115,17 @@ void BM_DitStep(benchmark::State& st, const std::string& preset) {
   report(st, flops);
 }
 
-// A full plan: the encoder once, then 20 DDIM steps with K rollouts as one batch (_bf16: the steps'
-// products in bfloat16, as the planner runs them; the encoder stays float).
+// A full plan: the encoder once, then 20 DDIM steps with K rollouts as one batch (_bf16: as the planner
+// runs `--precision bf16`, the backbone as its bf16 copy and the products in bf16).
 void BM_Plan(benchmark::State& st, const std::string& preset, model::ops::MatmulPrecision precision) {
   auto& b = bundle(preset);
   const int k = static_cast<int>(st.range(0));
   c10::InferenceMode im;
-  auto fn = [&] {
-    auto cond = b.net->encode(b.in).cond.repeat(k);
-    model::ops::MatmulPrecisionScope matmuls(precision);
-    benchmark::DoNotOptimize(denoise(b, cond, k));
-  };
+  model::ops::MatmulPrecisionScope matmuls(precision);
+  if (precision == model::ops::MatmulPrecision::Bf16) st.SetLabel(model::ops::bf16GemmKernel());
+  auto fn = [&] { benchmark::DoNotOptimize(denoise(b, b.net->encode(b.in).cond.repeat(k), k)); };
   const uint64_t flops = countFlops(fn);
+  fn();  // untimed: the bf16 case makes its backbone copy on first use
   for (auto _ : st) fn();
   report(st, flops);
 }

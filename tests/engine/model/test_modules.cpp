@@ -1,6 +1,9 @@
 // Shapes of every module on the tiny preset, ablation switches, attention capture, bad shapes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
+#include "engine/model/fast_ops.hpp"
 #include "engine/model/trajdiff.hpp"
 
 using namespace td::engine;
@@ -148,4 +151,64 @@ TEST(Modules, BadShapesGiveClearErrors) {
     EXPECT_NE(std::string(e.what()).find("t must be [B] or [1]"), std::string::npos);
   }
   EXPECT_THROW(net->denoise(torch::randn({1, 7, 3}), torch::full({1}, 1, torch::kLong), enc.cond), c10::Error);
+}
+
+// bf16 inference (ops::MatmulPrecision::Bf16): encode() runs a bf16 copy of the backbone, close to the
+// float one, not among the model's parameters, rebuilt once the float weights change; with gradients
+// recorded the float backbone runs whatever the scope says.
+TEST(Modules, Bf16EncodeRunsARefreshedBf16CopyOfTheBackbone) {
+  torch::manual_seed(4);
+  auto c = loadModelConfig("tiny");
+  TrajDiff net(c);
+  net->eval();
+  const size_t params = net->parameters().size();
+  auto b = randomBatch(c, 1);
+  auto relErr = [](const torch::Tensor& x, const torch::Tensor& ref) {
+    return (x - ref).abs().max().item<double>() / std::max(1e-12, ref.abs().max().item<double>());
+  };
+  torch::Tensor fp32, bf16;
+  {
+    torch::NoGradGuard ng;
+    fp32 = net->encode(b).bev;
+    ops::MatmulPrecisionScope scope(ops::MatmulPrecision::Bf16);
+    bf16 = net->encode(b).bev;
+  }
+  EXPECT_EQ(bf16.scalar_type(), torch::kFloat);
+  const double err = relErr(bf16, fp32);
+  EXPECT_GT(err, 1e-4);  // it really ran in bf16 (8 significant bits)
+  EXPECT_LT(err, 0.1);
+  EXPECT_EQ(net->parameters().size(), params);  // the copy is not registered
+  for (const auto& p : net->parameters()) EXPECT_EQ(p.scalar_type(), torch::kFloat);
+  // A weight update (an optimiser step, a checkpoint load) reaches the copy.
+  {
+    torch::NoGradGuard ng;
+    for (auto& p : net->backbone->parameters()) p.mul_(1.5);
+    auto changed = net->encode(b).bev;
+    ops::MatmulPrecisionScope scope(ops::MatmulPrecision::Bf16);
+    auto changedBf16 = net->encode(b).bev;
+    EXPECT_LT(relErr(changedBf16, changed), 0.1);
+    EXPECT_GT(relErr(changedBf16, bf16), 0.1);  // not the stale copy's output
+  }
+  // Gradients on: the float backbone (training never sees the copy).
+  ops::MatmulPrecisionScope scope(ops::MatmulPrecision::Bf16);
+  auto graded = net->encode(b).bev;
+  torch::NoGradGuard ng;
+  ops::MatmulPrecisionScope fp(ops::MatmulPrecision::Fp32);
+  EXPECT_LT(relErr(graded.detach(), net->encode(b).bev), 1e-5);  // float (LibTorch's ops vs the fast paths)
+}
+
+// A model built in inference mode (the studio's random-init models) has no version counters: the bf16
+// copy still follows its weights (copied again at every encode).
+TEST(Modules, Bf16EncodeOfAModelBuiltInInferenceMode) {
+  c10::InferenceMode im;
+  torch::manual_seed(6);
+  auto c = loadModelConfig("tiny");
+  TrajDiff net(c);
+  net->eval();
+  auto b = randomBatch(c, 1);
+  ops::MatmulPrecisionScope scope(ops::MatmulPrecision::Bf16);
+  auto before = net->encode(b).bev;
+  for (auto& p : net->backbone->parameters()) p.mul_(1.5);
+  auto after = net->encode(b).bev;
+  EXPECT_GT((after - before).abs().max().item<float>(), 1e-3f);
 }

@@ -101,7 +101,12 @@ TEST(Planner, Bf16PrecisionIsDeterministicAndCloseToFp32) {
   EXPECT_GT(largest, 0.0);            // the products really ran in bf16
   EXPECT_LT(sum / waypoints, 0.1);    // metres
   EXPECT_LT(largest, 0.5);
-  EXPECT_EQ(a.heatmap, fp32.heatmap);  // the scene encoder stays float
+  // The backbone ran in bf16 too: the heatmap (a sigmoid) moves, a little.
+  ASSERT_EQ(a.heatmap.size(), fp32.heatmap.size());
+  float heatmapDiff = 0;
+  for (size_t i = 0; i < a.heatmap.size(); ++i) heatmapDiff = std::max(heatmapDiff, std::abs(a.heatmap[i] - fp32.heatmap[i]));
+  EXPECT_GT(heatmapDiff, 0.f);
+  EXPECT_LT(heatmapDiff, 0.1f);
   req.precision = "fp16";
   try {
     p->plan(input(cfg), req);
