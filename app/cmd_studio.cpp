@@ -82,7 +82,8 @@ int cmdStudio(int argc, char** argv) {
   if (args.has("seed")) o.session.params.seed = uint64_t(args.getInt("seed", 0));
   if (args.has("steps")) o.session.params.steps = args.getInt("steps", -1);
   if (args.has("eta")) o.session.params.eta = args.getDouble("eta", -1);
-  if (args.has("precision")) o.session.params.precision = args.getChoice("precision", {"fp32", "bf16"}, "fp32");
+  if (args.has("precision"))
+    o.session.params.precision = args.getChoice("precision", {"fp32", "bf16"}, "fp32");
   o.session.initSeed = uint64_t(args.getInt("init-seed", 0));
   o.backend = args.get("backend", "auto");
   if (o.backend != "auto" && o.backend != "glfw" && o.backend != "osmesa")

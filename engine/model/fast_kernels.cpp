@@ -67,6 +67,7 @@ typedef float v4f __attribute__((vector_size(16)));
 typedef float v8f __attribute__((vector_size(32)));
 typedef float v16f __attribute__((vector_size(64)));
 template <typename V> struct VecInt;
+template <> struct VecInt<v4f> { typedef int32_t type __attribute__((vector_size(16))); };
 template <> struct VecInt<v8f> { typedef int32_t type __attribute__((vector_size(32))); };
 template <> struct VecInt<v16f> { typedef int32_t type __attribute__((vector_size(64))); };
 template <typename V> struct VecUint;
@@ -176,14 +177,20 @@ TD_INLINE void attendHeadGeneral(const AttnArgs& a, int64_t h, int64_t b0, int64
   }
 }
 
+// The widest vector of at most W lanes whose lane count divides n (n a multiple of 4): the ISA's registers
+// (W = 16 AVX-512, 8 AVX2, 4 the baseline), never wider. (A 16-float vector in an AVX2 function is a ymm
+// pair to GCC 12, built through the stack: this kernel ran 25x slower so.)
+template <int W, int n>
+using VecFor = std::conditional_t<W >= 16 && n % 16 == 0, v16f, std::conditional_t<W >= 8 && n % 8 == 0, v8f, v4f>>;
+
 // RR query rows of one (batch, head) against its scaled, transposed keys kT [D, LK] and values v: the
-// rows' scores (RR × LK/W vectors) and outputs stay in registers, and each key and value vector loaded
-// serves all RR rows. q/out/probs: the first row's pointers, rows a.qs1 / H·D / LK floats apart.
-template <int D, int LK, int RR>
+// rows' scores (RR × LK/lanes vectors) and outputs stay in registers, and each key and value vector
+// loaded serves all RR rows. q/out/probs: the first row's pointers, rows a.qs1 / H·D / LK floats apart.
+template <int W, int D, int LK, int RR>
 TD_INLINE void attendRowsVec(const AttnArgs& a, const float* kT, const float* v, const float* q, float* out,
                              float* probs) {
-  using VS = std::conditional_t<LK % 16 == 0, v16f, v8f>;  // score vectors
-  using VO = std::conditional_t<D % 16 == 0, v16f, v8f>;   // output vectors
+  using VS = VecFor<W, LK>;  // score vectors
+  using VO = VecFor<W, D>;   // output vectors
   constexpr int WS = kLanes<VS>, WO = kLanes<VO>, NV = LK / WS, ND = D / WO;
   const int64_t C = a.H * D;
   VS S[RR][NV];
@@ -226,12 +233,14 @@ TD_INLINE void attendRowsVec(const AttnArgs& a, const float* kT, const float* v,
     for (int u = 0; u < ND; ++u) storev(out + r * C + WO * u, acc[r][u]);
 }
 
-// attendHead for head sizes and key counts that are multiples of 8, both fixed: the query rows of a
-// batch row in blocks of RR (enough independent FMA chains even with 8 keys), the rest one by one.
-template <int D, int LK>
+// attendHead for head sizes and key counts that are multiples of 8, both fixed, with vectors of at most
+// W lanes: the query rows of a batch row in blocks of RR (enough independent FMA chains even with 8
+// keys, as many as the ISA's registers hold: 32 with AVX-512, 16 below), the rest one by one.
+template <int W, int D, int LK>
 TD_INLINE void attendHeadVec(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1) {
   static_assert(D % 8 == 0 && D <= 64 && LK % 8 == 0 && D * LK <= kMaxKeyElems, "vector attention sizes");
-  constexpr int RR = LK % 16 == 0 ? 4 : 8;
+  constexpr int NS = LK / kLanes<VecFor<W, LK>>, NO = D / kLanes<VecFor<W, D>>;
+  constexpr int RR = W >= 16 ? (LK % 16 == 0 ? 4 : 8) : std::max(1, std::min(8, 8 / std::max(NS, NO)));
   const int64_t C = a.H * D;
   alignas(64) float kT[D * LK];
   for (int64_t b = b0; b < b1; ++b) {
@@ -243,30 +252,54 @@ TD_INLINE void attendHeadVec(const AttnArgs& a, int64_t h, int64_t b0, int64_t b
     float* probs = a.probs ? a.probs + (b * a.H + h) * a.Lq * LK : nullptr;
     int64_t i = 0;
     for (; i + RR <= a.Lq; i += RR)
-      attendRowsVec<D, LK, RR>(a, kT, v, q + i * a.qs1, out + i * C, probs ? probs + i * LK : nullptr);
+      attendRowsVec<W, D, LK, RR>(a, kT, v, q + i * a.qs1, out + i * C, probs ? probs + i * LK : nullptr);
     for (; i < a.Lq; ++i)
-      attendRowsVec<D, LK, 1>(a, kT, v, q + i * a.qs1, out + i * C, probs ? probs + i * LK : nullptr);
+      attendRowsVec<W, D, LK, 1>(a, kT, v, q + i * a.qs1, out + i * C, probs ? probs + i * LK : nullptr);
   }
 }
 
 // Head sizes and key counts of the presets (d = 8, 16, 32; 8 waypoints, 16 or 64 Q_BEV queries) take
 // the register kernel; anything else the general one.
-template <int D>
+template <int W, int D>
 TD_INLINE void attendHeadD(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1) {
   switch (a.Lk) {
-    case 8: attendHeadVec<D, 8>(a, h, b0, b1); break;
-    case 16: attendHeadVec<D, 16>(a, h, b0, b1); break;
-    case 64: attendHeadVec<D, 64>(a, h, b0, b1); break;
+    case 8: attendHeadVec<W, D, 8>(a, h, b0, b1); break;
+    case 16: attendHeadVec<W, D, 16>(a, h, b0, b1); break;
+    case 64: attendHeadVec<W, D, 64>(a, h, b0, b1); break;
     default: attendHeadGeneral(a, h, b0, b1); break;
   }
 }
 
-TD_CLONES void attendHeads(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1) {
+template <int W>
+TD_INLINE void attendHeadsW(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1) {
   switch (a.d) {
-    case 8: attendHeadD<8>(a, h, b0, b1); break;
-    case 16: attendHeadD<16>(a, h, b0, b1); break;
-    case 32: attendHeadD<32>(a, h, b0, b1); break;
+    case 8: attendHeadD<W, 8>(a, h, b0, b1); break;
+    case 16: attendHeadD<W, 16>(a, h, b0, b1); break;
+    case 32: attendHeadD<W, 32>(a, h, b0, b1); break;
     default: attendHeadGeneral(a, h, b0, b1); break;
+  }
+}
+
+// One copy per ISA with its own vector width, picked as the packed GEMM's kernel is (gemmIsa(), so
+// TD_GEMM_ISA=avx2 holds both to AVX2).
+__attribute__((target("arch=x86-64-v4"))) void attendHeadsAvx512(const AttnArgs& a, int64_t h, int64_t b0,
+                                                                  int64_t b1) {
+  attendHeadsW<16>(a, h, b0, b1);
+}
+__attribute__((target("arch=x86-64-v3"))) void attendHeadsAvx2(const AttnArgs& a, int64_t h, int64_t b0,
+                                                               int64_t b1) {
+  attendHeadsW<8>(a, h, b0, b1);
+}
+void attendHeadsBaseline(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1) { attendHeadsW<4>(a, h, b0, b1); }
+
+enum class GemmIsa { None, Avx2, Avx512 };
+GemmIsa gemmIsa();
+
+void attendHeads(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1) {
+  switch (gemmIsa()) {
+    case GemmIsa::Avx512: attendHeadsAvx512(a, h, b0, b1); break;
+    case GemmIsa::Avx2: attendHeadsAvx2(a, h, b0, b1); break;
+    case GemmIsa::None: attendHeadsBaseline(a, h, b0, b1); break;
   }
 }
 
@@ -511,7 +544,6 @@ __attribute__((target("arch=x86-64-v3"))) void packedGemmBf16Avx2(TD_GEMM_ARGS(u
 // The packed GEMM's instruction set: the best the CPU has; TD_GEMM_ISA=avx2 holds it to AVX2 (the
 // tests run that kernel too on AVX-512 machines). The bf16 kernel: VDPBF16PS where the CPU has
 // AVX512_BF16 (and TD_GEMM_ISA does not hold it back), otherwise emulated on the float kernel's ISA.
-enum class GemmIsa { None, Avx2, Avx512 };
 GemmIsa gemmIsa() {
   static const GemmIsa isa = [] {
     __builtin_cpu_init();

@@ -110,7 +110,8 @@ std::shared_ptr<const PackedWeight> packedWeight(const torch::Tensor& w, bool bf
   if (bf16) {
     entry->packed = torch::empty({panels * detail::bf16Pairs(k) * 2 * detail::kPanel},
                                  torch::TensorOptions().dtype(torch::kInt16));
-    detail::packWeightBf16(w.data_ptr<float>(), ldw, n, k, reinterpret_cast<uint16_t*>(entry->packed.data_ptr<int16_t>()));
+    auto* out = reinterpret_cast<uint16_t*>(entry->packed.data_ptr<int16_t>());
+    detail::packWeightBf16(w.data_ptr<float>(), ldw, n, k, out);
   } else {
     entry->packed = torch::empty({panels * k * detail::kPanel}, torch::TensorOptions().dtype(torch::kFloat));
     detail::packWeight(w.data_ptr<float>(), ldw, n, k, entry->packed.data_ptr<float>());
@@ -251,12 +252,12 @@ torch::Tensor linearImpl(const torch::Tensor& x, const torch::Tensor& w, const t
     const int64_t lda = m > 1 ? x2.stride(0) : k, panels = detail::packedPanels(n);
     // bf16: the rows converted once, before the split (the weights were converted when packed).
     torch::Tensor xb;
-    const uint16_t* xbp = nullptr;
+    uint16_t* xbp = nullptr;
     const int64_t kp = detail::bf16Pairs(k);
     if (bf16) {
       xb = torch::empty({m, 2 * kp}, torch::TensorOptions().dtype(torch::kInt16));
-      xbp = reinterpret_cast<const uint16_t*>(xb.data_ptr<int16_t>());
-      detail::toBf16Rows(xp, m, lda, k, const_cast<uint16_t*>(xbp), 2 * kp);
+      xbp = reinterpret_cast<uint16_t*>(xb.data_ptr<int16_t>());
+      detail::toBf16Rows(xp, m, lda, k, xbp, 2 * kp);
     }
     auto run = [&](int64_t t) {
       const int64_t p0 = panels * t / threads, p1 = panels * (t + 1) / threads;

@@ -346,8 +346,9 @@ TEST(FastKernels, ScheduledModulationsEqualTheStepsOwn) {
 }
 
 // A ctest run that means a particular GEMM kernel (the one under qemu's Haswell emulation) names it in
-// TD_EXPECT_GEMM_ISA, so a run that silently picked another kernel fails here. The same CPU-feature
-// check picks the target_clones copies of the other kernels.
+// TD_EXPECT_GEMM_ISA, so a run that silently picked another kernel fails here. The attention kernel's
+// copy is picked by the same choice, the elementwise kernels' target_clones copies by the same CPU
+// features.
 TEST(FastKernels, GemmKernelIsTheOneTheRunExpects) {
   const char* expected = std::getenv("TD_EXPECT_GEMM_ISA");
   if (!expected) GTEST_SKIP() << "TD_EXPECT_GEMM_ISA not set";
