@@ -317,31 +317,37 @@ void attendHeads(const AttnArgs& a, int64_t h, int64_t b0, int64_t b1) {
 //   both give the same bits (FastKernels.Bf16KernelsAgreeBitwiseAndSumTheRoundedProducts).
 // next: the panel after this one, prefetched into cache along the k loop (null for none); the first row
 // block of each panel does it, so the next panel's weights arrive while the other blocks compute.
-constexpr int kPanelCols = 32;
 typedef uint32_t v16u __attribute__((vector_size(64)));
+using detail::kPanel;
+
+// Prefetches the two cache lines of one k step of a panel (128 bytes in every weight format).
+TD_INLINE void prefetchStep(const void* p) {
+  __builtin_prefetch(p);
+  __builtin_prefetch(static_cast<const char*>(p) + 64);
+}
 
 // The MR x 32 tile of C at c (row stride ldc) in acc (NV = 32 / lanes vectors a row) and back; the last
 // panel's nc < 32 columns go through a zero-padded stack copy, so nothing beyond column n is touched.
 template <typename V, int MR>
 struct CTile {
-  static constexpr int NV = kPanelCols / kLanes<V>;
-  alignas(64) float tile[MR][kPanelCols];
+  static constexpr int NV = kPanel / kLanes<V>;
+  alignas(64) float tile[MR][kPanel];
   float* c;
   int64_t ldc, nc;
   CTile(float* c_, int64_t ldc_, int64_t nc_, V (&acc)[MR][NV]) : c(c_), ldc(ldc_), nc(nc_) {
     const float* cp = c;
     int64_t ld = ldc;
-    if (nc < kPanelCols) {
+    if (nc < kPanel) {
       for (int r = 0; r < MR; ++r)
-        for (int j = 0; j < kPanelCols; ++j) tile[r][j] = j < nc ? c[r * ldc + j] : 0.f;
+        for (int j = 0; j < kPanel; ++j) tile[r][j] = j < nc ? c[r * ldc + j] : 0.f;
       cp = &tile[0][0];
-      ld = kPanelCols;
+      ld = kPanel;
     }
     for (int r = 0; r < MR; ++r)
       for (int u = 0; u < NV; ++u) acc[r][u] = loadv<V>(cp + r * ld + u * kLanes<V>);
   }
   void store(V (&acc)[MR][NV]) {
-    const bool direct = nc >= kPanelCols;
+    const bool direct = nc >= kPanel;
     for (int r = 0; r < MR; ++r) {
       float* row = direct ? c + r * ldc : &tile[r][0];
       for (int u = 0; u < NV; ++u) storev(row + u * kLanes<V>, acc[r][u]);
@@ -355,19 +361,16 @@ struct CTile {
 template <typename V>
 struct TileF32 {
   using Elem = float;
-  static constexpr int64_t kStep = kPanelCols;  // weight elements per k step of a panel
-  static constexpr int NV = kPanelCols / kLanes<V>, W = kLanes<V>;
+  static constexpr int64_t kStep = kPanel;  // weight elements per k step of a panel
+  static constexpr int NV = kPanel / kLanes<V>, W = kLanes<V>;
   // A row r's element e at a[r · lda + e].
   template <int MR, bool Prefetch>
   static TD_INLINE void run(const float* a, int64_t lda, const float* bp, int64_t k, V (&acc)[MR][NV],
                             const float* next) {
     for (int64_t e = 0; e < k; ++e) {
-      if constexpr (Prefetch) {  // the two cache lines of row e of the next panel
-        __builtin_prefetch(next + e * 32);
-        __builtin_prefetch(next + e * 32 + 16);
-      }
+      if constexpr (Prefetch) prefetchStep(next + e * kStep);  // row e of the next panel
       V b[NV];
-      for (int u = 0; u < NV; ++u) b[u] = loadv<V>(bp + e * 32 + u * W);
+      for (int u = 0; u < NV; ++u) b[u] = loadv<V>(bp + e * kStep + u * W);
       for (int r = 0; r < MR; ++r) {
         const V x = splatv<V>(a[r * lda + e]);
         for (int u = 0; u < NV; ++u) acc[r][u] += x * b[u];
@@ -388,17 +391,14 @@ template <typename V>
 struct TileBf16Emulated {
   using Elem = uint16_t;
   using U = typename VecUint<V>::type;
-  static constexpr int64_t kStep = 2 * kPanelCols;  // a k pair of 32 columns
-  static constexpr int NV = kPanelCols / kLanes<V>, W = kLanes<V>;
+  static constexpr int64_t kStep = 2 * kPanel;  // a k pair of 32 columns
+  static constexpr int NV = kPanel / kLanes<V>, W = kLanes<V>;
   // A row r's pair e at a[r · lda + 2e]; kp pairs.
   template <int MR, bool Prefetch>
   static TD_INLINE void run(const uint16_t* a, int64_t lda, const uint16_t* bp, int64_t kp, V (&acc)[MR][NV],
                             const uint16_t* next) {
     for (int64_t e = 0; e < kp; ++e) {
-      if constexpr (Prefetch) {
-        __builtin_prefetch(next + e * 64);
-        __builtin_prefetch(next + e * 64 + 32);
-      }
+      if constexpr (Prefetch) prefetchStep(next + e * kStep);
       // The rows' pairs, broadcast and widened in the vector unit. (A cast between vectors of one size
       // reinterprets the bits.)
       V xh[MR], xl[MR];
@@ -408,7 +408,7 @@ struct TileBf16Emulated {
         xl[r] = (V)(pr << 16);
       }
       for (int u = 0; u < NV; ++u) {
-        const U w = loadv<U>(bp + e * 64 + u * 2 * W);
+        const U w = loadv<U>(bp + e * kStep + u * 2 * W);
         const V hi = (V)(w & 0xffff0000u), lo = (V)(w << 16);
         for (int r = 0; r < MR; ++r) {
           acc[r][u] += xh[r] * hi;
@@ -422,7 +422,7 @@ struct TileBf16Emulated {
 // bf16 weights with VDPBF16PS (AVX512_BF16): 16-float vectors only.
 struct TileBf16Native {
   using Elem = uint16_t;
-  static constexpr int64_t kStep = 2 * kPanelCols;
+  static constexpr int64_t kStep = 2 * kPanel;
   static constexpr int NV = 2;
   typedef short v32bh __attribute__((vector_size(64)));
   // acc + the pairwise dot products of x and w, lane by lane: VDPBF16PS. (GCC's builtin, expanded in
@@ -435,11 +435,8 @@ struct TileBf16Native {
   static TD_INLINE void run(const uint16_t* a, int64_t lda, const uint16_t* bp, int64_t kp, v16f (&acc)[MR][NV],
                             const uint16_t* next) {
     for (int64_t e = 0; e < kp; ++e) {
-      if constexpr (Prefetch) {
-        __builtin_prefetch(next + e * 64);
-        __builtin_prefetch(next + e * 64 + 32);
-      }
-      const v16u u0 = loadv<v16u>(bp + e * 64), u1 = loadv<v16u>(bp + e * 64 + 32);
+      if constexpr (Prefetch) prefetchStep(next + e * kStep);
+      const v16u u0 = loadv<v16u>(bp + e * kStep), u1 = loadv<v16u>(bp + e * kStep + 32);
       for (int r = 0; r < MR; ++r) {
         const v16u x = v16u{} + loadPair(a + r * lda + 2 * e);
         acc[r][0] = dot(acc[r][0], x, u0);
@@ -477,8 +474,8 @@ TD_INLINE void gemmPanels(const typename Tile::Elem* a, int64_t m, int64_t lda, 
   using E = typename Tile::Elem;
   for (int64_t p = p0; p < p1; ++p) {
     const E* bp = packed + p * ks * Tile::kStep;
-    const int64_t nc = std::min<int64_t>(kPanelCols, n - p * kPanelCols);
-    float* cp = c + p * kPanelCols;
+    const int64_t nc = std::min<int64_t>(kPanel, n - p * kPanel);
+    float* cp = c + p * kPanel;
     // Only where the panel serves several row blocks: a single block is too short to hide the
     // prefetches (one 8-row product measured slower with them).
     const E* next = p + 1 < p1 && m > MR ? bp + ks * Tile::kStep : nullptr;
