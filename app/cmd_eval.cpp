@@ -114,7 +114,7 @@ int cmdEval(int argc, char** argv) {
   if (args.has("steps") && req.steps < 1) throw UsageError("--steps must be >= 1");
   const int seedArg = args.getInt("seed", 0);
   if (seedArg < 0) throw UsageError("--seed must be a non-negative integer");
-  req.precision = args.getChoice("precision", {"fp32", "bf16"}, "fp32");
+  req.precision = args.getChoice("precision", engine::runtime::precisionNames(), "fp32");
 
   std::unique_ptr<engine::runtime::Planner> planner;
   if (kind == PlannerKind::Checkpoint)

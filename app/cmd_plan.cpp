@@ -59,7 +59,7 @@ int cmdPlan(int argc, char** argv) {
   req.eta = args.getDouble("eta", -1.0);
   req.seed = static_cast<uint64_t>(args.getInt("seed", 0));
   req.sampler = args.get("sampler", "ddim");
-  req.precision = args.getChoice("precision", {"fp32", "bf16"}, "fp32");
+  req.precision = args.getChoice("precision", engine::runtime::precisionNames(), "fp32");
   auto r = planner->plan(runtime::planInputFrom(feats), req);
 
   auto traj = [&](int i) {

@@ -8,6 +8,7 @@
 #include "app/studio_app.hpp"
 #include "engine/core/error.hpp"
 #include "engine/model/config.hpp"
+#include "engine/runtime/planner.hpp"
 
 namespace td::app {
 using namespace td::engine;
@@ -83,7 +84,7 @@ int cmdStudio(int argc, char** argv) {
   if (args.has("steps")) o.session.params.steps = args.getInt("steps", -1);
   if (args.has("eta")) o.session.params.eta = args.getDouble("eta", -1);
   if (args.has("precision"))
-    o.session.params.precision = args.getChoice("precision", {"fp32", "bf16"}, "fp32");
+    o.session.params.precision = args.getChoice("precision", engine::runtime::precisionNames(), "fp32");
   o.session.initSeed = uint64_t(args.getInt("init-seed", 0));
   o.backend = args.get("backend", "auto");
   if (o.backend != "auto" && o.backend != "glfw" && o.backend != "osmesa")

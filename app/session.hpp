@@ -43,7 +43,7 @@ struct PlanParams {
   uint64_t seed = 0;
   int command = -1;   // driving command override 0..3 (left, forward, right, unknown); -1: logged
   double speed = -1;  // ego speed override in m/s; < 0: logged
-  std::string precision = "fp32";  // the denoising products: fp32 or bf16 (PlanRequest::precision)
+  std::string precision = "fp32";  // fp32 or bf16 inference (PlanRequest::precision)
   auto tie() const { return std::tie(k, steps, eta, seed, command, speed, precision); }
   bool operator<(const PlanParams& o) const { return tie() < o.tie(); }
   bool operator==(const PlanParams& o) const { return tie() == o.tie(); }

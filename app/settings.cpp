@@ -3,12 +3,14 @@
 
 #include <imgui.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/error.hpp"
+#include "engine/runtime/planner.hpp"
 
 namespace td::app {
 
@@ -67,7 +69,8 @@ StudioSettings settingsFromJson(const json& j, const std::string& file) {
     throw InputError(file, std::string("bad settings: ") + e.what());
   }
   if (s.params.k < 1 || s.params.k > 64) throw InputError(file, field("params.k") + " must be 1..64");
-  if (s.params.precision != "fp32" && s.params.precision != "bf16")
+  const auto& precisions = engine::runtime::precisionNames();
+  if (std::find(precisions.begin(), precisions.end(), s.params.precision) == precisions.end())
     throw InputError(file, field("params.precision") + " must be fp32 or bf16");
   return s;
 }

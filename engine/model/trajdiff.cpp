@@ -44,13 +44,14 @@ TransfuserBackbone& TrajDiffImpl::bf16Backbone() {
   // Weights made in inference mode have no version counter: then the values are copied at every call.
   std::vector<uint32_t> versions;
   bool tracked = true;
-  for (const auto& t : backbone->parameters()) tracked = tracked && !t.is_inference();
-  for (const auto& t : backbone->buffers()) tracked = tracked && !t.is_inference();
-  if (tracked) {
-    for (const auto& p : backbone->parameters()) versions.push_back(p._version());
-    for (const auto& b : backbone->buffers()) versions.push_back(b._version());
-    if (backboneBf16_ && backboneBf16Tracked_ && versions == backboneBf16Versions_) return backboneBf16_;
-  }
+  for (const auto& list : {backbone->parameters(), backbone->buffers()})
+    for (const auto& t : list) {
+      if (t.is_inference())
+        tracked = false;
+      else
+        versions.push_back(t._version());
+    }
+  if (tracked && backboneBf16_ && backboneBf16Tracked_ && versions == backboneBf16Versions_) return backboneBf16_;
   torch::NoGradGuard ng;
   if (!backboneBf16_) {
     backboneBf16_ = TransfuserBackbone(backbone->cfg);

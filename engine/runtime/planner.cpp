@@ -1,6 +1,7 @@
 // Planner: scene encoder once per plan, then the sampler with K rollouts as one batch.
 #include "engine/runtime/planner.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -104,6 +105,11 @@ double msSince(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
+const std::vector<std::string>& precisionNames() {
+  static const std::vector<std::string> names{"fp32", "bf16"};
+  return names;
+}
+
 PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
   std::lock_guard<std::mutex> lock(m->mutex);
   const auto& cfg = m->cfg;
@@ -117,7 +123,8 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
                 std::to_string(cfg.lidarSize) + " for this model, got " + std::to_string(in.lidarSize));
   if (req.k < 1 || req.k > 1024) throw Error("plan: K must be in [1, 1024]");
   const auto dev = m->device;
-  if (req.precision != "fp32" && req.precision != "bf16")
+  const auto& names = precisionNames();
+  if (std::find(names.begin(), names.end(), req.precision) == names.end())
     throw Error("plan: unknown precision '" + req.precision + "' (fp32 or bf16)");
   if (req.precision == "bf16" && !dev.is_cpu())
     throw Error("plan: precision bf16 runs on the CPU's packed GEMM; on " + dev.str() + " use fp32");

@@ -31,7 +31,7 @@ struct PlanRequest {
   bool captureAttention = false;
   // "fp32" (default) or "bf16": the backbone as a bf16 copy and every packed-GEMM product with bf16
   // inputs and float sums (VDPBF16PS where the CPU has AVX512_BF16); docs/model.md "Precision". CPU only.
-  std::string precision = "fp32";
+  std::string precision = "fp32";  // one of precisionNames()
   // Resume denoising from step `startStep` with x_t given in metres ([K][T_f][3]); empty: from noise.
   std::vector<float> initialXt;
   int startStep = 0;
@@ -76,6 +76,9 @@ class Planner {
   struct Impl;
   std::unique_ptr<Impl> m;
 };
+
+// The values PlanRequest::precision takes: "fp32", "bf16".
+const std::vector<std::string>& precisionNames();
 
 // Index of the sample with the smallest summed L2 distance (over waypoints) to all others.
 int medoidIndex(const std::vector<float>& trajectories, int k, int numPoses);
