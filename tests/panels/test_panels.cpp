@@ -395,6 +395,19 @@ TEST_F(StudioHeadless, WhatIfBf16CheckboxReplansInBf16) {
   EXPECT_EQ(st["models"][0]["k"], 4);
   EXPECT_TRUE(st["errors"].empty()) << st.dump(2);
   EXPECT_GE(int(st["cached_plans"]), 2);  // the fp32 plan and the bf16 one
+  // The bf16 plan really ran in bf16: its heatmap (from the bf16 backbone) is not the fp32 one.
+  app::Session& s = a.session();
+  ASSERT_TRUE(s.plan(0) && s.plan(0)->run);
+  const std::vector<float> bf16Heatmap = s.plan(0)->run->plan.heatmap;
+  ASSERT_FALSE(bf16Heatmap.empty());
+  app::Intents in;
+  app::PlanParams p = s.params();
+  p.precision = "fp32";
+  in.params = p;
+  s.beginFrame(in, 0);
+  ASSERT_TRUE(s.settle());
+  ASSERT_TRUE(s.plan(0) && s.plan(0)->run);
+  EXPECT_NE(s.plan(0)->run->plan.heatmap, bf16Heatmap);
 }
 
 TEST_F(StudioHeadless, BadInputShowsErrorsAndKeepsRunning) {
