@@ -87,6 +87,10 @@ torch::Tensor MultiheadAttentionImpl::attend(const torch::Tensor& q, const torch
     // Inference on short key sets (the DiT's self-attention, its cross-attention onto the cached Q_BEV
     // keys, the Q-former's self-attention): one fused pass per head.
     out = ops::smallAttention(q4, k, v, scale, capture ? &attn : nullptr);
+  } else if (ops::longAttentionApplies(q4, k, v)) {
+    // Inference on long key sets (TrajBEV's G_H onto the BEV cells, the Q-former, the GPT fusion): the
+    // packed GEMM with a fused softmax, split over the threads by head and query rows.
+    out = ops::longAttention(q4, k, v, scale, capture ? &attn : nullptr);
   } else if (sharedKeys) {
     // Keys shared by the whole batch (one scene's cached Q_BEV keys, K samples): fold the batch into the
     // query length, so each head is one [B·Lq, d] x [d, Lk] product instead of B small ones.

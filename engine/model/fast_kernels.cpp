@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <type_traits>
+#include <vector>
 
 #include "engine/model/fast_kernels.hpp"
 #include "engine/model/fast_ops.hpp"
@@ -575,6 +576,35 @@ void packWeight(const float* w, int64_t ldw, int64_t n, int64_t k, float* packed
       }
 }
 
+void packWeightT(const float* wt, int64_t ldt, int64_t n, int64_t k, float* packed) {
+  for (int64_t p = 0; p < packedPanels(n); ++p) {
+    const int64_t c0 = p * kPanel, nc = std::min<int64_t>(kPanel, n - c0);
+    for (int64_t e = 0; e < k; ++e) {
+      float* dst = packed + (p * k + e) * kPanel;
+      std::memcpy(dst, wt + e * ldt + c0, sizeof(float) * nc);
+      for (int64_t j = nc; j < kPanel; ++j) dst[j] = 0.f;
+    }
+  }
+}
+
+TD_CLONES void softmaxRows(float* s, int64_t rows, int64_t n, int64_t ld) {
+  for (int64_t r = 0; r < rows; ++r) {
+    float* sr = s + r * ld;
+    float mx = sr[0];
+#pragma omp simd reduction(max : mx)
+    for (int64_t j = 1; j < n; ++j) mx = std::max(mx, sr[j]);
+    float sum = 0.f;
+#pragma omp simd reduction(+ : sum)
+    for (int64_t j = 0; j < n; ++j) {
+      sr[j] = expApprox(sr[j] - mx);
+      sum += sr[j];
+    }
+    const float inv = 1.f / sum;
+#pragma omp simd
+    for (int64_t j = 0; j < n; ++j) sr[j] *= inv;
+  }
+}
+
 uint16_t bf16Bits(float x) { return bf16RoundBits(x); }
 float bf16Float(uint16_t h) { return bitsToFloat(uint32_t(h) << 16); }
 
@@ -726,6 +756,75 @@ torch::Tensor smallAttention(const torch::Tensor& q, const torch::Tensor& k, con
     for (int64_t t = t0; t < t1; ++t) {
       const int64_t h = t % a.H, b0 = (t / a.H) * rowsPerTask;
       attendHeads(a, h, b0, std::min(a.B, b0 + rowsPerTask));
+    }
+  });
+  return out;
+}
+
+bool longAttentionApplies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v) {
+  if (!fastPathsEnabled() || !detail::packedGemmAvailable()) return false;
+  if (q.dim() != 4 || k.dim() != 4 || v.dim() != 4) return false;
+  for (const auto* t : {&q, &k, &v})
+    if (!t->device().is_cpu() || t->scalar_type() != torch::kFloat || t->stride(3) != 1) return false;
+  const int64_t B = q.size(0), H = q.size(2), d = q.size(3), Lk = k.size(2);
+  return (k.size(0) == B || k.size(0) == 1) && k.sizes() == v.sizes() && k.size(1) == H && k.size(3) == d &&
+         Lk > 0 && d > 0 && q.size(1) > 0 && B > 0 && H > 0;
+}
+
+torch::Tensor longAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v, double scale,
+                            torch::Tensor* probs) {
+  TORCH_CHECK(longAttentionApplies(q, k, v), "longAttention: unsupported inputs q ", q.sizes(), " k ", k.sizes(),
+              " v ", v.sizes());
+  using detail::kPanel;
+  const int64_t B = q.size(0), Lq = q.size(1), H = q.size(2), d = q.size(3), Lk = k.size(2), C = H * d;
+  const int64_t Bk = k.size(0) == B ? B : 1;
+  // Per (key batch, head): the keys as the weight of S = q·kᵀ ([Lk, d]: n = Lk, k = d) and the values as
+  // the weight of O = P·v ([d, Lk] transposed), packed once for every query row that uses them.
+  const int64_t kPanels = detail::packedPanels(Lk), vPanels = detail::packedPanels(d);
+  const int64_t kPack = kPanels * d * kPanel, pack = kPack + vPanels * Lk * kPanel;
+  auto packs = torch::empty({Bk * H * pack}, q.options());
+  float* pk = packs.data_ptr<float>();
+  const float *kp = k.data_ptr<float>(), *vp = v.data_ptr<float>(), *qp = q.data_ptr<float>();
+  const int64_t ks0 = k.stride(0), ks1 = k.stride(1), ks2 = k.stride(2);
+  const int64_t vs0 = v.stride(0), vs1 = v.stride(1), vs2 = v.stride(2);
+  const int64_t qs0 = q.stride(0), qs1 = q.stride(1), qs2 = q.stride(2);
+  at::parallel_for(0, Bk * H, std::max<int64_t>(1, detail::kElementwiseGrain / std::max<int64_t>(1, 2 * Lk * d)),
+                   [&](int64_t t0, int64_t t1) {
+                     for (int64_t t = t0; t < t1; ++t) {
+                       const int64_t b = t / H, h = t % H;
+                       detail::packWeight(kp + b * ks0 + h * ks1, ks2, Lk, d, pk + t * pack);
+                       detail::packWeightT(vp + b * vs0 + h * vs1, vs2, d, Lk, pk + t * pack + kPack);
+                     }
+                   });
+  auto out = torch::zeros({B, Lq, C}, q.options());
+  float* op = out.data_ptr<float>();
+  float* pp = nullptr;
+  if (probs) {
+    *probs = torch::empty({B, H, Lq, Lk}, q.options());
+    pp = probs->data_ptr<float>();
+  }
+  // Tasks: (batch, head, block of kRows query rows), whose kRows x Lk scores stay in cache between the two
+  // products and the softmax (32 rows of 4097 keys: 512 KiB). Below 256 k multiply-adds per chunk the
+  // work stays on this thread.
+  constexpr int64_t kRows = 32;
+  const int64_t blocks = (Lq + kRows - 1) / kRows, tasks = B * H * blocks;
+  const int64_t work = 2 * std::min(kRows, Lq) * Lk * d;
+  const float sc = static_cast<float>(scale);
+  at::parallel_for(0, tasks, std::max<int64_t>(1, 262144 / std::max<int64_t>(1, work)), [&](int64_t t0, int64_t t1) {
+    std::vector<float> s(kRows * Lk), qs(kRows * d);
+    for (int64_t t = t0; t < t1; ++t) {
+      const int64_t blk = t % blocks, h = (t / blocks) % H, b = t / (blocks * H);
+      const int64_t r0 = blk * kRows, rows = std::min(kRows, Lq - r0);
+      const float* packK = pk + ((Bk == 1 ? 0 : b) * H + h) * pack;
+      for (int64_t r = 0; r < rows; ++r) {
+        const float* qr = qp + b * qs0 + (r0 + r) * qs1 + h * qs2;
+        for (int64_t e = 0; e < d; ++e) qs[r * d + e] = qr[e] * sc;
+      }
+      std::fill(s.begin(), s.begin() + rows * Lk, 0.f);
+      detail::packedGemm(qs.data(), rows, d, packK, d, Lk, 0, kPanels, s.data(), Lk);
+      detail::softmaxRows(s.data(), rows, Lk, Lk);
+      if (pp) std::memcpy(pp + ((b * H + h) * Lq + r0) * Lk, s.data(), sizeof(float) * rows * Lk);
+      detail::packedGemm(s.data(), rows, Lk, packK + kPack, Lk, d, 0, vPanels, op + (b * Lq + r0) * C + h * d, C);
     }
   });
   return out;

@@ -27,6 +27,14 @@ constexpr int64_t kPanel = 32;
 inline int64_t packedPanels(int64_t n) { return (n + kPanel - 1) / kPanel; }
 void packWeight(const float* w, int64_t ldw, int64_t n, int64_t k, float* packed);
 
+// The same packing for W given transposed: element (column j, e) at wt[e · ldt + j] (the values of an
+// attention head, [Lk, d], as the weight of the product P · V).
+void packWeightT(const float* wt, int64_t ldt, int64_t n, int64_t k, float* packed);
+
+// s[r, :] = softmax(s[r, :]) over n columns for rows [0, rows), row stride ld (max-subtracted, e^x as the
+// attention kernels compute it).
+void softmaxRows(float* s, int64_t rows, int64_t n, int64_t ld);
+
 // Whether this CPU runs packedGemm (AVX2 with FMA, or AVX-512); 0 none, 1 AVX2, 2 AVX-512.
 bool packedGemmAvailable();
 int gemmIsaValue();

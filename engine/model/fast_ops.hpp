@@ -122,6 +122,17 @@ torch::Tensor smallAttention(const torch::Tensor& q, const torch::Tensor& k, con
 // Whether smallAttention() serves these tensors (fastPathsEnabled(), CPU, float, Lk·d ≤ 4096).
 bool smallAttentionApplies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
 
+// The same function for any key count (the TrajBEV queries onto the 4097 BEV tokens, the Q-former, the
+// GPT fusion's self-attention): per (key batch, head) the keys and values packed once for the packed
+// GEMM; per block of 32 query rows S = q·kᵀ·scale, a softmax in place while S is in cache, O = S·v; the
+// blocks split over LibTorch's threads. Same operands, result and probs as smallAttention. (LibTorch's
+// path runs these as batched products on OpenBLAS's single thread, with the other core idle.)
+torch::Tensor longAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v, double scale,
+                            torch::Tensor* probs = nullptr);
+
+// Whether longAttention() serves these tensors (fastPathsEnabled(), the packed GEMM, CPU, float).
+bool longAttentionApplies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
+
 // GELU, tanh approximation (torch.nn.functional.gelu(x, approximate="tanh")).
 torch::Tensor geluTanh(const torch::Tensor& x);
 

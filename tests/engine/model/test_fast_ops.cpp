@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "engine/model/attention.hpp"
 #include "engine/model/fast_ops.hpp"
 
 using namespace td::engine::model;
@@ -153,6 +154,68 @@ TEST(FastOps, SmallAttentionMatchesGeneralPath) {
   EXPECT_LT((o2.to(torch::kDouble) - ref2.first).abs().max().item<double>(), 1e-5);
   // Too many keys for the fused pass, or a recorded gradient: the general path.
   EXPECT_FALSE(ops::smallAttentionApplies(q2, torch::randn({1, 8, 4097, 32}), torch::randn({1, 8, 4097, 32})));
+}
+
+TEST(FastOps, LongAttentionHandComputed) {
+  c10::InferenceMode im;
+  // The same case as above through the long-key path: weights 1/4, 3/4; values 4, 8 -> 7.
+  auto q = torch::ones({1, 1, 1, 1});
+  auto k = torch::tensor({0.f, float(std::log(3.0))}).view({1, 1, 2, 1});
+  auto v = torch::tensor({4.f, 8.f}).view({1, 1, 2, 1});
+  ASSERT_TRUE(ops::longAttentionApplies(q, k, v));
+  torch::Tensor p;
+  auto o = ops::longAttention(q, k, v, 1.0, &p);
+  EXPECT_NEAR(o.item<float>(), 7.f, 1e-6);
+  EXPECT_NEAR(p[0][0][0][0].item<float>(), 0.25f, 1e-7);
+  EXPECT_NEAR(p[0][0][0][1].item<float>(), 0.75f, 1e-7);
+}
+
+TEST(FastOps, LongAttentionMatchesReferenceOverShapes) {
+  at::set_num_threads(2);
+  torch::manual_seed(5);
+  c10::InferenceMode im;
+  struct Case {
+    int64_t B, Bk, Lq, H, Lk, d;
+  };
+  // TrajBEV's G_H (query rows over three 32-row blocks, 4097 keys: 129 panels, the last one key wide);
+  // keys shared by the batch; head sizes that fill half a panel, one and a half, four; one key; one query.
+  for (const Case c : {Case{1, 1, 70, 8, 4097, 32}, Case{3, 1, 33, 2, 65, 16}, Case{2, 2, 5, 3, 40, 48},
+                       Case{1, 1, 40, 4, 320, 128}, Case{2, 2, 7, 2, 1, 8}, Case{1, 1, 1, 1, 3, 4}}) {
+    SCOPED_TRACE("B " + std::to_string(c.B) + " Lq " + std::to_string(c.Lq) + " H " + std::to_string(c.H) +
+                 " Lk " + std::to_string(c.Lk) + " d " + std::to_string(c.d));
+    const double scale = 1.0 / std::sqrt(double(c.d));
+    // q as the first chunk of a fused QKV output (row stride 3·H·d); k, v as [B, H, Lk, d] views of [B, Lk, C].
+    auto qkv = torch::randn({c.B, c.Lq, 3 * c.H * c.d});
+    auto q = qkv.chunk(3, -1)[0].view({c.B, c.Lq, c.H, c.d});
+    auto kv = torch::randn({c.Bk, c.Lk, 2 * c.H * c.d}).chunk(2, -1);
+    auto k = kv[0].view({c.Bk, c.Lk, c.H, c.d}).transpose(1, 2), v = kv[1].view({c.Bk, c.Lk, c.H, c.d}).transpose(1, 2);
+    ASSERT_TRUE(ops::longAttentionApplies(q, k, v));
+    torch::Tensor p;
+    auto o = ops::longAttention(q, k, v, scale, &p);
+    auto ref = attentionReference(q, k, v, scale);
+    ASSERT_EQ(o.sizes(), ref.first.sizes());
+    ASSERT_EQ(p.sizes(), ref.second.sizes());
+    EXPECT_LT((o.to(torch::kDouble) - ref.first).abs().max().item<double>(), 2e-5);
+    EXPECT_LT((p.to(torch::kDouble) - ref.second).abs().max().item<double>(), 1e-6);
+    // Without probs: the same output.
+    EXPECT_TRUE(torch::equal(ops::longAttention(q, k, v, scale), o));
+  }
+}
+
+TEST(FastOps, LongAttentionIsWhatTheModulesRunOnLongKeySets) {
+  at::set_num_threads(2);
+  torch::manual_seed(6);
+  // A G_H-like cross-attention onto 300 keys: the module's inference output (the long-key path) against
+  // its own LibTorch path (gradients on).
+  MultiheadAttention attn(AttentionOptions(64, 4));
+  auto q = torch::randn({2, 20, 64}), mem = torch::randn({2, 300, 64});
+  auto ref = attn(q, mem, mem).detach();
+  torch::NoGradGuard ng;
+  auto kv = attn->projectKeyValue(mem, mem);
+  EXPECT_FALSE(ops::smallAttentionApplies(q.view({2, 20, 4, 16}), kv.first, kv.second));  // 300 x 16 keys
+  EXPECT_TRUE(ops::longAttentionApplies(q.view({2, 20, 4, 16}), kv.first, kv.second));
+  auto fast = attn(q, mem, mem);
+  EXPECT_LT((fast - ref).abs().max().item<double>(), 1e-5);
 }
 
 TEST(FastOps, SmallAttentionNotUsedWithGradients) {
