@@ -24,12 +24,13 @@ BasicBlockImpl::BasicBlockImpl(int64_t in, int64_t out, int64_t stride) {
 }
 
 torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
-  auto y = torch::relu(batchNorm(*bn1, conv1(x)));
-  y = batchNorm(*bn2, conv2(y));
-  if (!downsample) return torch::relu(y + x);
+  // relu(bn2(conv2(relu(bn1(conv1(x))))) + shortcut), each norm with its ReLU and residual in one pass at
+  // inference (batchNormAct).
+  auto y = batchNormAct(*bn1, conv1(x), true);
+  if (!downsample) return batchNormAct(*bn2, conv2(y), true, x);
   // downsample.0 (1x1 conv) then downsample.1 (batch norm), called one by one so the norm can sync.
   auto sc = downsample->ptr(0)->as<torch::nn::Conv2dImpl>()->forward(x);
-  return torch::relu(y + batchNorm(*downsample->ptr(1)->as<torch::nn::BatchNorm2dImpl>(), sc));
+  return batchNormAct(*bn2, conv2(y), true, sc, downsample->ptr(1)->as<torch::nn::BatchNorm2dImpl>());
 }
 
 ResNetImpl::ResNetImpl(int64_t inChannels, const BackboneConfig& cfg) {
@@ -49,7 +50,7 @@ ResNetImpl::ResNetImpl(int64_t inChannels, const BackboneConfig& cfg) {
 }
 
 torch::Tensor ResNetImpl::stem(const torch::Tensor& x) {
-  return F::max_pool2d(torch::relu(batchNorm(*bn1, conv1(x))), F::MaxPool2dFuncOptions(3).stride(2).padding(1));
+  return ops::maxPool2d(batchNormAct(*bn1, conv1(x), true), 3, 2, 1);
 }
 
 torch::Tensor ResNetImpl::stage(int i, const torch::Tensor& x) {
@@ -148,7 +149,7 @@ BackboneOutput TransfuserBackboneImpl::forward(const torch::Tensor& camera, cons
   auto p3 = torch::relu(up_conv4(resize(p4, cfg.bevSize, cfg.bevSize)));
   auto kv = resize(keyval_conv(xl), cfg.bevSize, cfg.bevSize);
   auto cat = torch::cat({kv, p3}, 1).permute({0, 2, 3, 1});  // [B, H, W, C+fpn]
-  auto bev = bev_norm(torch::relu(bev_proj(cat))).permute({0, 3, 1, 2});
+  auto bev = bev_norm(torch::relu(ops::linear(bev_proj, cat))).permute({0, 3, 1, 2});
   return {bev_conv(bev), xl};
 }
 

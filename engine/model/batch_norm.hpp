@@ -20,4 +20,12 @@ bool batchStatsSynchronised();
 // running statistics are updated as torch.nn.BatchNorm2d does (momentum, unbiased running variance).
 torch::Tensor batchNorm(torch::nn::BatchNorm2dImpl& bn, const torch::Tensor& x);
 
+// relu?(batchNorm(bn, x) + r) with r = batchNorm(*residualBn, residual), or residual as it is without
+// residualBn, or nothing: the ends of a ResNet block. At inference (both norms in eval mode with running
+// statistics, ops::fastPathsEnabled(), CPU float contiguous tensors) one pass per element, into x itself
+// when nothing else holds it (a convolution's output) instead of LibTorch's norm, add and ReLU passes,
+// each into a new tensor; otherwise exactly those ops.
+torch::Tensor batchNormAct(torch::nn::BatchNorm2dImpl& bn, torch::Tensor x, bool relu,
+                           const torch::Tensor& residual = {}, torch::nn::BatchNorm2dImpl* residualBn = nullptr);
+
 }  // namespace td::engine::model

@@ -4,6 +4,7 @@
 // AVX-512, AVX2 + FMA and (except the GEMM) the baseline, and picked by the CPU's features.
 #include <ATen/Parallel.h>
 #include <c10/core/GradMode.h>
+#include <torch/nn/functional/pooling.h>
 
 #include <algorithm>
 #include <cmath>
@@ -696,6 +697,63 @@ TD_CLONES void gatedAddColumns(float* out, const float* y, const float* z, int64
   }
 }
 
+TD_CLONES void affineActPlanes(const float* x, float* y, int64_t HW, int64_t C, const float* a, const float* b,
+                               const float* res, const float* ra, const float* rb, bool relu, int64_t q0, int64_t q1) {
+  for (int64_t q = q0; q < q1; ++q) {
+    const int64_t c = q % C;
+    const float ac = a[c], bc = b[c] + (res && ra ? rb[c] : 0.f), rc = ra ? ra[c] : 1.f;
+    const float* xq = x + q * HW;
+    const float* rq = res ? res + q * HW : nullptr;
+    float* yq = y + q * HW;
+    if (rq && relu) {
+#pragma omp simd
+      for (int64_t i = 0; i < HW; ++i) {
+        const float v = xq[i] * ac + rq[i] * rc + bc;
+        yq[i] = v < 0.f ? 0.f : v;
+      }
+    } else if (rq) {
+#pragma omp simd
+      for (int64_t i = 0; i < HW; ++i) yq[i] = xq[i] * ac + rq[i] * rc + bc;
+    } else if (relu) {
+#pragma omp simd
+      for (int64_t i = 0; i < HW; ++i) {
+        const float v = xq[i] * ac + bc;
+        yq[i] = v < 0.f ? 0.f : v;
+      }
+    } else {
+#pragma omp simd
+      for (int64_t i = 0; i < HW; ++i) yq[i] = xq[i] * ac + bc;
+    }
+  }
+}
+
+TD_CLONES void maxPoolPlanes(const float* x, float* y, int64_t H, int64_t W, int64_t OH, int64_t OW, int64_t k,
+                             int64_t s, int64_t p, int64_t q0, int64_t q1) {
+  std::vector<float> col(W);
+  for (int64_t q = q0; q < q1; ++q) {
+    const float* xq = x + q * H * W;
+    float* yq = y + q * OH * OW;
+    for (int64_t oy = 0; oy < OH; ++oy) {
+      // The window's rows, reduced column by column (contiguous), then the columns' windows.
+      const int64_t iy0 = std::max<int64_t>(0, oy * s - p), iy1 = std::min<int64_t>(H, oy * s - p + k);
+      std::memcpy(col.data(), xq + iy0 * W, sizeof(float) * W);
+      for (int64_t iy = iy0 + 1; iy < iy1; ++iy) {
+        const float* row = xq + iy * W;
+        float* cm = col.data();
+#pragma omp simd
+        for (int64_t i = 0; i < W; ++i) cm[i] = (row[i] > cm[i] || row[i] != row[i]) ? row[i] : cm[i];
+      }
+      float* yr = yq + oy * OW;
+      for (int64_t ox = 0; ox < OW; ++ox) {
+        const int64_t ix0 = std::max<int64_t>(0, ox * s - p), ix1 = std::min<int64_t>(W, ox * s - p + k);
+        float m = col[ix0];
+        for (int64_t ix = ix0 + 1; ix < ix1; ++ix) m = (col[ix] > m || col[ix] != col[ix]) ? col[ix] : m;
+        yr[ox] = m;
+      }
+    }
+  }
+}
+
 TD_CLONES void normModulateRows(const float* x, float* y, int64_t C, int64_t L, const float* shift,
                                 const float* scale, int64_t ms0, float eps, int64_t r0, int64_t r1) {
   for (int64_t r = r0; r < r1; ++r) {
@@ -841,6 +899,22 @@ bool modRows(const torch::Tensor& m, const torch::Tensor& x) {
          (m.size(0) == 1 || m.size(0) == x.size(0)) && m.stride(1) == 1;
 }
 }  // namespace
+
+torch::Tensor maxPool2d(const torch::Tensor& x, int64_t k, int64_t s, int64_t p) {
+  namespace F = torch::nn::functional;
+  if (!fastPathsEnabled() || x.dim() != 4 || !x.device().is_cpu() || x.scalar_type() != torch::kFloat ||
+      !x.is_contiguous() || k < 1 || s < 1 || p < 0 || 2 * p > k)
+    return F::max_pool2d(x, F::MaxPool2dFuncOptions(k).stride(s).padding(p));
+  const int64_t H = x.size(2), W = x.size(3), OH = (H + 2 * p - k) / s + 1, OW = (W + 2 * p - k) / s + 1;
+  TORCH_CHECK(H + 2 * p >= k && W + 2 * p >= k, "maxPool2d: input ", x.sizes(), " smaller than the kernel ", k);
+  auto y = torch::empty({x.size(0), x.size(1), OH, OW}, x.options());
+  const int64_t planes = x.size(0) * x.size(1);
+  const float* xp = x.data_ptr<float>();
+  float* yp = y.data_ptr<float>();
+  at::parallel_for(0, planes, std::max<int64_t>(1, detail::kElementwiseGrain / std::max<int64_t>(1, H * W)),
+                   [&](int64_t q0, int64_t q1) { detail::maxPoolPlanes(xp, yp, H, W, OH, OW, k, s, p, q0, q1); });
+  return y;
+}
 
 torch::Tensor gatedAdd(const torch::Tensor& z, const torch::Tensor& gate, const torch::Tensor& y) {
   if (!fastPathsEnabled() || !rowMajor3(z) || !rowMajor3(y) || z.sizes() != y.sizes() || !modRows(gate, z))

@@ -21,6 +21,17 @@ void gatedAddColumns(float* out, const float* y, const float* z, int64_t ld, con
 void normModulateRows(const float* x, float* y, int64_t C, int64_t L, const float* shift, const float* scale,
                       int64_t ms0, float eps, int64_t r0, int64_t r1);
 
+// y[q, i] = act(x[q, i] · a[c] + b[c] + r), c = q % C, for planes q in [q0, q1) of HW elements each, where
+// r = res[q, i] · ra[c] + rb[c] (ra null: res[q, i]; res null: 0) and act is max(0, ·) when relu (NaN
+// stays NaN). y may alias x or res. A batch norm at inference, its residual and ReLU in one pass.
+void affineActPlanes(const float* x, float* y, int64_t HW, int64_t C, const float* a, const float* b,
+                     const float* res, const float* ra, const float* rb, bool relu, int64_t q0, int64_t q1);
+
+// Max pooling (kernel k, stride s, zero-free padding p, as torch's max_pool2d: padded cells are ignored,
+// NaN wins) of planes [q0, q1) of x [·, H, W] into y [·, OH, OW].
+void maxPoolPlanes(const float* x, float* y, int64_t H, int64_t W, int64_t OH, int64_t OW, int64_t k, int64_t s,
+                   int64_t p, int64_t q0, int64_t q1);
+
 // Packed weights for the inference linears: W [n, k] (row stride ldw) as ceil(n / 32) panels of
 // [k][32] floats (panel p holds output columns 32p..32p+31, zero beyond n). packedPanels() floats each.
 constexpr int64_t kPanel = 32;

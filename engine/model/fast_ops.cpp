@@ -207,6 +207,17 @@ bool fastLinearInputs(const torch::Tensor& x, const torch::Tensor& w, const torc
          (!b.defined() || (b.scalar_type() == torch::kFloat && b.dim() == 1 && b.size(0) == w.size(0)));
 }
 
+// out[:, c0:c1] = bias[c0:c1] (zero without a bias) on every row of out [m, n].
+void initColumns(float* out, int64_t m, int64_t n, const float* bias, int64_t c0, int64_t c1) {
+  for (int64_t r = 0; r < m; ++r) {
+    float* o = out + r * n + c0;
+    if (bias)
+      std::memcpy(o, bias + c0, sizeof(float) * (c1 - c0));
+    else
+      std::memset(o, 0, sizeof(float) * (c1 - c0));
+  }
+}
+
 // LibTorch's linear, then the epilogue on its (contiguous) output in one pass.
 torch::Tensor plainLinear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b,
                           const Epilogue& ep) {
@@ -242,9 +253,12 @@ torch::Tensor linearImpl(const torch::Tensor& x, const torch::Tensor& w, const t
   auto x2 = x.reshape({m, k});
   if (x2.stride(1) != 1 || (m > 1 && x2.stride(0) < k)) x2 = x2.contiguous();
   auto w2 = w.stride(1) == 1 && (n == 1 || w.stride(0) >= k) ? w : w.contiguous();
-  // The output starts as the bias (or zero) and both paths accumulate into it (beta = 1).
-  auto out = b.defined() ? b.expand({m, n}).clone(at::MemoryFormat::Contiguous) : torch::zeros({m, n}, x.options());
+  // The output starts as the bias (or zero) and every path accumulates into it (beta = 1); each thread
+  // sets its own columns right before multiplying into them (initColumns).
+  auto out = torch::empty({m, n}, x.options());
   float* op = out.data_ptr<float>();
+  torch::Tensor bc = b.defined() ? b.contiguous() : b;
+  const float* bias = bc.defined() ? bc.data_ptr<float>() : nullptr;
   const int64_t threads = split ? at::get_num_threads() : 1;
   if (packed) {
     // Whole 32-column panels per thread; each applies the epilogue to its columns.
@@ -262,6 +276,7 @@ torch::Tensor linearImpl(const torch::Tensor& x, const torch::Tensor& w, const t
     auto run = [&](int64_t t) {
       const int64_t p0 = panels * t / threads, p1 = panels * (t + 1) / threads;
       if (p1 <= p0) return;
+      initColumns(op, m, n, bias, p0 * detail::kPanel, std::min(n, p1 * detail::kPanel));
       if (bf16)
         detail::packedGemmBf16(xbp, m, 2 * kp, reinterpret_cast<const uint16_t*>(packed->packed.data_ptr<int16_t>()),
                                kp, n, p0, p1, op, n);
@@ -285,6 +300,7 @@ torch::Tensor linearImpl(const torch::Tensor& x, const torch::Tensor& w, const t
     auto run = [&](int64_t t) {
       const auto [c0, c1] = columns(n, t, threads);
       if (c1 <= c0) return 0;
+      initColumns(op, m, n, bias, c0, c1);
       const int s = dnnlSgemm()('N', 'T', m, c1 - c0, k, 1.f, xp, lda, wp + c0 * ldb, ldb, 1.f, op + c0, n);
       if (s == 0) ep.apply(op, m, n, c0, c1);
       return s;
@@ -311,6 +327,7 @@ torch::Tensor linearImpl(const torch::Tensor& x, const torch::Tensor& w, const t
       for (int64_t t = t0; t < t1; ++t) {
         const auto [c0, c1] = columns(n, t, threads);
         if (c1 <= c0) continue;
+        initColumns(op, m, n, bias, c0, c1);
         auto o = out.narrow(1, c0, c1 - c0);
         at::addmm_out(o, o, x2, wt.narrow(1, c0, c1 - c0));
         ep.apply(op, m, n, c0, c1);

@@ -133,6 +133,10 @@ torch::Tensor longAttention(const torch::Tensor& q, const torch::Tensor& k, cons
 // Whether longAttention() serves these tensors (fastPathsEnabled(), the packed GEMM, CPU, float).
 bool longAttentionApplies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
 
+// max_pool2d(x, k, stride s, padding p) (the ResNet stems' 3x3 / 2 pooling): LibTorch 1.13's CPU kernel
+// also computes the indices, which inference never reads. x [B, C, H, W]; the same values, NaN included.
+torch::Tensor maxPool2d(const torch::Tensor& x, int64_t k, int64_t s, int64_t p);
+
 // GELU, tanh approximation (torch.nn.functional.gelu(x, approximate="tanh")).
 torch::Tensor geluTanh(const torch::Tensor& x);
 

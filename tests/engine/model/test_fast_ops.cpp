@@ -224,3 +224,32 @@ TEST(FastOps, SmallAttentionNotUsedWithGradients) {
   torch::NoGradGuard ng;
   EXPECT_TRUE(ops::smallAttentionApplies(q, k, v));
 }
+
+TEST(FastOps, MaxPoolHandComputedAndMatchesLibTorch) {
+  namespace F = torch::nn::functional;
+  c10::InferenceMode im;
+  // 3x3 / 2 with padding 1 on a 4x4 ramp: windows rows {0,1},{1,2,3} x the same columns -> 5 7 / 13 15.
+  auto x = torch::arange(16, torch::kFloat).view({1, 1, 4, 4});
+  auto y = ops::maxPool2d(x, 3, 2, 1);
+  ASSERT_EQ(y.sizes(), (std::vector<int64_t>{1, 1, 2, 2}));
+  EXPECT_EQ(y.flatten()[0].item<float>(), 5.f);
+  EXPECT_EQ(y.flatten()[1].item<float>(), 7.f);
+  EXPECT_EQ(y.flatten()[2].item<float>(), 13.f);
+  EXPECT_EQ(y.flatten()[3].item<float>(), 15.f);
+  // Odd and even sizes, other kernels and strides, negative values (padding is not a zero): bit-equal.
+  torch::manual_seed(8);
+  for (auto [k, s, p] : {std::tuple<int64_t, int64_t, int64_t>{3, 2, 1}, {2, 2, 0}, {3, 1, 1}, {5, 3, 2}}) {
+    auto a = torch::randn({2, 5, 13, 20}) - 3.0;
+    auto ref = F::max_pool2d(a, F::MaxPool2dFuncOptions(k).stride(s).padding(p));
+    EXPECT_TRUE(torch::equal(ops::maxPool2d(a, k, s, p), ref)) << "k " << k << " s " << s << " p " << p;
+  }
+  // NaN wins its windows, as in LibTorch.
+  auto n = torch::zeros({1, 1, 4, 4});
+  n[0][0][0][0] = std::nanf("");  // in the first window only (rows and columns {0, 1})
+  auto yn = ops::maxPool2d(n, 3, 2, 1);
+  EXPECT_TRUE(std::isnan(yn[0][0][0][0].item<float>()));
+  EXPECT_EQ(yn[0][0][0][1].item<float>(), 0.f);
+  EXPECT_EQ(yn[0][0][1][0].item<float>(), 0.f);
+  EXPECT_EQ(yn[0][0][1][1].item<float>(), 0.f);
+  EXPECT_TRUE(torch::equal(yn.isnan(), F::max_pool2d(n, F::MaxPool2dFuncOptions(3).stride(2).padding(1)).isnan()));
+}

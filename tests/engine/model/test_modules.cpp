@@ -3,6 +3,7 @@
 
 #include <algorithm>
 
+#include "engine/model/batch_norm.hpp"
 #include "engine/model/fast_ops.hpp"
 #include "engine/model/trajdiff.hpp"
 
@@ -211,4 +212,50 @@ TEST(Modules, Bf16EncodeOfAModelBuiltInInferenceMode) {
   for (auto& p : net->backbone->parameters()) p.mul_(1.5);
   auto after = net->encode(b).bev;
   EXPECT_GT((after - before).abs().max().item<float>(), 1e-3f);
+}
+
+TEST(Modules, BatchNormActAtInferenceMatchesLibTorchsOps) {
+  torch::manual_seed(12);
+  torch::nn::BatchNorm2d bn(6), rbn(6);
+  {
+    torch::NoGradGuard ng;
+    for (auto* m : {&bn, &rbn}) {
+      (*m)->running_mean.copy_(torch::randn({6}));
+      (*m)->running_var.copy_(torch::rand({6}) + 0.5);
+      (*m)->weight.copy_(torch::randn({6}));
+      (*m)->bias.copy_(torch::randn({6}));
+    }
+  }
+  bn->eval();
+  rbn->eval();
+  auto x = torch::randn({2, 6, 5, 7}), r = torch::randn({2, 6, 5, 7});
+  torch::NoGradGuard ng;
+  auto plain = [&](bool relu, bool res, bool resBn) {
+    auto y = bn->forward(x);
+    if (res) y = y + (resBn ? rbn->forward(r) : r);
+    return relu ? torch::relu(y) : y;
+  };
+  for (bool relu : {false, true})
+    for (int mode = 0; mode < 3; ++mode) {
+      const bool res = mode > 0, resBn = mode == 2;
+      auto xc = x.clone();  // held here too: batchNormAct must not write into it
+      auto y = batchNormAct(*bn, xc, relu, res ? r : torch::Tensor(), resBn ? rbn.get() : nullptr);
+      EXPECT_LT((y - plain(relu, res, resBn)).abs().max().item<double>(), 1e-5) << relu << " " << mode;
+      EXPECT_TRUE(torch::equal(xc, x));
+      // A temporary (a convolution's output) is overwritten: same values, no new tensor.
+      auto t = x.clone();
+      const void* data = t.data_ptr();
+      auto yt = batchNormAct(*bn, std::move(t), relu, res ? r : torch::Tensor(), resBn ? rbn.get() : nullptr);
+      EXPECT_EQ(yt.data_ptr(), data);
+      EXPECT_TRUE(torch::equal(yt, y));
+    }
+  // Training mode: LibTorch's batch statistics (the running ones are updated as by bn->forward).
+  bn->train();
+  auto before = bn->running_mean.clone();
+  auto yTrain = batchNormAct(*bn, x, true);
+  EXPECT_FALSE(torch::equal(bn->running_mean, before));
+  const std::vector<int64_t> dims{0, 2, 3}, shape{1, 6, 1, 1};
+  auto mean = x.mean(dims, true), var = (x - mean).pow(2).mean(dims, true);
+  auto expected = torch::relu((x - mean) / torch::sqrt(var + 1e-5) * bn->weight.view(shape) + bn->bias.view(shape));
+  EXPECT_LT((yTrain - expected).abs().max().item<double>(), 1e-5);
 }
