@@ -72,9 +72,9 @@ GptBlockImpl::GptBlockImpl(int64_t dim, int64_t heads, double dropout) {
 }
 
 torch::Tensor GptBlockImpl::forward(const torch::Tensor& x) {
-  auto h = ln1(x);
+  auto h = ops::layerNorm(ln1, x);
   auto y = x + drop(attn(h, h, h));
-  return y + drop(ops::linear(mlp_fc2, torch::relu(ops::linear(mlp_fc1, ln2(y)))));
+  return y + drop(ops::linear(mlp_fc2, torch::relu(ops::linear(mlp_fc1, ops::layerNorm(ln2, y)))));
 }
 
 GptFusionImpl::GptFusionImpl(int64_t dim, const BackboneConfig& cfg)
@@ -93,7 +93,7 @@ std::pair<torch::Tensor, torch::Tensor> GptFusionImpl::forward(const torch::Tens
   auto tl = lidar.flatten(2).transpose(1, 2);  // [B, lidH*lidW, C]
   auto x = drop(torch::cat({ti, tl}, 1) + pos_emb);
   for (auto& b : *blocks) x = b->as<GptBlock>()->forward(x);
-  x = ln_f(x);
+  x = ops::layerNorm(ln_f, x);
   auto oi = x.narrow(1, 0, imgH * imgW).transpose(1, 2).reshape({B, C, imgH, imgW});
   auto ol = x.narrow(1, imgH * imgW, lidH * lidW).transpose(1, 2).reshape({B, C, lidH, lidW});
   return {oi, ol};
@@ -117,10 +117,12 @@ TransfuserBackboneImpl::TransfuserBackboneImpl(const ModelConfig& c) : cfg(c) {
 
 static torch::Tensor resize(const torch::Tensor& x, int64_t h, int64_t w) {
   if (x.size(2) == h && x.size(3) == w) return x;
-  return F::interpolate(x, F::InterpolateFuncOptions()
-                               .size(std::vector<int64_t>{h, w})
-                               .mode(torch::kBilinear)
-                               .align_corners(false));
+  const auto o = F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w}).mode(torch::kBilinear).align_corners(false);
+  // bf16 (the bf16 backbone at inference): interpolated in float and rounded once, as LibTorch 1.13's
+  // bf16 CPU kernel is about 3x slower than its float one.
+  if (x.scalar_type() == torch::kBFloat16 && x.device().is_cpu() && !torch::GradMode::is_enabled())
+    return F::interpolate(x.to(torch::kFloat), o).to(torch::kBFloat16);
+  return F::interpolate(x, o);
 }
 
 BackboneOutput TransfuserBackboneImpl::forward(const torch::Tensor& camera, const torch::Tensor& lidar) {
@@ -149,7 +151,7 @@ BackboneOutput TransfuserBackboneImpl::forward(const torch::Tensor& camera, cons
   auto p3 = torch::relu(up_conv4(resize(p4, cfg.bevSize, cfg.bevSize)));
   auto kv = resize(keyval_conv(xl), cfg.bevSize, cfg.bevSize);
   auto cat = torch::cat({kv, p3}, 1).permute({0, 2, 3, 1});  // [B, H, W, C+fpn]
-  auto bev = bev_norm(torch::relu(ops::linear(bev_proj, cat))).permute({0, 3, 1, 2});
+  auto bev = ops::layerNorm(bev_norm, torch::relu(ops::linear(bev_proj, cat))).permute({0, 3, 1, 2});
   return {bev_conv(bev), xl};
 }
 

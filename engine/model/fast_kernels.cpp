@@ -727,31 +727,50 @@ TD_CLONES void affineActPlanes(const float* x, float* y, int64_t HW, int64_t C, 
   }
 }
 
-TD_CLONES void maxPoolPlanes(const float* x, float* y, int64_t H, int64_t W, int64_t OH, int64_t OW, int64_t k,
-                             int64_t s, int64_t p, int64_t q0, int64_t q1) {
-  std::vector<float> col(W);
+// Max pooling over one element type; E converts an element to the float it stands for (the maximum is
+// an element of the window, so bf16 stays exact).
+template <typename T, typename E>
+TD_INLINE void maxPoolPlanesT(const T* x, T* y, int64_t H, int64_t W, int64_t OH, int64_t OW, int64_t k, int64_t s,
+                              int64_t p, int64_t q0, int64_t q1, E val) {
+  std::vector<T> col(W);
   for (int64_t q = q0; q < q1; ++q) {
-    const float* xq = x + q * H * W;
-    float* yq = y + q * OH * OW;
+    const T* xq = x + q * H * W;
+    T* yq = y + q * OH * OW;
     for (int64_t oy = 0; oy < OH; ++oy) {
       // The window's rows, reduced column by column (contiguous), then the columns' windows.
       const int64_t iy0 = std::max<int64_t>(0, oy * s - p), iy1 = std::min<int64_t>(H, oy * s - p + k);
-      std::memcpy(col.data(), xq + iy0 * W, sizeof(float) * W);
+      std::memcpy(col.data(), xq + iy0 * W, sizeof(T) * W);
       for (int64_t iy = iy0 + 1; iy < iy1; ++iy) {
-        const float* row = xq + iy * W;
-        float* cm = col.data();
+        const T* row = xq + iy * W;
+        T* cm = col.data();
 #pragma omp simd
-        for (int64_t i = 0; i < W; ++i) cm[i] = (row[i] > cm[i] || row[i] != row[i]) ? row[i] : cm[i];
+        for (int64_t i = 0; i < W; ++i) {
+          const float r = val(row[i]), c = val(cm[i]);
+          cm[i] = (r > c || r != r) ? row[i] : cm[i];
+        }
       }
-      float* yr = yq + oy * OW;
+      T* yr = yq + oy * OW;
       for (int64_t ox = 0; ox < OW; ++ox) {
         const int64_t ix0 = std::max<int64_t>(0, ox * s - p), ix1 = std::min<int64_t>(W, ox * s - p + k);
-        float m = col[ix0];
-        for (int64_t ix = ix0 + 1; ix < ix1; ++ix) m = (col[ix] > m || col[ix] != col[ix]) ? col[ix] : m;
+        T m = col[ix0];
+        for (int64_t ix = ix0 + 1; ix < ix1; ++ix) {
+          const float c = val(col[ix]), mv = val(m);
+          m = (c > mv || c != c) ? col[ix] : m;
+        }
         yr[ox] = m;
       }
     }
   }
+}
+
+TD_CLONES void maxPoolPlanes(const float* x, float* y, int64_t H, int64_t W, int64_t OH, int64_t OW, int64_t k,
+                             int64_t s, int64_t p, int64_t q0, int64_t q1) {
+  maxPoolPlanesT(x, y, H, W, OH, OW, k, s, p, q0, q1, [](float v) { return v; });
+}
+
+TD_CLONES void maxPoolPlanesBf16(const uint16_t* x, uint16_t* y, int64_t H, int64_t W, int64_t OH, int64_t OW,
+                                 int64_t k, int64_t s, int64_t p, int64_t q0, int64_t q1) {
+  maxPoolPlanesT(x, y, H, W, OH, OW, k, s, p, q0, q1, [](uint16_t h) { return bitsToFloat(uint32_t(h) << 16); });
 }
 
 TD_CLONES void normModulateRows(const float* x, float* y, int64_t C, int64_t L, const float* shift,
@@ -902,18 +921,32 @@ bool modRows(const torch::Tensor& m, const torch::Tensor& x) {
 
 torch::Tensor maxPool2d(const torch::Tensor& x, int64_t k, int64_t s, int64_t p) {
   namespace F = torch::nn::functional;
-  if (!fastPathsEnabled() || x.dim() != 4 || !x.device().is_cpu() || x.scalar_type() != torch::kFloat ||
+  const bool bf16 = x.scalar_type() == torch::kBFloat16;
+  if (!fastPathsEnabled() || x.dim() != 4 || !x.device().is_cpu() || !(bf16 || x.scalar_type() == torch::kFloat) ||
       !x.is_contiguous() || k < 1 || s < 1 || p < 0 || 2 * p > k)
     return F::max_pool2d(x, F::MaxPool2dFuncOptions(k).stride(s).padding(p));
   const int64_t H = x.size(2), W = x.size(3), OH = (H + 2 * p - k) / s + 1, OW = (W + 2 * p - k) / s + 1;
   TORCH_CHECK(H + 2 * p >= k && W + 2 * p >= k, "maxPool2d: input ", x.sizes(), " smaller than the kernel ", k);
   auto y = torch::empty({x.size(0), x.size(1), OH, OW}, x.options());
   const int64_t planes = x.size(0) * x.size(1);
-  const float* xp = x.data_ptr<float>();
-  float* yp = y.data_ptr<float>();
   at::parallel_for(0, planes, std::max<int64_t>(1, detail::kElementwiseGrain / std::max<int64_t>(1, H * W)),
-                   [&](int64_t q0, int64_t q1) { detail::maxPoolPlanes(xp, yp, H, W, OH, OW, k, s, p, q0, q1); });
+                   [&](int64_t q0, int64_t q1) {
+                     if (bf16)
+                       detail::maxPoolPlanesBf16(static_cast<const uint16_t*>(x.data_ptr()),
+                                                 static_cast<uint16_t*>(y.data_ptr()), H, W, OH, OW, k, s, p, q0, q1);
+                     else
+                       detail::maxPoolPlanes(x.data_ptr<float>(), y.data_ptr<float>(), H, W, OH, OW, k, s, p, q0, q1);
+                   });
   return y;
+}
+
+torch::Tensor layerNorm(torch::nn::LayerNorm& ln, const torch::Tensor& x) {
+  if (x.scalar_type() != torch::kBFloat16 || !x.device().is_cpu() || c10::GradMode::is_enabled())
+    return ln->forward(x);
+  const auto& o = ln->options;
+  auto w = ln->weight.defined() ? ln->weight.to(torch::kFloat) : torch::Tensor();
+  auto b = ln->bias.defined() ? ln->bias.to(torch::kFloat) : torch::Tensor();
+  return torch::layer_norm(x.to(torch::kFloat), o.normalized_shape(), w, b, o.eps()).to(torch::kBFloat16);
 }
 
 torch::Tensor gatedAdd(const torch::Tensor& z, const torch::Tensor& gate, const torch::Tensor& y) {

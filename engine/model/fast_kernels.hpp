@@ -31,6 +31,9 @@ void affineActPlanes(const float* x, float* y, int64_t HW, int64_t C, const floa
 // NaN wins) of planes [q0, q1) of x [·, H, W] into y [·, OH, OW].
 void maxPoolPlanes(const float* x, float* y, int64_t H, int64_t W, int64_t OH, int64_t OW, int64_t k, int64_t s,
                    int64_t p, int64_t q0, int64_t q1);
+// The same on bfloat16 planes (the bf16 backbone's stems).
+void maxPoolPlanesBf16(const uint16_t* x, uint16_t* y, int64_t H, int64_t W, int64_t OH, int64_t OW, int64_t k,
+                       int64_t s, int64_t p, int64_t q0, int64_t q1);
 
 // Packed weights for the inference linears: W [n, k] (row stride ldw) as ceil(n / 32) panels of
 // [k][32] floats (panel p holds output columns 32p..32p+31, zero beyond n). packedPanels() floats each.

@@ -17,6 +17,7 @@
 // scalar; 0.5·(1 + tanh(u)) = sigmoid(2u) gives the same function from vectorised kernels.
 #pragma once
 #include <torch/nn/modules/linear.h>
+#include <torch/nn/modules/normalization.h>
 #include <torch/types.h>
 
 namespace td::engine::model::ops {
@@ -134,8 +135,13 @@ torch::Tensor longAttention(const torch::Tensor& q, const torch::Tensor& k, cons
 bool longAttentionApplies(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v);
 
 // max_pool2d(x, k, stride s, padding p) (the ResNet stems' 3x3 / 2 pooling): LibTorch 1.13's CPU kernel
-// also computes the indices, which inference never reads. x [B, C, H, W]; the same values, NaN included.
+// also computes the indices, which inference never reads (and is scalar in bf16). x [B, C, H, W], float
+// or bf16; the same values, NaN included.
 torch::Tensor maxPool2d(const torch::Tensor& x, int64_t k, int64_t s, int64_t p);
+
+// ln(x). A bf16 x (the bf16 backbone's GPT fusion and BEV norm) is normalised in float and rounded back
+// once: LibTorch 1.13's bf16 CPU layer norm is about 10x slower than its float one.
+torch::Tensor layerNorm(torch::nn::LayerNorm& ln, const torch::Tensor& x);
 
 // GELU, tanh approximation (torch.nn.functional.gelu(x, approximate="tanh")).
 torch::Tensor geluTanh(const torch::Tensor& x);

@@ -253,3 +253,36 @@ TEST(FastOps, MaxPoolHandComputedAndMatchesLibTorch) {
   EXPECT_EQ(yn[0][0][1][1].item<float>(), 0.f);
   EXPECT_TRUE(torch::equal(yn.isnan(), F::max_pool2d(n, F::MaxPool2dFuncOptions(3).stride(2).padding(1)).isnan()));
 }
+
+TEST(FastOps, Bf16MaxPoolAndLayerNorm) {
+  namespace F = torch::nn::functional;
+  c10::InferenceMode im;
+  torch::manual_seed(9);
+  // Max pooling of bf16 planes: bit-equal to LibTorch's bf16 kernel (the maximum is one of the inputs).
+  auto a = torch::randn({1, 4, 17, 30}).to(torch::kBFloat16);
+  auto ref = F::max_pool2d(a, F::MaxPool2dFuncOptions(3).stride(2).padding(1));
+  auto y = ops::maxPool2d(a, 3, 2, 1);
+  ASSERT_EQ(y.scalar_type(), torch::kBFloat16);
+  EXPECT_TRUE(torch::equal(y, ref));
+  // Layer norm of bf16 rows in float, rounded once: within one bf16 rounding (2^-8 relative) of the float
+  // norm of the same inputs; float inputs take the module itself.
+  torch::nn::LayerNorm ln(torch::nn::LayerNormOptions({64}));
+  {
+    torch::NoGradGuard ng;
+    ln->weight.copy_(torch::randn({64}));
+    ln->bias.copy_(torch::randn({64}));
+  }
+  auto x = torch::randn({3, 5, 64}) * 4 + 1;
+  auto xb = x.to(torch::kBFloat16);
+  auto full = ln(xb.to(torch::kFloat));  // the float norm of the rounded inputs
+  torch::nn::LayerNorm lnb(torch::nn::LayerNormOptions({64}));
+  lnb->weight = ln->weight.to(torch::kBFloat16);
+  lnb->bias = ln->bias.to(torch::kBFloat16);
+  auto yb = ops::layerNorm(lnb, xb);
+  ASSERT_EQ(yb.scalar_type(), torch::kBFloat16);
+  // (the bf16 copy's weights are themselves rounded: compare with the norm under those weights)
+  auto expect = torch::layer_norm(xb.to(torch::kFloat), {64}, lnb->weight.to(torch::kFloat), lnb->bias.to(torch::kFloat), 1e-5);
+  EXPECT_TRUE(torch::equal(yb, expect.to(torch::kBFloat16)));
+  EXPECT_LT((yb.to(torch::kFloat) - full).abs().max().item<double>(), 0.05 * full.abs().max().item<double>());
+  EXPECT_TRUE(torch::equal(ops::layerNorm(ln, x), ln(x)));
+}
