@@ -140,7 +140,8 @@ bool longAttentionApplies(const torch::Tensor& q, const torch::Tensor& k, const 
 torch::Tensor maxPool2d(const torch::Tensor& x, int64_t k, int64_t s, int64_t p);
 
 // ln(x). A bf16 x (the bf16 backbone's GPT fusion and BEV norm) is normalised in float and rounded back
-// once: LibTorch 1.13's bf16 CPU layer norm is about 10x slower than its float one.
+// once: LibTorch 1.13's bf16 CPU layer norm is slow (the paper encode's norms: 17.9 ms in bf16, 4.1 ms so,
+// conversions included).
 torch::Tensor layerNorm(torch::nn::LayerNorm& ln, const torch::Tensor& x);
 
 // GELU, tanh approximation (torch.nn.functional.gelu(x, approximate="tanh")).
