@@ -119,7 +119,7 @@ static torch::Tensor resize(const torch::Tensor& x, int64_t h, int64_t w) {
   if (x.size(2) == h && x.size(3) == w) return x;
   const auto o = F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w}).mode(torch::kBilinear).align_corners(false);
   // bf16 (the bf16 backbone at inference): interpolated in float and rounded once; LibTorch 1.13's bf16
-  // CPU kernel is slow (the paper backbone's 11 resizes: 18.3 ms in bf16, 7.2 ms so plus 5 ms of conversions).
+  // CPU kernel is slow (the paper backbone's 11 resizes: 18.3 ms in bf16, 7.2 ms so, plus the conversions).
   if (x.scalar_type() == torch::kBFloat16 && x.device().is_cpu() && !torch::GradMode::is_enabled())
     return F::interpolate(x.to(torch::kFloat), o).to(torch::kBFloat16);
   return F::interpolate(x, o);
