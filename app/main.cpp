@@ -1,4 +1,6 @@
 // trajdiff: the one binary; dispatches to subcommands and maps exceptions to exit codes 1 / 2.
+#include <ATen/Parallel.h>
+
 #include <algorithm>
 #include <cstring>
 #include <exception>
@@ -8,6 +10,7 @@
 #include "app/commands.hpp"
 #include "engine/core/allocator.hpp"
 #include "engine/core/blas_threads.hpp"
+#include "engine/core/cpu_topology.hpp"
 #include "engine/core/error.hpp"
 
 namespace {
@@ -40,6 +43,10 @@ void usage(std::ostream& os) {
 int main(int argc, char** argv) {
   td::engine::tuneAllocator();  // before the first tensor: freed activations stay in the heap
   td::engine::configureBlasThreads();
+  // One intra-op thread per physical core this process may use, unless OMP_NUM_THREADS / MKL_NUM_THREADS
+  // say otherwise (engine/core/cpu_topology.hpp); `trajdiff train --threads` and the studio's worker set
+  // their own.
+  if (const int threads = td::engine::defaultIntraOpThreads(); threads > 0) at::set_num_threads(threads);
   if (argc < 2) {
     usage(std::cerr);
     return 2;

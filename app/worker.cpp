@@ -7,6 +7,8 @@
 #include <chrono>
 #include <exception>
 
+#include "engine/core/cpu_topology.hpp"
+
 namespace td::app {
 
 Worker::Worker() : m_thread([this] { loop(); }) {}
@@ -90,7 +92,8 @@ bool Worker::waitIdle(double timeoutSeconds) const {
 void Worker::loop() {
   // Inference mode is thread-local: set once on this thread, every job runs under it.
   c10::InferenceMode inference;
-  at::set_num_threads(std::max(1, int(std::thread::hardware_concurrency()) - 1));
+  // Every core this process may use but one, which the UI thread keeps.
+  at::set_num_threads(std::max(1, td::engine::physicalCoresAvailable() - 1));
   for (;;) {
     Entry e;
     {

@@ -3,6 +3,7 @@ add_library(td_engine_core STATIC
   allocator.cpp
   atomic_file.cpp
   blas_threads.cpp
+  cpu_topology.cpp
   log.cpp
   progress.cpp
 )
