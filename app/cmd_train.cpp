@@ -10,6 +10,7 @@
 #include "app/commands.hpp"
 #include "app/lib_eval.hpp"
 #include "app/lib_launch.hpp"
+#include "engine/core/cpu_topology.hpp"
 #include "engine/core/error.hpp"
 #include "engine/model/config.hpp"
 #include "engine/runtime/planner.hpp"
@@ -97,7 +98,7 @@ int cmdTrain(int argc, char** argv) {
            "  --epochs N (10)  --batch B (32)  --lr LR (6e-4)  --warmup STEPS (500)  --weight-decay W (1e-4)\n"
            "  --clip G (1.0, 0 = off)  --ckpt-every N (0 = off)  --max-steps N (0 = all epochs)\n"
            "  --log-every N (10)  --val-split val|none  --val-batches N (0 = whole split)  --seed S (0)\n"
-           "  --device cpu|cuda  --workers N (2)  --threads N (LibTorch default)  --resume  --quiet\n"
+           "  --device cpu|cuda  --workers N (2)  --threads N (one per core)  --resume  --quiet\n"
            "  --val-pdms N (0)  each epoch, PDMS of the chosen plan on the first N validation scenes\n"
            "      --val-k K (10) samples per plan for it\n"
            "distributed data parallel (c10d Gloo; docs/training.md):\n"
@@ -137,9 +138,9 @@ int cmdTrain(int argc, char** argv) {
       child.push_back(a);
     }
     if (!args.has("threads")) {
-      const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+      const int cores = td::engine::physicalCoresAvailable();
       child.push_back("--threads");
-      child.push_back(std::to_string(std::max(1u, cores / unsigned(nproc))));
+      child.push_back(std::to_string(std::max(1, cores / nproc)));
     }
     return launchLocalRanks(nproc, child);
   }
