@@ -114,6 +114,22 @@ template <typename V> TD_INLINE V expv(V x) {
   return p * scale;
 }
 
+// s[0, n) = softmax(s[0, n)) in place: max-subtracted, expApprox, normalised.
+TD_INLINE void softmaxRow(float* s, int64_t n) {
+  float mx = s[0];
+#pragma omp simd reduction(max : mx)
+  for (int64_t j = 1; j < n; ++j) mx = std::max(mx, s[j]);
+  float sum = 0.f;
+#pragma omp simd reduction(+ : sum)
+  for (int64_t j = 0; j < n; ++j) {
+    s[j] = expApprox(s[j] - mx);
+    sum += s[j];
+  }
+  const float inv = 1.f / sum;
+#pragma omp simd
+  for (int64_t j = 0; j < n; ++j) s[j] *= inv;
+}
+
 // Attention operands as raw pointers and element strides: q [B, Lq, H, d], k/v [Bk, H, Lk, d] (batch
 // stride 0 when one set of keys serves the whole batch), out [B, Lq, H·d], probs [B, H, Lq, Lk] or null.
 struct AttnArgs {
@@ -154,18 +170,7 @@ TD_INLINE void attendHeadGeneral(const AttnArgs& a, int64_t h, int64_t b0, int64
 #pragma omp simd
         for (int64_t j = 0; j < Lk; ++j) s[j] += qe * row[j];
       }
-      float mx = s[0];
-#pragma omp simd reduction(max : mx)
-      for (int64_t j = 1; j < Lk; ++j) mx = std::max(mx, s[j]);
-      float sum = 0.f;
-#pragma omp simd reduction(+ : sum)
-      for (int64_t j = 0; j < Lk; ++j) {
-        s[j] = expApprox(s[j] - mx);
-        sum += s[j];
-      }
-      const float inv = 1.f / sum;
-#pragma omp simd
-      for (int64_t j = 0; j < Lk; ++j) s[j] *= inv;
+      softmaxRow(s, Lk);
       if (a.probs) std::memcpy(a.probs + ((b * a.H + h) * a.Lq + i) * Lk, s, sizeof(float) * Lk);
       float* oi = a.out + (b * a.Lq + i) * C + h * d;
       for (int64_t e = 0; e < d; ++e) oi[e] = 0.f;
@@ -589,21 +594,7 @@ void packWeightT(const float* wt, int64_t ldt, int64_t n, int64_t k, float* pack
 }
 
 TD_CLONES void softmaxRows(float* s, int64_t rows, int64_t n, int64_t ld) {
-  for (int64_t r = 0; r < rows; ++r) {
-    float* sr = s + r * ld;
-    float mx = sr[0];
-#pragma omp simd reduction(max : mx)
-    for (int64_t j = 1; j < n; ++j) mx = std::max(mx, sr[j]);
-    float sum = 0.f;
-#pragma omp simd reduction(+ : sum)
-    for (int64_t j = 0; j < n; ++j) {
-      sr[j] = expApprox(sr[j] - mx);
-      sum += sr[j];
-    }
-    const float inv = 1.f / sum;
-#pragma omp simd
-    for (int64_t j = 0; j < n; ++j) sr[j] *= inv;
-  }
+  for (int64_t r = 0; r < rows; ++r) softmaxRow(s + r * ld, n);
 }
 
 uint16_t bf16Bits(float x) { return bf16RoundBits(x); }

@@ -117,18 +117,23 @@ std::pair<torch::Tensor, torch::Tensor> attentionReference(const torch::Tensor& 
 }
 }  // namespace
 
-TEST(FastOps, SmallAttentionHandComputed) {
+TEST(FastOps, SmallAndLongAttentionHandComputed) {
   c10::InferenceMode im;
-  // One head, d = 1, scale 1: q = 1 onto keys 0 and ln 3 -> weights 1/4, 3/4; values 4, 8 -> 7.
+  // One head, d = 1, scale 1: q = 1 onto keys 0 and ln 3 -> weights 1/4, 3/4; values 4, 8 -> 7. Through
+  // the fused short-key pass and the long-key path alike.
   auto q = torch::ones({1, 1, 1, 1});
   auto k = torch::tensor({0.f, float(std::log(3.0))}).view({1, 1, 2, 1});
   auto v = torch::tensor({4.f, 8.f}).view({1, 1, 2, 1});
   ASSERT_TRUE(ops::smallAttentionApplies(q, k, v));
-  torch::Tensor p;
-  auto o = ops::smallAttention(q, k, v, 1.0, &p);
-  EXPECT_NEAR(o.item<float>(), 7.f, 1e-6);
-  EXPECT_NEAR(p[0][0][0][0].item<float>(), 0.25f, 1e-7);
-  EXPECT_NEAR(p[0][0][0][1].item<float>(), 0.75f, 1e-7);
+  ASSERT_TRUE(ops::longAttentionApplies(q, k, v));
+  for (bool longKeys : {false, true}) {
+    SCOPED_TRACE(longKeys ? "longAttention" : "smallAttention");
+    torch::Tensor p;
+    auto o = longKeys ? ops::longAttention(q, k, v, 1.0, &p) : ops::smallAttention(q, k, v, 1.0, &p);
+    EXPECT_NEAR(o.item<float>(), 7.f, 1e-6);
+    EXPECT_NEAR(p[0][0][0][0].item<float>(), 0.25f, 1e-7);
+    EXPECT_NEAR(p[0][0][0][1].item<float>(), 0.75f, 1e-7);
+  }
 }
 
 TEST(FastOps, SmallAttentionMatchesGeneralPath) {
@@ -154,20 +159,6 @@ TEST(FastOps, SmallAttentionMatchesGeneralPath) {
   EXPECT_LT((o2.to(torch::kDouble) - ref2.first).abs().max().item<double>(), 1e-5);
   // Too many keys for the fused pass, or a recorded gradient: the general path.
   EXPECT_FALSE(ops::smallAttentionApplies(q2, torch::randn({1, 8, 4097, 32}), torch::randn({1, 8, 4097, 32})));
-}
-
-TEST(FastOps, LongAttentionHandComputed) {
-  c10::InferenceMode im;
-  // The same case as above through the long-key path: weights 1/4, 3/4; values 4, 8 -> 7.
-  auto q = torch::ones({1, 1, 1, 1});
-  auto k = torch::tensor({0.f, float(std::log(3.0))}).view({1, 1, 2, 1});
-  auto v = torch::tensor({4.f, 8.f}).view({1, 1, 2, 1});
-  ASSERT_TRUE(ops::longAttentionApplies(q, k, v));
-  torch::Tensor p;
-  auto o = ops::longAttention(q, k, v, 1.0, &p);
-  EXPECT_NEAR(o.item<float>(), 7.f, 1e-6);
-  EXPECT_NEAR(p[0][0][0][0].item<float>(), 0.25f, 1e-7);
-  EXPECT_NEAR(p[0][0][0][1].item<float>(), 0.75f, 1e-7);
 }
 
 TEST(FastOps, LongAttentionMatchesReferenceOverShapes) {
