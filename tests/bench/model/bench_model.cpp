@@ -2,9 +2,12 @@
 // LibTorch profiler (with_flops: conv2d / mm / addmm / bmm / mul / add), reported as FLOP and FLOP/s.
 #include <benchmark/benchmark.h>
 #include <torch/csrc/autograd/profiler_legacy.h>
+#include <torch/cuda.h>
 #include <torch/torch.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <memory>
 #include <vector>
@@ -37,6 +40,17 @@ uint64_t countFlops(const std::function<void()>& fn) {
   return f;
 }
 
+// The device of the model cases (BM_Encoder, BM_DitStep, BM_DenoiseLoop, BM_Plan): TD_BENCH_DEVICE
+// (cpu, cuda, cuda:N; default cpu), for measuring a CUDA LibTorch build. On CUDA each timed iteration
+// ends with a device synchronisation, and the bf16 cases (CPU only) are skipped.
+torch::Device benchDevice() {
+  static const torch::Device d(std::getenv("TD_BENCH_DEVICE") ? std::getenv("TD_BENCH_DEVICE") : "cpu");
+  return d;
+}
+void syncDevice() {
+  if (benchDevice().is_cuda()) torch::cuda::synchronize();
+}
+
 struct Bundle {
   model::ModelConfig cfg;
   model::TrajDiff net{nullptr};
@@ -64,6 +78,10 @@ Bundle& bundle(const std::string& preset) {
     const auto& c = b->cfg;
     b->in = {torch::rand({1, 3, c.camHeight, c.camWidth}), torch::rand({1, 1, c.lidarSize, c.lidarSize}),
              torch::randn({1, 8})};
+    if (!benchDevice().is_cpu()) {
+      b->net->to(benchDevice());
+      b->in = {b->in.camera.to(benchDevice()), b->in.lidar.to(benchDevice()), b->in.status.to(benchDevice())};
+    }
   }
   return *b;
 }
@@ -72,6 +90,7 @@ Bundle& bundle(const std::string& preset) {
 // modulations as the planner does.
 torch::Tensor denoise(Bundle& b, model::DitCondition cond, int k) {
   diffusion::SampleOptions o;
+  o.device = benchDevice();
   o.k = k;
   o.steps = 20;
   o.recordTrace = true;
@@ -95,7 +114,10 @@ void report(benchmark::State& st, uint64_t flops) {
 void BM_Encoder(benchmark::State& st, const std::string& preset) {
   auto& b = bundle(preset);
   c10::InferenceMode im;
-  auto fn = [&] { benchmark::DoNotOptimize(b.net->encode(b.in).cond.ego); };
+  auto fn = [&] {
+    benchmark::DoNotOptimize(b.net->encode(b.in).cond.ego);
+    syncDevice();
+  };
   const uint64_t flops = countFlops(fn);
   fn();  // untimed: the first fast-path forward grows the heap to its working size (docs/results.md)
   for (auto _ : st) fn();
@@ -107,12 +129,22 @@ void BM_DitStep(benchmark::State& st, const std::string& preset) {
   const int k = static_cast<int>(st.range(0));
   c10::InferenceMode im;
   auto cond = b.net->encode(b.in).cond.repeat(k);
-  auto xt = torch::randn({k, 8, 3});
-  auto t = torch::full({k}, int64_t(500));
-  auto fn = [&] { benchmark::DoNotOptimize(b.net->denoise(xt, t, cond)); };
+  auto xt = torch::randn({k, 8, 3}).to(benchDevice());
+  auto t = torch::full({k}, int64_t(500)).to(benchDevice());
+  auto fn = [&] {
+    benchmark::DoNotOptimize(b.net->denoise(xt, t, cond));
+    syncDevice();
+  };
   const uint64_t flops = countFlops(fn);
   for (auto _ : st) fn();
   report(st, flops);
+}
+
+// The bf16 cases are CPU only (the planner refuses bf16 on other devices).
+bool skipOnDevice(benchmark::State& st, model::ops::MatmulPrecision precision) {
+  if (precision != model::ops::MatmulPrecision::Bf16 || benchDevice().is_cpu()) return false;
+  st.SkipWithError("bf16 inference is CPU only");
+  return true;
 }
 
 // A full plan: the encoder once, then 20 DDIM steps with K rollouts as one batch (_bf16: as the planner
@@ -122,8 +154,12 @@ void BM_Plan(benchmark::State& st, const std::string& preset, model::ops::Matmul
   const int k = static_cast<int>(st.range(0));
   c10::InferenceMode im;
   model::ops::MatmulPrecisionScope matmuls(precision);
+  if (skipOnDevice(st, precision)) return;
   if (precision == model::ops::MatmulPrecision::Bf16) st.SetLabel(model::ops::bf16GemmKernel());
-  auto fn = [&] { benchmark::DoNotOptimize(denoise(b, b.net->encode(b.in).cond.repeat(k), k)); };
+  auto fn = [&] {
+    benchmark::DoNotOptimize(denoise(b, b.net->encode(b.in).cond.repeat(k), k));
+    syncDevice();
+  };
   const uint64_t flops = countFlops(fn);
   fn();  // untimed: the bf16 case makes its backbone copy on first use
   for (auto _ : st) fn();
@@ -137,9 +173,13 @@ void BM_DenoiseLoop(benchmark::State& st, const std::string& preset, model::ops:
   const int k = static_cast<int>(st.range(0));
   c10::InferenceMode im;
   model::ops::MatmulPrecisionScope matmuls(precision);
+  if (skipOnDevice(st, precision)) return;
   if (precision == model::ops::MatmulPrecision::Bf16) st.SetLabel(model::ops::bf16GemmKernel());
   auto cond = b.net->encode(b.in).cond.repeat(k);
-  auto fn = [&] { benchmark::DoNotOptimize(denoise(b, cond, k)); };
+  auto fn = [&] {
+    benchmark::DoNotOptimize(denoise(b, cond, k));
+    syncDevice();
+  };
   const uint64_t flops = countFlops(fn);
   for (auto _ : st) fn();
   report(st, flops);
@@ -300,6 +340,16 @@ int main(int argc, char** argv) {
   td::engine::configureBlasThreads();  // before any matrix product, as the trajdiff binary does
   benchmark::AddCustomContext("blas", td::engine::blasDescription());
   benchmark::AddCustomContext("allocator", td::engine::allocatorDescription());
+  try {
+    const torch::Device d = benchDevice();
+    if (d.is_cuda() && !torch::cuda::is_available()) {
+      std::fprintf(stderr, "bench_model: TD_BENCH_DEVICE=%s, but this LibTorch has no CUDA device\n", d.str().c_str());
+      return 2;
+    }
+  } catch (const c10::Error& e) {
+    std::fprintf(stderr, "bench_model: TD_BENCH_DEVICE: %s\n", e.what_without_backtrace());
+    return 2;
+  }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();
