@@ -345,8 +345,13 @@ struct CTile {
     const float* cp = c;
     int64_t ld = ldc;
     if (nc < kPanel) {
-      for (int r = 0; r < MR; ++r)
-        for (int j = 0; j < kPanel; ++j) tile[r][j] = j < nc ? c[r * ldc + j] : 0.f;
+      // Two plain loops, not one conditional copy: GCC makes that a masked load (VMASKMOVPS) in the AVX2
+      // kernels, whose masked-off lanes reach past column n. The CPU suppresses faults there; qemu 7.2,
+      // which runs the AVX2 kernels in ctest, does not, and one run in six crashed at a page boundary.
+      for (int r = 0; r < MR; ++r) {
+        for (int j = 0; j < nc; ++j) tile[r][j] = c[r * ldc + j];
+        for (int j = int(nc); j < kPanel; ++j) tile[r][j] = 0.f;
+      }
       cp = &tile[0][0];
       ld = kPanel;
     }
