@@ -3,6 +3,7 @@ add_library(td_engine_model STATIC
   config.cpp
   fast_ops.cpp
   fast_kernels.cpp
+  fast_backbone.cpp
   attention.cpp
   backbone.cpp
   batch_norm.cpp
