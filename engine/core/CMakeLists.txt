@@ -4,6 +4,7 @@ add_library(td_engine_core STATIC
   atomic_file.cpp
   blas_threads.cpp
   cpu_topology.cpp
+  dir_lock.cpp
   log.cpp
   progress.cpp
 )
