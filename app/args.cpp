@@ -2,7 +2,10 @@
 #include "app/args.hpp"
 
 #include <algorithm>
+#include <cerrno>
+#include <cmath>
 #include <cstdlib>
+#include <limits>
 
 namespace td::app {
 using engine::UsageError;
@@ -56,11 +59,22 @@ std::string Args::getChoice(const std::string& name, const std::vector<std::stri
 }
 
 int Args::getInt(const std::string& name, int def) const {
+  return getInt(name, def, std::numeric_limits<int>::min(), std::numeric_limits<int>::max());
+}
+
+int Args::getInt(const std::string& name, int def, long long lo, long long hi) const {
   if (!has(name)) return def;
   const std::string v = get(name);
   char* end = nullptr;
-  long r = std::strtol(v.c_str(), &end, 10);
+  errno = 0;
+  const long long r = std::strtoll(v.c_str(), &end, 10);
   if (end == v.c_str() || *end) throw UsageError("--" + name + " expects an integer, got '" + v + "'");
+  const bool full = lo == std::numeric_limits<int>::min() && hi == std::numeric_limits<int>::max();
+  if (errno == ERANGE || r < lo || r > hi)
+    throw UsageError("--" + name + " must be " +
+                     (full ? std::string("an integer that fits in 32 bits")
+                           : "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]") +
+                     ", got '" + v + "'");
   return static_cast<int>(r);
 }
 
@@ -68,8 +82,9 @@ double Args::getDouble(const std::string& name, double def) const {
   if (!has(name)) return def;
   const std::string v = get(name);
   char* end = nullptr;
-  double r = std::strtod(v.c_str(), &end);
+  const double r = std::strtod(v.c_str(), &end);
   if (end == v.c_str() || *end) throw UsageError("--" + name + " expects a number, got '" + v + "'");
+  if (!std::isfinite(r)) throw UsageError("--" + name + " expects a finite number, got '" + v + "'");
   return r;
 }
 

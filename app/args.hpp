@@ -19,7 +19,11 @@ class Args {
   std::string get(const std::string& name, const std::string& def = "") const;
   std::string require(const std::string& name) const;
   std::vector<std::string> getAll(const std::string& name) const;
+  // An integer flag (def when absent). Text that is not an integer, or outside [lo, hi] (the int range
+  // by default), is a UsageError naming the flag and the range, never a silently wrapped value.
   int getInt(const std::string& name, int def) const;
+  int getInt(const std::string& name, int def, long long lo, long long hi) const;
+  // A finite number (def when absent); "nan", "inf" and trailing text are UsageErrors.
   double getDouble(const std::string& name, double def) const;
   // The value of `name` (def when absent), which must be one of `choices`; otherwise UsageError.
   std::string getChoice(const std::string& name, const std::vector<std::string>& choices,

@@ -1,6 +1,7 @@
 // `trajdiff plan`: runs the planner on one scene of a dataset and prints the K trajectories.
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "app/args.hpp"
@@ -39,11 +40,11 @@ int cmdPlan(int argc, char** argv) {
   std::unique_ptr<runtime::Planner> planner =
       args.has("ckpt") ? runtime::Planner::load(args.get("ckpt"), device)
                        : runtime::Planner::fromConfig(model::loadModelConfig(args.get("random-init")),
-                                                      args.getInt("init-seed", 0), device);
+                                                      args.getInt("init-seed", 0, 0, std::numeric_limits<int>::max()), device);
   const auto& cfg = planner->config();
   auto set = data::TrainingSet::open(dataDir, args.get("split", "test"), cfg.name == "custom" ? "" : cfg.name);
   if (set.size() == 0) throw Error(dataDir + ": split '" + args.get("split", "test") + "' has no usable scenes");
-  size_t idx = static_cast<size_t>(args.getInt("index", 0));
+  size_t idx = static_cast<size_t>(args.getInt("index", 0, 0, std::numeric_limits<int>::max()));
   if (args.has("token")) {
     const std::string tok = args.get("token");
     idx = set.size();
@@ -57,7 +58,7 @@ int cmdPlan(int argc, char** argv) {
   req.k = args.getInt("k", 10);
   req.steps = args.getInt("steps", -1);
   req.eta = args.getDouble("eta", -1.0);
-  req.seed = static_cast<uint64_t>(args.getInt("seed", 0));
+  req.seed = static_cast<uint64_t>(args.getInt("seed", 0, 0, std::numeric_limits<int>::max()));
   req.sampler = args.get("sampler", "ddim");
   req.precision = args.getChoice("precision", engine::runtime::precisionNames(), "fp32");
   auto r = planner->plan(runtime::planInputFrom(feats), req);

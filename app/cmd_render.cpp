@@ -1,6 +1,7 @@
 // `trajdiff render`: figures (PNG) and videos (MP4) of views for scenes and checkpoints, off
 // screen.
 #include <iostream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "app/args.hpp"
@@ -80,7 +81,7 @@ int cmdRender(int argc, char** argv) {
   }
   if (args.has("ckpt")) r.checkpoints = args.getAll("ckpt");
   if (args.has("random-init")) r.randomInit = args.get("random-init");
-  if (args.has("init-seed")) r.initSeed = uint64_t(args.getInt("init-seed", 0));
+  if (args.has("init-seed")) r.initSeed = uint64_t(args.getInt("init-seed", 0, 0, std::numeric_limits<int>::max()));
   if (args.has("data")) r.data = args.get("data");
   if (args.has("token")) r.tokens = splitCommas(args.getAll("token"));
   if (args.has("worst")) {
@@ -110,7 +111,7 @@ int cmdRender(int argc, char** argv) {
   }
   if (args.has("step")) r.figure.step = args.getInt("step", -1);
   if (args.has("k")) r.k = args.getInt("k", 10);
-  if (args.has("seed")) r.seed = uint64_t(args.getInt("seed", 0));
+  if (args.has("seed")) r.seed = uint64_t(args.getInt("seed", 0, 0, std::numeric_limits<int>::max()));
   if (args.has("steps")) r.steps = args.getInt("steps", -1);
   if (args.has("eta")) r.eta = args.getDouble("eta", -1);
   if (args.has("color-by"))
@@ -125,6 +126,8 @@ int cmdRender(int argc, char** argv) {
   if (args.has("attn-query")) r.figure.attentionQuery = args.getInt("attn-query", 0);
   if (args.has("attn-step")) r.figure.attentionStep = args.getInt("attn-step", -1);
   if (args.has("rollout")) r.figure.rollout = true;
+  if (!r.video.empty() && !(r.fps > 0 && r.fps <= 240))  // OpenCV would print its own assertion text
+    throw UsageError("--fps must be in (0, 240], got " + std::to_string(r.fps));
   if (r.figure.width < 16 || r.figure.height < 16 || r.figure.width > 16384 ||
       r.figure.height > 16384)
     throw UsageError("--size must be between 16x16 and 16384x16384");

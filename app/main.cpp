@@ -1,7 +1,9 @@
 // trajdiff: the one binary; dispatches to subcommands and maps exceptions to exit codes 1 / 2.
 #include <ATen/Parallel.h>
+#include <c10/util/Exception.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <exception>
 #include <iostream>
@@ -58,15 +60,32 @@ int main(int argc, char** argv) {
   }
   for (const auto& c : kCommands) {
     if (name == c.name) {
+      int rc = 0;
       try {
-        return c.fn(argc - 1, argv + 1);
+        rc = c.fn(argc - 1, argv + 1);
       } catch (const td::engine::UsageError& e) {
         std::cerr << "trajdiff " << name << ": " << e.what() << " (see trajdiff " << name << " --help)\n";
         return 2;
+      } catch (const c10::Error& e) {
+        // The last line of defence for LibTorch errors that no boundary translated: the message
+        // without LibTorch's C++ backtrace, which means nothing to a user.
+        std::cerr << "trajdiff " << name << ": error: " << e.what_without_backtrace() << "\n";
+        return 1;
       } catch (const std::exception& e) {
         std::cerr << "trajdiff " << name << ": error: " << e.what() << "\n";
         return 1;
       }
+      // Machine-readable output (plan --json, eval tables) that did not reach stdout is a failure, not
+      // a success with nothing printed (e.g. a full disk behind `> out.json`, or /dev/full).
+      errno = 0;
+      std::cout.flush();
+      if (!std::cout) {
+        const int err = errno;
+        std::cerr << "trajdiff " << name << ": error: cannot write to standard output"
+                  << (err ? std::string(": ") + std::strerror(err) : std::string()) << "\n";
+        return 1;
+      }
+      return rc;
     }
   }
   std::cerr << "trajdiff: unknown command '" << name << "'\n";
