@@ -1,11 +1,14 @@
 // `trajdiff gen`: generates a synthetic NAVSIM-shaped dataset (resumable, byte-identical per seed).
+#include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <sstream>
 
 #include "app/args.hpp"
 #include "app/commands.hpp"
+#include "engine/core/dir_lock.hpp"
 #include "engine/core/error.hpp"
 #include "engine/core/log.hpp"
 #include "engine/core/progress.hpp"
@@ -28,9 +31,9 @@ std::vector<double> parseRatios(const std::string& s) {
     try {
       size_t used = 0;
       r.push_back(std::stod(item, &used));
-      if (used != item.size()) throw std::invalid_argument(item);
+      if (used != item.size() || !std::isfinite(r.back())) throw std::invalid_argument(item);
     } catch (const std::exception&) {
-      throw engine::UsageError("--split-ratios: '" + item + "' is not a number");
+      throw engine::UsageError("--split-ratios: '" + item + "' is not a finite number");
     }
   }
   if (r.size() != 3) throw engine::UsageError("--split-ratios needs three numbers train,val,test");
@@ -43,6 +46,67 @@ std::vector<double> parseRatios(const std::string& s) {
   for (double& v : r) v /= sum;
   return r;
 }
+
+// Largest --logs: names stay log_%04d-sortable up to here, and the dataset.json log list stays small.
+constexpr long long kMaxLogs = 100000;
+
+// `out` may be resumed only when it is this very dataset: its dataset.json has the same seed, preset
+// and settings. A folder without dataset.json must be empty (apart from the lock file): gen writes
+// dataset.json before anything else, so log folders without it were not written by this generation
+// (and may not be deleted or relabelled with another seed).
+void checkOutputFolder(const std::string& out, const data::DatasetInfo& info) {
+  if (fs::exists(fs::path(out) / "dataset.json")) {
+    const data::DatasetInfo old = data::readDatasetInfo(out);
+    if (old.seed != info.seed || old.preset != info.preset || old.settings != info.settings)
+      throw engine::UsageError(out + " holds a dataset generated with other settings (seed " +
+                               std::to_string(old.seed) + ", config " + old.preset +
+                               ", or other logs/ratios/duration); use a new --out");
+    return;
+  }
+  for (const auto& e : fs::directory_iterator(out)) {
+    const std::string name = e.path().filename().string();
+    if (name == engine::kDirLockName) continue;
+    throw engine::UsageError(out + " is not empty and has no dataset.json, so it is not a dataset that `trajdiff gen` "
+                             "can resume (it holds '" + name + "'); gen never deletes or relabels files it did not "
+                             "write: use a new or empty --out");
+  }
+}
+
+// True when every sensor file a finished log.json names is on disk and whole: each JPEG starts with
+// the SOI and ends with the EOI marker, each LiDAR file is a whole number of float32 x, y, z, i points.
+// A log that fails is regenerated rather than kept.
+bool logFilesComplete(const data::Log& log, const std::string& folder, std::string& problem) {
+  auto tail = [](const fs::path& p, std::uintmax_t size, unsigned char out[2]) {
+    std::ifstream in(p, std::ios::binary);
+    in.seekg(static_cast<std::streamoff>(size - 2));
+    in.read(reinterpret_cast<char*>(out), 2);
+    return static_cast<bool>(in);
+  };
+  for (const auto& f : log.frames) {
+    for (const auto& cam : f.cameraFiles) {
+      const fs::path p = fs::path(folder) / cam;
+      std::error_code ec;
+      const std::uintmax_t size = fs::file_size(p, ec);
+      unsigned char head[2] = {0, 0}, end[2] = {0, 0};
+      if (!ec && size >= 4) {
+        std::ifstream in(p, std::ios::binary);
+        in.read(reinterpret_cast<char*>(head), 2);
+      }
+      if (ec || size < 4 || head[0] != 0xFF || head[1] != 0xD8 || !tail(p, size, end) || end[0] != 0xFF ||
+          end[1] != 0xD9) {
+        problem = cam + (ec ? " is missing" : " is not a whole JPEG");
+        return false;
+      }
+    }
+    std::error_code ec;
+    const std::uintmax_t size = fs::file_size(fs::path(folder) / f.lidarFile, ec);
+    if (ec || size % (4 * sizeof(float)) != 0) {
+      problem = f.lidarFile + (ec ? " is missing" : " is not a whole number of x, y, z, i points");
+      return false;
+    }
+  }
+  return true;
+}
 }  // namespace
 
 int cmdGen(int argc, char** argv) {
@@ -53,13 +117,15 @@ int cmdGen(int argc, char** argv) {
                  "  Simulates N synthetic logs (10 Hz, frames kept at 2 Hz), renders the three front cameras\n"
                  "  and ray-casts the LiDAR at the preset's size, writes the dataset (docs/data-format.md)\n"
                  "  and prints the scenario statistics. Same seed -> same bytes. Re-running on an\n"
-                 "  interrupted DIR keeps finished logs and redoes partial ones.\n";
+                 "  interrupted DIR keeps finished logs (every sensor file present and whole) and redoes\n"
+                 "  the others. DIR is locked while gen runs (a second process into it fails, naming the\n"
+                 "  first); a DIR that is not this dataset (other seed/config/settings, or files without\n"
+                 "  a dataset.json) is refused and left untouched. --logs is at most 100000.\n";
     return 0;
   }
   args.allowOnly({"out", "logs", "seed", "config", "split-ratios", "duration", "quiet"});
   const std::string out = args.require("out");
-  const int nLogs = args.getInt("logs", -1);
-  if (nLogs <= 0) throw engine::UsageError("--logs must be a positive integer");
+  const int nLogs = args.getInt("logs", -1, 1, kMaxLogs);
   const std::string seedText = args.require("seed");
   uint64_t seed = 0;
   try {
@@ -87,14 +153,10 @@ int cmdGen(int argc, char** argv) {
     std::snprintf(name, sizeof name, "log_%04d", i);
     info.logs.push_back(name);
   }
-  // Resuming: only into a folder generated with the very same settings.
-  if (fs::exists(fs::path(out) / "dataset.json")) {
-    const data::DatasetInfo old = data::readDatasetInfo(out);
-    if (old.seed != info.seed || old.preset != info.preset || old.settings != info.settings)
-      throw engine::UsageError(out + " holds a dataset generated with other settings (seed/config/logs/ratios); "
-                               "use a new --out");
-  }
-  fs::create_directories(out);
+  // One writer per folder (a second `gen` into it fails here, naming this one), and resuming only into
+  // a folder generated with the very same settings.
+  const engine::DirLock lock(out);
+  checkOutputFolder(out, info);
   for (const char* s : data::kSplitNames) info.splits[s] = {};
   data::writeDatasetInfo(out, info);
 
@@ -118,6 +180,11 @@ int cmdGen(int argc, char** argv) {
     if (fs::exists(data::logJsonPath(out, name))) {
       try {
         existing = data::readLog(out, name);
+        std::string problem;
+        if (!logFilesComplete(*existing, (fs::path(out) / name).string(), problem)) {
+          TD_WARN("redoing " << name << ": " << problem);
+          existing.reset();
+        }
       } catch (const engine::Error& e) {
         TD_WARN("redoing " << name << ": " << e.what());
       }

@@ -11,6 +11,7 @@
 #include "app/lib_eval.hpp"
 #include "app/lib_launch.hpp"
 #include "engine/core/cpu_topology.hpp"
+#include "engine/core/dir_lock.hpp"
 #include "engine/core/error.hpp"
 #include "engine/model/config.hpp"
 #include "engine/runtime/planner.hpp"
@@ -147,6 +148,10 @@ int cmdTrain(int argc, char** argv) {
   train::TrainOptions o;
   o.dataDir = args.require("data");
   o.outDir = args.require("out");
+  // One writer per run folder: a second `train` into it fails here naming the first (rank 0 holds it
+  // for a distributed run; the other ranks write nothing there).
+  engine::DirLock outLock;
+  if (!isRank || dopt.rank == 0) outLock = engine::DirLock(o.outDir);
   o.resume = args.has("resume");
   const bool haveRun = fs::exists(train::lastCheckpointPath(o.outDir));
   if (!(o.resume && haveRun)) {

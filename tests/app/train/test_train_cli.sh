@@ -51,7 +51,13 @@ set -e
 
 # Ctrl-C: finishes the step, saves last, exits 0.
 "$TD" train "${common[@]}" --out "$W/int" --epochs 200 --ablation no-ego-bev >"$W/out3.txt" 2>&1 &
-interrupt_when_training $! "$W/int"
+PID=$!
+for _ in $(seq 1 600); do [ -s "$W/int/train.jsonl" ] && break; sleep 0.1; done
+# Meanwhile a second train into the same RUN is refused, naming the first (no interleaved train.jsonl).
+set +e; "$TD" train "${common[@]}" --out "$W/int" --epochs 200 >/dev/null 2>"$W/lock.err"; lrc=$?; set -e
+interrupt_when_training $PID "$W/int"
+[ $lrc = 1 ] || fail "a second train into a running RUN should exit 1, got $lrc ($(cat "$W/lock.err"))"
+grep -q "in use by another trajdiff process (pid $PID: .*train" "$W/lock.err" || fail "lock message: $(cat "$W/lock.err")"
 [ $rc = 0 ] || fail "SIGINT should exit 0, got $rc"
 grep -q interrupted "$W/out3.txt" || fail "no 'interrupted' message"
 [ -s "$W/int/last.ckpt" ] && [ -s "$W/int/last.state" ] || fail "SIGINT did not save last.*"
