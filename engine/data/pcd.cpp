@@ -2,6 +2,7 @@
 // xyzi.
 #include "engine/data/pcd.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -58,6 +59,10 @@ int64_t parseCount(const std::string& file, const std::string& key, const std::s
                      "PCD header '" + key + "': '" + word + "' is not a non-negative integer");
   return v;
 }
+
+// Elements per field. PCL clouds carry at most a few hundred (FPFH histograms: 33, VFH: 308); the
+// cap keeps size * count * fields far from overflowing size_t.
+constexpr int64_t kMaxCount = 1 << 20;
 
 [[noreturn]] void headerFail(const std::string& file, const std::string& key,
                              const std::string& problem) {
@@ -169,7 +174,11 @@ PcdHeader parsePcdHeader(const std::string& bytes, const std::string& file) {
     f.name = names[i];
     for (size_t k = 0; k < i; ++k)
       if (names[k] == f.name) headerFail(file, "FIELDS", "field '" + f.name + "' given twice");
-    f.size = static_cast<int>(parseCount(file, "SIZE", sizes[i]));
+    // Range-checked before the narrowing cast: SIZE 4294967300 must not wrap to 4.
+    const int64_t size = parseCount(file, "SIZE", sizes[i]);
+    if (size > 8)
+      headerFail(file, "SIZE", "field '" + f.name + "': " + sizes[i] + " bytes is not 1, 2, 4 or 8");
+    f.size = static_cast<int>(size);
     if (types[i].size() != 1 || std::string("IUF").find(upper(types[i])[0]) == std::string::npos)
       headerFail(file, "TYPE", "field '" + f.name + "': '" + types[i] + "' is not I, U or F");
     f.type = upper(types[i])[0];
@@ -179,8 +188,12 @@ PcdHeader parsePcdHeader(const std::string& bytes, const std::string& file) {
       headerFail(file, "SIZE",
                  "field '" + f.name + "': " + std::to_string(f.size) +
                      " bytes is not valid for TYPE " + std::string(1, f.type));
-    f.count = static_cast<int>(parseCount(file, "COUNT", counts[i]));
-    if (f.count < 1) headerFail(file, "COUNT", "field '" + f.name + "': count must be at least 1");
+    const int64_t count = parseCount(file, "COUNT", counts[i]);
+    if (count < 1) headerFail(file, "COUNT", "field '" + f.name + "': count must be at least 1");
+    if (count > kMaxCount)
+      headerFail(file, "COUNT", "field '" + f.name + "': " + counts[i] + " elements is more than " +
+                                    std::to_string(kMaxCount));
+    f.count = static_cast<int>(count);
     f.offset = offset;
     offset += static_cast<size_t>(f.size) * static_cast<size_t>(f.count);
     h.fields.push_back(f);
@@ -231,28 +244,44 @@ PcdPoints parsePcd(const std::string& bytes, const std::string& file) {
   const PcdField* fi = h.field("intensity");
   out.hasIntensity = fi != nullptr;
   const size_t n = static_cast<size_t>(h.points);
-  out.xyzi.reserve(n * 4);
-  auto keep = [&](double x, double y, double z, double in) {
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
-      ++out.droppedNonFinite;
-      return;
-    }
-    out.xyzi.push_back(static_cast<float>(x));
-    out.xyzi.push_back(static_cast<float>(y));
-    out.xyzi.push_back(static_cast<float>(z));
-    out.xyzi.push_back(std::isfinite(in) ? static_cast<float>(in) : 0.0f);
-  };
-
+  const size_t have = bytes.size() - h.dataOffset;
+  // The header's POINTS is only a claim: the data size is checked (binary) or the reservation bounded
+  // by what the bytes can hold (ascii: at least two bytes per value) before anything is allocated.
   if (h.encoding == PcdEncoding::kBinary) {
     const size_t rec = h.recordBytes();
-    const size_t have = bytes.size() - h.dataOffset;
     if (n > 0 && rec > std::numeric_limits<size_t>::max() / n)
-      throw InputError(file, "PCD header 'POINTS': too large");
+      throw InputError(file, "PCD header 'POINTS': " + std::to_string(n) + " records of " +
+                                 std::to_string(rec) + " bytes overflow");
     if (have < rec * n)
       throw InputError(file, "PCD data truncated: POINTS " + std::to_string(n) + " x " +
                                  std::to_string(rec) + " bytes per record needs " +
                                  std::to_string(rec * n) + " bytes, the file has " +
                                  std::to_string(have));
+    out.xyzi.reserve(n * 4);
+  } else {
+    const size_t fit = have / (2 * std::max<size_t>(1, h.recordValues())) + 1;
+    out.xyzi.reserve(std::min(n, fit) * 4);
+  }
+  // Finiteness is judged after the conversion to float32: an F8 (or U8) value beyond float range
+  // would otherwise become an infinite coordinate in the output.
+  const auto toFloat = [](double v) {
+    return std::isfinite(v) && std::abs(v) <= std::numeric_limits<float>::max() ? static_cast<float>(v)
+                                                                                 : std::numeric_limits<float>::infinity();
+  };
+  auto keep = [&](double x, double y, double z, double in) {
+    const float fx = toFloat(x), fy = toFloat(y), fz = toFloat(z), fin = toFloat(in);
+    if (!std::isfinite(fx) || !std::isfinite(fy) || !std::isfinite(fz)) {
+      ++out.droppedNonFinite;
+      return;
+    }
+    out.xyzi.push_back(fx);
+    out.xyzi.push_back(fy);
+    out.xyzi.push_back(fz);
+    out.xyzi.push_back(std::isfinite(fin) ? fin : 0.0f);
+  };
+
+  if (h.encoding == PcdEncoding::kBinary) {
+    const size_t rec = h.recordBytes();
     const char* base = bytes.data() + h.dataOffset;
     for (size_t i = 0; i < n; ++i) {
       const char* r = base + i * rec;

@@ -42,7 +42,7 @@ struct PcdPoints {
   std::vector<float> xyzi;    // 4 floats per kept point
   bool hasIntensity = false;  // false: the file has no `intensity` field and intensity is 0
   size_t droppedNonFinite =
-      0;  // records dropped because x, y or z is NaN or infinite (PCL "not dense")
+      0;  // records dropped because x, y or z is NaN, infinite or beyond float32 range (PCL "not dense")
   size_t size() const { return xyzi.size() / 4; }
 };
 

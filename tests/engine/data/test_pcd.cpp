@@ -214,3 +214,55 @@ TEST(Pcd, MalformedDataIsRefused) {
   has(errorOf(head + "1 2 3\n"), "PCD data truncated: POINTS 2 but 1 records");
   has(errorOf(head + "1 2 3\n4 5 6\n7 8 9\n"), "more records than POINTS 2");
 }
+
+// Hostile headers (issue 16): the header's sizes are claims that are checked against the data before
+// anything is allocated, and no product of header numbers may overflow or wrap.
+namespace {
+std::string header(const std::string& points, const std::string& data, const std::string& size = "4 4 4",
+                   const std::string& count = "1 1 1", const std::string& width = "") {
+  return "FIELDS x y z\nSIZE " + size + "\nTYPE F F F\nCOUNT " + count + "\nWIDTH " +
+         (width.empty() ? points : width) + "\nHEIGHT 1\nPOINTS " + points + "\nDATA " + data + "\n";
+}
+}  // namespace
+
+TEST(Pcd, HugePointCountWithTinyDataIsTruncationNotAllocation) {
+  // 4e18 points claimed, 12 bytes given: an allocation of 4 floats per claimed point would throw
+  // std::bad_alloc (or length_error) instead of naming the file.
+  const std::string big = "4000000000000000000";
+  std::string bin = header(big, "binary");
+  put<float>(bin, 1.f), put<float>(bin, 2.f), put<float>(bin, 3.f);
+  EXPECT_NE(errorOf(bin).find("PCD header 'POINTS'"), std::string::npos) << errorOf(bin);  // 12 B * 4e18 overflows
+  std::string bin2 = header("1000000000000", "binary");
+  put<float>(bin2, 1.f), put<float>(bin2, 2.f), put<float>(bin2, 3.f);
+  EXPECT_NE(errorOf(bin2).find("PCD data truncated"), std::string::npos) << errorOf(bin2);
+  const std::string asc = header("1000000000000", "ascii") + "1 2 3\n";
+  EXPECT_NE(errorOf(asc).find("PCD data truncated: POINTS 1000000000000 but 1 records"), std::string::npos)
+      << errorOf(asc);
+}
+
+TEST(Pcd, WidthTimesHeightOverflowIsRefused) {
+  const std::string s = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4294967296\nHEIGHT 4294967296\nDATA binary\n";
+  EXPECT_NE(errorOf(s).find("WIDTH * HEIGHT overflows"), std::string::npos) << errorOf(s);
+}
+
+TEST(Pcd, SizeAndCountDoNotWrapWhenNarrowed) {
+  // 4294967300 = 2^32 + 4 would read as SIZE 4 after a cast to int; 2^32 + 1 as COUNT 1.
+  EXPECT_NE(errorOf(header("1", "ascii", "4294967300 4 4") + "1 2 3\n").find("PCD header 'SIZE'"),
+            std::string::npos);
+  EXPECT_NE(errorOf(header("1", "ascii", "4 4 4", "4294967297 1 1") + "1 2 3\n").find("PCD header 'COUNT'"),
+            std::string::npos);
+  // A record of 2^20 elements of 8 bytes times 2^50 points must not overflow the size check.
+  const std::string s = header("1125899906842624", "binary", "8 4 4", "1048576 1 1");
+  EXPECT_NE(errorOf(s).find("PCD header 'POINTS'"), std::string::npos) << errorOf(s);
+}
+
+TEST(Pcd, DoubleBeyondFloatRangeIsDroppedNotInfinite) {
+  // Found by tests/fuzz/fuzz_pcd: a finite F8 value of 1e300 became an infinite float32 coordinate.
+  std::string s = "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nDATA binary\n";
+  put<double>(s, 1e300), put<double>(s, 2.0), put<double>(s, 3.0);
+  put<double>(s, 4.0), put<double>(s, 5.0), put<double>(s, 6.0);
+  const PcdPoints p = parsePcd(s, "d.pcd");
+  ASSERT_EQ(p.size(), 1u);
+  EXPECT_EQ(p.droppedNonFinite, 1u);
+  EXPECT_EQ(p.xyzi[0], 4.0f);
+}
