@@ -1,6 +1,9 @@
 // `trajdiff eval` (PDMS of a planner over a split, shardable) and `trajdiff eval-merge` (joins the
 // shards' CSVs and recomputes the summary).
+#include <algorithm>
+#include <filesystem>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -43,7 +46,9 @@ constexpr const char* kEvalHelp =
     "  The summary (mean of every column, over all scenes and per scenario type) is printed as a\n"
     "  table on stdout and, with --json, written as JSON. Progress goes to stderr.\n"
     "\n"
-    "  --planner P   expert             the logged future of the scene (frames 4..11)\n"
+    "  --planner P   (repeatable, or P1,P2: each planner is scored on the same scenes and writes\n"
+    "                OUT_<planner>.csv / .json)\n"
+    "                expert             the logged future of the scene (frames 4..11)\n"
     "                constant-velocity  NAVSIM's ConstantVelocityAgent (|v| t straight ahead)\n"
     "                pdm-closed         the PDM-Closed reference planner (privileged: uses the "
     "map)\n"
@@ -63,10 +68,13 @@ constexpr const char* kEvalHelp =
     "  --shard i/n   only scenes j with j mod n = i (0 <= i < n); join the shards' CSVs with\n"
     "                `trajdiff eval-merge`\n"
     "  --quiet       no progress bar\n"
-    "  Scenes whose current-frame camera or LiDAR file is missing or unreadable are skipped with "
-    "a\n"
-    "  warning and counted (for every planner, so all planners see the same scenes). Files are\n"
-    "  written to a temporary name and renamed.\n";
+    "  --strict      stop at the first scene that cannot be used (default: report it and go on)\n"
+    "  A scene whose log cannot be read, whose current-frame camera or LiDAR file is missing or\n"
+    "  undecodable, that cannot be scored or that the planner fails on is skipped: its token, the\n"
+    "  file at fault and the reason are listed on stdout and in the JSON (\"skipped\"), and the rest\n"
+    "  is scored. Every planner loads the same inputs first, so all planners skip the same scenes.\n"
+    "  A split token that is in no log, or listed twice, is an error naming the split file.\n"
+    "  Files are written to a temporary name and renamed.\n";
 
 constexpr const char* kMergeHelp =
     "usage: trajdiff eval-merge A.csv B.csv ... --csv OUT.csv [--json OUT.json]\n"
@@ -83,24 +91,39 @@ void writeSummaryJson(const std::string& path, nlohmann::json j, const EvalSumma
 }  // namespace
 
 int cmdEval(int argc, char** argv) {
-  Args args(argc, argv, 1, {"quiet"});
+  Args args(argc, argv, 1, {"quiet", "strict"});
   if (args.help()) {
     std::cout << kEvalHelp;
     return 0;
   }
   args.allowOnly({"data", "split", "planner", "ckpt", "k", "steps", "seed", "device", "precision", "csv", "json",
-                  "shard", "limit", "quiet", "select"});
+                  "shard", "limit", "quiet", "select", "strict"});
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional().front() + "'");
   const std::string dir = args.require("data");
   const std::string split = args.require("split");
   const std::string csvPath = args.require("csv");
   if (!args.has("planner") && !args.has("ckpt")) throw UsageError("missing required --planner");
-  const std::string plannerName = args.get("planner", "ckpt");
-  const PlannerKind kind = plannerKind(plannerName);
-  if (kind == PlannerKind::Checkpoint && !args.has("ckpt"))
-    throw UsageError("--planner ckpt needs --ckpt FILE");
-  if (kind != PlannerKind::Checkpoint) {
+  // One or several planners (--planner a --planner b, or a,b); all of them are scored on one scene set.
+  std::vector<std::string> plannerNames;
+  for (const std::string& v : args.has("planner") ? args.getAll("planner") : std::vector<std::string>{"ckpt"}) {
+    size_t at = 0;
+    while (at <= v.size()) {
+      const size_t comma = std::min(v.find(',', at), v.size());
+      const std::string name = v.substr(at, comma - at);
+      if (!name.empty()) {
+        plannerKind(name);  // validates
+        if (std::find(plannerNames.begin(), plannerNames.end(), name) != plannerNames.end())
+          throw UsageError("--planner " + name + " is given twice");
+        plannerNames.push_back(name);
+      }
+      at = comma + 1;
+    }
+  }
+  if (plannerNames.empty()) throw UsageError("--planner needs a name");
+  const bool anyCkpt = std::find(plannerNames.begin(), plannerNames.end(), "ckpt") != plannerNames.end();
+  if (anyCkpt && !args.has("ckpt")) throw UsageError("--planner ckpt needs --ckpt FILE");
+  if (!anyCkpt) {
     for (const char* f : {"ckpt", "k", "steps", "seed", "device", "precision", "select"})
       if (args.has(f)) throw UsageError(std::string("--") + f + " only applies to --planner ckpt");
   }
@@ -117,58 +140,107 @@ int cmdEval(int argc, char** argv) {
   req.precision = args.getChoice("precision", engine::runtime::precisionNames(), "fp32");
 
   std::unique_ptr<engine::runtime::Planner> planner;
-  if (kind == PlannerKind::Checkpoint)
-    planner = engine::runtime::Planner::load(args.get("ckpt"), args.get("device", "cpu"));
+  if (anyCkpt) planner = engine::runtime::Planner::load(args.get("ckpt"), args.get("device", "cpu"));
   EvalJob job;
-  job.dataDir = dir, job.split = split, job.plannerName = plannerName;
-  job.planner = planner.get();
+  job.dataDir = dir, job.split = split;
   job.request = &req;
   job.seed = static_cast<uint64_t>(seedArg);
   job.limit = limit > 0 ? static_cast<size_t>(limit) : 0;
   job.shard = shard;
   job.progress = !args.has("quiet");
-  job.select = args.get("select", "chosen");
-  const EvalOutcome out = runEval(job);
-  const std::vector<EvalRow>& rows = out.rows;
-  const size_t skippedSensors = out.skippedSensors, skippedInvalid = out.skippedInvalid;
-
-  engine::writeFileAtomic(csvPath, csvText(rows));
-  const EvalSummary summary = summarize(rows);
-  if (args.has("json")) {
-    nlohmann::json j;
-    j["planner"] = plannerName;
-    if (kind == PlannerKind::Checkpoint)
-      j["ckpt"] = {{"file", args.get("ckpt")},
-                   {"k", req.k},
-                   {"steps", req.steps},
-                   {"seed", seedArg},
-                   {"device", args.get("device", "cpu")},
-                   {"precision", req.precision},
-                   {"select", job.select},
-                   {"plans_per_second", out.planSeconds > 0 ? double(out.plans) / out.planSeconds : 0.0},
-                   {"plan_ms_mean", out.plans > 0 ? 1000.0 * out.planSeconds / double(out.plans) : 0.0}};
-    if (!out.sampleScoreStd.empty()) {
-      double m = 0;
-      for (double v : out.sampleScoreStd) m += v;
-      j["mean_sample_pdms_std"] = m / double(out.sampleScoreStd.size());
-    }
-    j["data"] = dir;
-    j["split"] = split;
-    j["shard"] = std::to_string(shard.index) + "/" + std::to_string(shard.count);
-    j["limit"] = limit > 0 ? nlohmann::json(limit) : nlohmann::json(nullptr);
-    j["scenes_in_shard"] = out.scenesInShard;
-    j["scenes_scored"] = rows.size();
-    j["skipped_missing_sensors"] = skippedSensors;
-    j["skipped_unscoreable"] = skippedInvalid;
-    j["csv"] = csvPath;
-    writeSummaryJson(args.get("json"), j, summary);
+  job.strict = args.has("strict");
+  std::vector<EvalOutcome> outcomes;
+  for (const std::string& name : plannerNames) {
+    job.plannerName = name;
+    const bool ckpt = plannerKind(name) == PlannerKind::Checkpoint;
+    job.planner = ckpt ? planner.get() : nullptr;
+    job.select = ckpt ? args.get("select", "chosen") : "chosen";
+    outcomes.push_back(runEval(job));
   }
-  std::cout << "planner " << plannerName << " on " << dir << " split " << split << " (shard "
-            << shard.index << "/" << shard.count << "): " << rows.size() << " scenes scored, "
-            << skippedSensors << " skipped (missing sensor files), " << skippedInvalid
-            << " skipped (not scoreable)\n";
-  printSummaryTable(std::cout, summary);
-  if (rows.empty()) TD_WARN("no scene was scored");
+  // Every planner on the same scene set: a scene that one planner skipped (a planner failure; data
+  // problems already skip a scene for all) is dropped from the others' rows and reported there too.
+  if (outcomes.size() > 1) {
+    std::map<std::string, std::pair<std::string, SkippedToken>> anySkip;  // token -> (planner, why)
+    for (size_t i = 0; i < outcomes.size(); ++i)
+      for (const auto& t : outcomes[i].skipped) anySkip.emplace(t.token, std::make_pair(plannerNames[i], t));
+    for (size_t i = 0; i < outcomes.size(); ++i) {
+      EvalOutcome& o = outcomes[i];
+      std::set<std::string> own;
+      for (const auto& t : o.skipped) own.insert(t.token);
+      std::vector<EvalRow> kept;
+      for (EvalRow& r : o.rows) {
+        const auto it = anySkip.find(r.token);
+        if (it == anySkip.end()) {
+          kept.push_back(std::move(r));
+          continue;
+        }
+        SkippedToken t = it->second.second;
+        t.reason = "skipped for planner " + it->second.first + " (all planners are scored on one scene set): " +
+                   t.reason;
+        TD_WARN("scene " << t.token << " dropped for planner " << plannerNames[i] << ": " << t.reason);
+        o.skipped.push_back(t);
+        ++o.skippedInvalid;
+      }
+      o.rows = std::move(kept);
+    }
+  }
+
+  for (size_t i = 0; i < plannerNames.size(); ++i) {
+    const std::string& plannerName = plannerNames[i];
+    const PlannerKind kind = plannerKind(plannerName);
+    const EvalOutcome& out = outcomes[i];
+    const std::vector<EvalRow>& rows = out.rows;
+    const size_t skippedSensors = out.skippedSensors, skippedInvalid = out.skippedInvalid;
+    // Several planners: one CSV (and JSON) each, the planner's name before the extension.
+    auto outPath = [&](const std::string& path) {
+      if (plannerNames.size() == 1) return path;
+      const std::filesystem::path p(path);
+      return (p.parent_path() / (p.stem().string() + "_" + plannerName + p.extension().string())).string();
+    };
+    const std::string csvFile = outPath(csvPath);
+    engine::writeFileAtomic(csvFile, csvText(rows));
+    const EvalSummary summary = summarize(rows);
+    if (args.has("json")) {
+      nlohmann::json j;
+      j["planner"] = plannerName;
+      if (kind == PlannerKind::Checkpoint)
+        j["ckpt"] = {{"file", args.get("ckpt")},
+                     {"k", req.k},
+                     {"steps", req.steps},
+                     {"seed", seedArg},
+                     {"device", args.get("device", "cpu")},
+                     {"precision", req.precision},
+                     {"select", args.get("select", "chosen")},
+                     {"plans_per_second", out.planSeconds > 0 ? double(out.plans) / out.planSeconds : 0.0},
+                     {"plan_ms_mean", out.plans > 0 ? 1000.0 * out.planSeconds / double(out.plans) : 0.0}};
+      if (!out.sampleScoreStd.empty()) {
+        double m = 0;
+        for (double v : out.sampleScoreStd) m += v;
+        j["mean_sample_pdms_std"] = m / double(out.sampleScoreStd.size());
+      }
+      j["data"] = dir;
+      j["split"] = split;
+      j["shard"] = std::to_string(shard.index) + "/" + std::to_string(shard.count);
+      j["limit"] = limit > 0 ? nlohmann::json(limit) : nlohmann::json(nullptr);
+      j["scenes_in_shard"] = out.scenesInShard;
+      j["scenes_scored"] = rows.size();
+      j["skipped_missing_sensors"] = skippedSensors;
+      j["skipped_unscoreable"] = skippedInvalid;
+      nlohmann::json sk = nlohmann::json::array();
+      for (const auto& t : out.skipped) sk.push_back({{"token", t.token}, {"file", t.file}, {"reason", t.reason}});
+      j["skipped"] = sk;
+      if (plannerNames.size() > 1) j["planners"] = plannerNames;
+      j["csv"] = csvFile;
+      writeSummaryJson(outPath(args.get("json")), j, summary);
+    }
+    std::cout << "planner " << plannerName << " on " << dir << " split " << split << " (shard "
+              << shard.index << "/" << shard.count << "): " << rows.size() << " scenes scored, "
+              << skippedSensors << " skipped (missing sensor files), " << skippedInvalid
+              << " skipped (not scoreable)\n";
+    for (const auto& t : out.skipped) std::cout << "  skipped " << t.token << "  " << t.file << ": " << t.reason << "\n";
+    printSummaryTable(std::cout, summary);
+    if (rows.empty()) TD_WARN("no scene was scored by " << plannerName);
+  }
   return 0;
 }
 

@@ -77,6 +77,15 @@ struct EvalJob {
   // ckpt: which of the K samples is scored. "chosen": the planner's pick (PlanResult.chosen);
   // "oracle": every sample is scored and the best one kept (best-of-K, paper Table 5).
   std::string select = "chosen";
+  // false (default): a scene whose log, sensor files or scorer input cannot be read, or that the planner
+  // fails on, is reported in EvalOutcome::skipped and the rest is scored (NAVSIM run_pdm_score's
+  // per-token isolation). true: the first such scene aborts the evaluation (Error naming it).
+  bool strict = false;
+};
+// A scene left out of an evaluation: its token, the file at fault and the problem.
+struct SkippedToken {
+  std::string token, file, reason;
+  bool sensors = false;  // a missing or undecodable camera / LiDAR file (else: log, scorer or planner)
 };
 struct EvalOutcome {
   std::vector<EvalRow> rows;
@@ -84,9 +93,15 @@ struct EvalOutcome {
   double planSeconds = 0;  // ckpt: wall time inside Planner::plan, summed over the scored scenes
   size_t plans = 0;
   std::vector<double> sampleScoreStd;  // oracle: per scene, the standard deviation of the K samples' PDMS
+  // Every scene left out, in split order. Tokens of a log that cannot be read are reported by shard 0
+  // only (they have no place in the scene order the shards divide).
+  std::vector<SkippedToken> skipped;
 };
-// Scores every scene of the job (NAVSIM v1.1 PDM score). Scenes with missing sensor files or that
-// cannot be scored are skipped with a warning and counted.
+// Scores every scene of the job (NAVSIM v1.1 PDM score). The scene set does not depend on the planner:
+// every planner loads each scene's sensors and scorer input first, so a scene skipped for one planner
+// is skipped, with the same reason, for all. Scenes that cannot be used are reported in `skipped`
+// (job.strict: the first one throws). Unknown or duplicate split tokens are InputErrors naming the
+// split file.
 EvalOutcome runEval(const EvalJob& job);
 
 }  // namespace td::app

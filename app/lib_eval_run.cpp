@@ -4,6 +4,8 @@
 #include <optional>
 #include <unordered_map>
 
+#include <c10/util/Exception.h>
+
 #include "app/lib_eval.hpp"
 #include "engine/core/error.hpp"
 #include "engine/core/log.hpp"
@@ -39,98 +41,127 @@ EvalOutcome runEval(const EvalJob& job) {
   if (oracle && kind != PlannerKind::Checkpoint) throw UsageError("--select oracle applies to --planner ckpt only");
   if (kind == PlannerKind::Checkpoint && (!job.planner || !job.request))
     throw engine::Error("runEval: a ckpt evaluation needs a planner and a request");
-  const data::EvalSet set = data::EvalSet::open(job.dataDir, job.split);
-  // The training-safe view decides which scenes have usable sensors (and loads them for ckpt).
-  const data::TrainingSet sensors = data::TrainingSet::open(job.dataDir, job.split);
+  EvalOutcome out;
+  std::vector<data::SkippedScene> unreadable;  // tokens of logs that cannot be read
+  const data::EvalSet set = data::EvalSet::open(job.dataDir, job.split, job.strict ? nullptr : &unreadable);
+  // The training-safe view decides which scenes have usable sensors (and loads them).
+  std::vector<std::string> unreadableLogs;
+  const data::TrainingSet sensors =
+      data::TrainingSet::open(job.dataDir, job.split, "", job.strict ? nullptr : &unreadableLogs);
   std::unordered_map<std::string, size_t> sensorIndex;
   for (size_t i = 0; i < sensors.size(); ++i) sensorIndex[sensors.token(i)] = i;
+  std::unordered_map<std::string, const data::SkippedScene*> dropped;
+  for (const auto& d : sensors.droppedList()) dropped[d.token] = &d;
+  if (job.shard.index == 0)
+    for (const auto& u : unreadable) out.skipped.push_back({u.token, u.file, u.reason, false});
 
   const size_t total = job.limit > 0 ? std::min(set.size(), job.limit) : set.size();
   std::vector<size_t> mine;
   for (size_t j = 0; j < total; ++j)
     if (job.shard.owns(j)) mine.push_back(j);
 
-  EvalOutcome out;
   out.scenesInShard = mine.size();
   engine::ProgressBar bar(static_cast<int64_t>(mine.size()), "eval " + job.plannerName, job.progress);
+  // A model whose trajectories the PDM score cannot take fails every scene: not a per-scene skip.
+  struct ModelMismatch : engine::Error {
+    using engine::Error::Error;
+  };
   for (size_t j : mine) {
     const data::Scene& scene = set.scene(j);
     bar.advance(0, scene.token);
+    const std::string logFile = data::logJsonPath(job.dataDir, scene.log->name);
+    auto skip = [&](const std::string& file, const std::string& reason, bool sensorProblem) {
+      if (job.strict)
+        throw engine::InputError(file, "scene " + scene.token + ": " + reason + " (--strict: evaluation stopped)");
+      TD_WARN("scene " << scene.token << " skipped: " << file << ": " << reason);
+      out.skipped.push_back({scene.token, file, reason, sensorProblem});
+      if (sensorProblem)
+        ++out.skippedSensors;
+      else
+        ++out.skippedInvalid;
+      bar.advance();
+    };
     const auto sit = sensorIndex.find(scene.token);
     if (sit == sensorIndex.end()) {
-      ++out.skippedSensors;  // TrainingSet::open already warned with the file and problem
-      bar.advance();
+      const auto d = dropped.find(scene.token);
+      if (d != dropped.end())
+        skip(d->second->file, d->second->reason, true);
+      else
+        skip(logFile, "not among the scenes with usable sensors", true);
       continue;
     }
-    std::optional<eval::MetricCache> cache;
+    // The scene's own failures (unreadable sensor bytes, scorer input, the planner) skip this scene only.
+    bool sensorStage = true;
     try {
-      cache = eval::buildMetricCache(eval::pdmSceneFromScene(scene));
-    } catch (const engine::InputError& e) {
-      TD_WARN("scene " << scene.token << " cannot be scored, skipped: " << e.what());
-      ++out.skippedInvalid;
-      bar.advance();
-      continue;
-    }
-    std::vector<Pose2> poses;
-    switch (kind) {
-      case PlannerKind::Expert:
-        poses = eval::expertPoses(scene);
-        break;
-      case PlannerKind::ConstantVelocity:
-        poses = eval::constantVelocityPoses(cache->ego);
-        break;
-      case PlannerKind::PdmClosed:
-        poses = eval::posesFromStates(cache->ego, cache->pdmClosed.states);
-        break;
-      case PlannerKind::Checkpoint: {
-        const auto features = sensors.tryLoad(sit->second);
-        if (!features) {
-          ++out.skippedSensors;
-          bar.advance();
-          continue;
-        }
-        engine::runtime::PlanRequest r = *job.request;
-        r.seed = job.seed + j;
-        const auto t0 = std::chrono::steady_clock::now();
-        const engine::runtime::PlanResult plan = job.planner->plan(engine::runtime::planInputFrom(*features), r);
-        out.planSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        ++out.plans;
-        if (plan.numPoses != eval::kNumTrajectoryPoses)
-          throw engine::Error("the model plans " + std::to_string(plan.numPoses) + " poses, the PDM score needs " +
-                              std::to_string(eval::kNumTrajectoryPoses));
-        auto samplePoses = [&](int k) {
-          std::vector<Pose2> ps;
-          const float* t = plan.trajectory(k);
-          for (int p = 0; p < plan.numPoses; ++p) ps.emplace_back(t[3 * p], t[3 * p + 1], t[3 * p + 2]);
-          return ps;
-        };
-        if (!oracle) {
-          poses = samplePoses(plan.chosen);
+      const data::SceneFeatures features = sensors.load(sit->second);
+      sensorStage = false;
+      const eval::MetricCache cache = eval::buildMetricCache(eval::pdmSceneFromScene(scene));
+      std::vector<Pose2> poses;
+      switch (kind) {
+        case PlannerKind::Expert:
+          poses = eval::expertPoses(scene);
+          break;
+        case PlannerKind::ConstantVelocity:
+          poses = eval::constantVelocityPoses(cache.ego);
+          break;
+        case PlannerKind::PdmClosed:
+          poses = eval::posesFromStates(cache.ego, cache.pdmClosed.states);
+          break;
+        case PlannerKind::Checkpoint: {
+          engine::runtime::PlanRequest r = *job.request;
+          r.seed = job.seed + j;
+          const auto t0 = std::chrono::steady_clock::now();
+          const engine::runtime::PlanResult plan = job.planner->plan(engine::runtime::planInputFrom(features), r);
+          out.planSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          ++out.plans;
+          if (plan.numPoses != eval::kNumTrajectoryPoses)
+            throw ModelMismatch("the model plans " + std::to_string(plan.numPoses) + " poses, the PDM score needs " +
+                                std::to_string(eval::kNumTrajectoryPoses));
+          auto samplePoses = [&](int k) {
+            std::vector<Pose2> ps;
+            const float* t = plan.trajectory(k);
+            for (int p = 0; p < plan.numPoses; ++p) ps.emplace_back(t[3 * p], t[3 * p + 1], t[3 * p + 2]);
+            return ps;
+          };
+          if (!oracle) {
+            poses = samplePoses(plan.chosen);
+            break;
+          }
+          // Best-of-K: score every sample, keep the best; record the spread of the K scores.
+          double best = -1, sum = 0, sum2 = 0;
+          for (int k = 0; k < plan.k; ++k) {
+            auto ps = samplePoses(k);
+            const double sc = eval::scoreTrajectory(cache, ps, "sample").score;
+            sum += sc, sum2 += sc * sc;
+            if (sc > best) best = sc, poses = std::move(ps);
+          }
+          const double mean = sum / plan.k;
+          out.sampleScoreStd.push_back(std::sqrt(std::max(0.0, sum2 / plan.k - mean * mean)));
           break;
         }
-        // Best-of-K: score every sample, keep the best; record the spread of the K scores.
-        double best = -1, sum = 0, sum2 = 0;
-        for (int k = 0; k < plan.k; ++k) {
-          auto ps = samplePoses(k);
-          const double sc = eval::scoreTrajectory(*cache, ps, "sample").score;
-          sum += sc, sum2 += sc * sc;
-          if (sc > best) best = sc, poses = std::move(ps);
-        }
-        const double mean = sum / plan.k;
-        out.sampleScoreStd.push_back(std::sqrt(std::max(0.0, sum2 / plan.k - mean * mean)));
-        break;
       }
+      const eval::PdmResult r = eval::scoreTrajectory(cache, poses, job.plannerName + " plan");
+      EvalRow row;
+      row.token = scene.token;
+      row.logName = scene.log->name;
+      row.scenarioType = scene.log->scenario.empty() ? "unknown" : scene.log->scenario;
+      row.metrics = {r.noAtFaultCollision, r.drivableAreaCompliance, r.drivingDirectionCompliance,
+                     r.timeToCollision,    r.egoProgress,            r.comfort,
+                     r.score};
+      out.rows.push_back(std::move(row));
+      bar.advance();
+    } catch (const ModelMismatch&) {
+      throw;
+    } catch (const engine::InputError& e) {
+      // InputError's text starts with its file; keep only the problem for the reason column.
+      const std::string what = e.what();
+      const std::string prefix = e.file() + ": ";
+      skip(e.file(), what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what, sensorStage);
+    } catch (const c10::Error& e) {
+      skip(logFile, std::string("planner failed: ") + e.what_without_backtrace(), false);
+    } catch (const std::exception& e) {
+      skip(logFile, std::string(sensorStage ? "" : "cannot be scored: ") + e.what(), sensorStage);
     }
-    const eval::PdmResult r = eval::scoreTrajectory(*cache, poses, job.plannerName + " plan");
-    EvalRow row;
-    row.token = scene.token;
-    row.logName = scene.log->name;
-    row.scenarioType = scene.log->scenario.empty() ? "unknown" : scene.log->scenario;
-    row.metrics = {r.noAtFaultCollision, r.drivableAreaCompliance, r.drivingDirectionCompliance,
-                   r.timeToCollision,    r.egoProgress,            r.comfort,
-                   r.score};
-    out.rows.push_back(std::move(row));
-    bar.advance();
   }
   bar.finish();
   return out;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -39,7 +40,8 @@ nlohmann::json parseJsonFile(const std::string& path) {
   const std::string text = readFile(path);
   try {
     return json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
+    // parse_error and also out_of_range (a number such as 1e999 that overflows a double).
     throw InputError(path, std::string("invalid JSON: ") + e.what());
   }
 }
@@ -302,11 +304,16 @@ std::vector<std::string> readSplitFile(const std::string& dir, const std::string
   std::vector<std::string> out;
   std::string line;
   int n = 0;
+  std::map<std::string, int> lineOf;
   while (std::getline(in, line)) {
     ++n;
     if (line.empty()) continue;
     if (line.size() != 16 || line.find_first_not_of("0123456789abcdef") != std::string::npos)
       throw InputError(file, "line " + std::to_string(n) + ": '" + line + "' is not a 16-hex scene token");
+    const auto [it, fresh] = lineOf.emplace(line, n);
+    if (!fresh)
+      throw InputError(file, "line " + std::to_string(n) + ": token " + line + " is already on line " +
+                                 std::to_string(it->second) + " (a scene would be scored twice)");
     out.push_back(line);
   }
   return out;
@@ -314,7 +321,7 @@ std::vector<std::string> readSplitFile(const std::string& dir, const std::string
 
 // ---- EvalSet ------------------------------------------------------------------------------------
 
-EvalSet EvalSet::open(const std::string& dir, const std::string& split) {
+EvalSet EvalSet::open(const std::string& dir, const std::string& split, std::vector<SkippedScene>* skipped) {
   EvalSet set;
   set.m_info = readDatasetInfo(dir);
   std::vector<std::string> splits;
@@ -327,15 +334,36 @@ EvalSet EvalSet::open(const std::string& dir, const std::string& split) {
   for (const auto& s : splits) {
     const auto tokenList = readSplitFile(dir, s);
     const std::set<std::string> tokens(tokenList.begin(), tokenList.end());
+    std::set<std::string> found;
+    std::string failedFiles, failedReasons;  // the split's unreadable logs
     for (const auto& logName : set.m_info.splits[s]) {
-      const auto log = readLog(dir, logName);
+      std::shared_ptr<const Log> log;
+      try {
+        log = readLog(dir, logName);
+      } catch (const InputError& e) {
+        if (!skipped) throw;
+        TD_WARN("log " << logName << " cannot be read, its scenes are skipped: " << e.what());
+        failedFiles += (failedFiles.empty() ? "" : ", ") + e.file();
+        failedReasons += (failedReasons.empty() ? "" : "; ") + std::string(e.what());
+        continue;
+      }
       for (int first : sliceScenes(*log)) {
         Scene sc;
         sc.log = log;
         sc.firstFrame = first;
         sc.token = sc.current().token;
-        if (tokens.count(sc.token)) set.m_scenes.push_back(std::move(sc));
+        if (tokens.count(sc.token)) {
+          found.insert(sc.token);
+          set.m_scenes.push_back(std::move(sc));
+        }
       }
+    }
+    for (const auto& t : tokenList) {
+      if (found.count(t)) continue;
+      if (failedFiles.empty())
+        throw InputError(splitFilePath(dir, s), "token " + t + " is not a scene of any log of split '" + s +
+                                                    "' (dataset.json lists its logs)");
+      skipped->push_back({t, failedFiles, "log cannot be read: " + failedReasons});
     }
   }
   return set;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "engine/data/scene.hpp"
+#include "engine/data/skipped_scene.hpp"
 
 namespace td::engine::data {
 
@@ -35,7 +36,8 @@ std::string logJsonPath(const std::string& datasetDir, const std::string& logNam
 void writeLog(const std::string& datasetDir, const Log& log);
 std::shared_ptr<const Log> readLog(const std::string& datasetDir, const std::string& logName);
 
-// splits/<split>.txt: one scene token per line.
+// splits/<split>.txt: one scene token per line (16 lowercase hex digits); a token listed twice is an
+// InputError naming the file and both lines.
 std::string splitFilePath(const std::string& datasetDir, const std::string& split);
 void writeSplitFile(const std::string& datasetDir, const std::string& split,
                     const std::vector<std::string>& tokens);
@@ -45,8 +47,14 @@ std::vector<std::string> readSplitFile(const std::string& datasetDir, const std:
 // (that is engine/data/features.hpp's TrainingSet).
 class EvalSet {
  public:
-  // split: "train", "val", "test" or "all".
-  static EvalSet open(const std::string& datasetDir, const std::string& split);
+  // split: "train", "val", "test" or "all". A split token that no log of the split has is an
+  // InputError naming the split file (as are duplicate tokens, see readSplitFile).
+  // With `skipped` null, a log that cannot be read throws. Otherwise the log is left out and each of
+  // the split's tokens that no readable log provides is appended to `skipped` with the failed log's
+  // file and reason (the tokens of an unreadable log cannot be told apart from unknown ones, so unknown
+  // tokens are then reported as skipped, not as errors).
+  static EvalSet open(const std::string& datasetDir, const std::string& split,
+                      std::vector<SkippedScene>* skipped = nullptr);
   size_t size() const { return m_scenes.size(); }
   const Scene& scene(size_t i) const { return m_scenes.at(i); }
   const DatasetInfo& info() const { return m_info; }

@@ -129,7 +129,8 @@ std::string sensorProblem(const std::string& path, bool lidar) {
 }
 }  // namespace
 
-TrainingSet TrainingSet::open(const std::string& dir, const std::string& split, const std::string& preset) {
+TrainingSet TrainingSet::open(const std::string& dir, const std::string& split, const std::string& preset,
+                              std::vector<std::string>* unreadableLogs) {
   TrainingSet set;
   const DatasetInfo info = readDatasetInfo(dir);
   set.m_preset = sensorPreset(preset.empty() ? info.preset : preset);
@@ -146,24 +147,30 @@ TrainingSet TrainingSet::open(const std::string& dir, const std::string& split, 
     for (const auto& logName : info.splits.at(s)) {
       const std::string file = logJsonPath(dir, logName);
       const std::string folder = (fs::path(dir) / logName).string();
-      const nlohmann::json j = parseJsonFile(file);
-      const JsonField f(j, file);
       // Only calibration, ego states and sensor names are read; "map" and "annotations" never are.
       auto cams = std::make_shared<std::array<CameraCalibration, kNumCameras>>();
-      const JsonField cf = f["cameras"];
-      if (cf.size() != kNumCameras) cf.fail("expected 3 cameras");
-      for (size_t c = 0; c < kNumCameras; ++c) (*cams)[c] = parseCamera(cf.at(c));
       auto frames = std::make_shared<std::vector<EgoFrame>>();
-      const JsonField fr = f["frames"];
-      for (size_t i = 0; i < fr.size(); ++i) {
-        Frame tmp;
-        parseFrameSensors(fr.at(i), tmp);
-        EgoFrame e;
-        e.token = tmp.token;
-        e.ego = tmp.ego;
-        for (size_t c = 0; c < kNumCameras; ++c) e.cameraFiles[c] = (fs::path(folder) / tmp.cameraFiles[c]).string();
-        e.lidarFile = (fs::path(folder) / tmp.lidarFile).string();
-        frames->push_back(std::move(e));
+      try {
+        const nlohmann::json j = parseJsonFile(file);
+        const JsonField f(j, file);
+        const JsonField cf = f["cameras"];
+        if (cf.size() != kNumCameras) cf.fail("expected 3 cameras");
+        for (size_t c = 0; c < kNumCameras; ++c) (*cams)[c] = parseCamera(cf.at(c));
+        const JsonField fr = f["frames"];
+        for (size_t i = 0; i < fr.size(); ++i) {
+          Frame tmp;
+          parseFrameSensors(fr.at(i), tmp);
+          EgoFrame e;
+          e.token = tmp.token;
+          e.ego = tmp.ego;
+          for (size_t c = 0; c < kNumCameras; ++c) e.cameraFiles[c] = (fs::path(folder) / tmp.cameraFiles[c]).string();
+          e.lidarFile = (fs::path(folder) / tmp.lidarFile).string();
+          frames->push_back(std::move(e));
+        }
+      } catch (const InputError&) {
+        if (!unreadableLogs) throw;
+        unreadableLogs->push_back(file);
+        continue;
       }
       const int n = static_cast<int>(frames->size());
       for (int first = 0; first + kSceneFrames <= n; ++first) {
@@ -181,6 +188,8 @@ TrainingSet TrainingSet::open(const std::string& dir, const std::string& split, 
         if (!problem.empty()) {
           TD_WARN("scene " << cur.token << " unusable, skipped: " << problem);
           ++set.m_dropped;
+          const size_t colon = problem.rfind(": ");
+          set.m_droppedList.push_back({cur.token, problem.substr(0, colon), problem.substr(colon + 2)});
           continue;
         }
         set.m_scenes.push_back({cur.token, frames, cams, first});

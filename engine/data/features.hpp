@@ -12,6 +12,7 @@
 
 #include "engine/core/se2.hpp"
 #include "engine/data/scene.hpp"
+#include "engine/data/skipped_scene.hpp"
 #include "engine/data/sensor_preset.hpp"
 
 namespace td::engine::data {
@@ -77,12 +78,16 @@ struct EgoFrame {
 class TrainingSet {
  public:
   // split: "train", "val", "test" or "all". preset: "" takes the dataset's own preset.
+  // With `unreadableLogs` given, a log whose JSON cannot be read is left out (and its file appended
+  // there) instead of throwing: the evaluation reports those scenes and scores the rest.
   static TrainingSet open(const std::string& datasetDir, const std::string& split,
-                          const std::string& preset = "");
+                          const std::string& preset = "", std::vector<std::string>* unreadableLogs = nullptr);
   size_t size() const { return m_scenes.size(); }
   const std::string& token(size_t i) const { return m_scenes.at(i).token; }
   const SensorPreset& preset() const { return m_preset; }
   size_t droppedScenes() const { return m_dropped; }
+  // The dropped scenes with the sensor file at fault and its problem.
+  const std::vector<SkippedScene>& droppedList() const { return m_droppedList; }
   SceneFeatures load(size_t i) const;
   std::optional<SceneFeatures> tryLoad(size_t i) const;
 
@@ -96,6 +101,7 @@ class TrainingSet {
   SensorPreset m_preset;
   std::vector<Item> m_scenes;
   size_t m_dropped = 0;
+  std::vector<SkippedScene> m_droppedList;
 };
 
 }  // namespace td::engine::data

@@ -350,3 +350,112 @@ TEST_F(CliEval, EvalUsageErrors) {
   }
   EXPECT_FALSE(fs::exists(workDir() + "/u.csv"));
 }
+
+// ---- failure isolation (issue 16) -------------------------------------------------------------
+
+namespace {
+// A private copy of the shared dataset that a test may break.
+std::string copyDataset(const std::string& name) {
+  const std::string d = workDir() + "/" + name;
+  fs::remove_all(d);
+  fs::copy(workDir() + "/data", d, fs::copy_options::recursive);
+  return d;
+}
+std::string replaceFirst(std::string s, const std::string& from, const std::string& to) {
+  const size_t at = s.find(from);
+  if (at != std::string::npos) s.replace(at, from.size(), to);
+  return s;
+}
+}  // namespace
+
+TEST_F(CliEval, UnreadableLogIsReportedAndTheRestScored) {
+  const std::string d = copyDataset("badlog");
+  // The number 1e999 overflows a double: before, eval aborted with the JSON library's raw text and no CSV.
+  const std::string logFile = d + "/log_0000/log.json";
+  const std::string text = slurp(logFile);
+  ASSERT_NE(text.find("\"timestamp_us\":"), std::string::npos);
+  writeText(logFile, replaceFirst(text, "\"width\":", "\"width\":1e999,\"w\":"));
+  const auto good = data::EvalSet::open(dataDir(), "all");
+  const auto test = data::EvalSet::open(dataDir(), "test");  // log_0001's scenes: the ones left
+  const std::string csv = workDir() + "/badlog.csv", json = workDir() + "/badlog.json";
+  const CmdResult r = trajdiff("eval --data " + d + " --split all --planner expert --quiet --csv " + csv + " --json " + json);
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(csvLines(csv).size(), 1 + test.size());
+  const auto j = nlohmann::json::parse(slurp(json));
+  ASSERT_EQ(j["skipped"].size(), good.size() - test.size());
+  for (const auto& s : j["skipped"]) {
+    EXPECT_EQ(s["file"].get<std::string>(), logFile);
+    EXPECT_NE(s["reason"].get<std::string>().find("1e999"), std::string::npos) << s.dump();
+    EXPECT_EQ(test.find(s["token"].get<std::string>()), -1);
+  }
+  EXPECT_NE(r.out.find("skipped " + j["skipped"][0]["token"].get<std::string>()), std::string::npos) << r.out;
+  // --strict: the first unusable input stops the evaluation, naming the file.
+  const CmdResult s = trajdiff("eval --data " + d + " --split all --planner expert --quiet --strict --csv " + workDir() + "/strict.csv");
+  EXPECT_EQ(s.rc, 1);
+  EXPECT_NE(s.err.find(logFile), std::string::npos) << s.err;
+  EXPECT_NE(s.err.find("1e999"), std::string::npos) << s.err;
+  EXPECT_FALSE(fs::exists(workDir() + "/strict.csv"));
+}
+
+TEST_F(CliEval, UndecodableCameraIsSkippedForEveryPlanner) {
+  const std::string d = copyDataset("badjpeg");
+  const auto set = data::EvalSet::open(d, "test");
+  ASSERT_GT(set.size(), 2u);
+  const data::Scene& victim = set.scene(1);
+  const std::string jpg = victim.log->folder + "/" + victim.current().cameraFiles[1];
+  // A JPEG start marker, then garbage: it passes the open-time check and fails the decode. Before, the
+  // non-learned planners (which never decoded) scored this scene and the checkpoint planner skipped it.
+  writeText(jpg, std::string("\xFF\xD8\xFF\xE0", 4) + std::string(200, 'x'));
+  for (const std::string planner : {"expert", "constant-velocity", "pdm-closed"}) {
+    const std::string csv = workDir() + "/badjpeg_" + planner + ".csv", json = csv + ".json";
+    const CmdResult r = trajdiff("eval --data " + d + " --split test --planner " + planner + " --quiet --csv " + csv +
+                                 " --json " + json);
+    ASSERT_EQ(r.rc, 0) << planner << ": " << r.err;
+    EXPECT_EQ(csvLines(csv).size(), set.size()) << planner;  // header + all but one scene
+    EXPECT_EQ(slurp(csv).find(victim.token), std::string::npos) << planner;
+    const auto j = nlohmann::json::parse(slurp(json));
+    ASSERT_EQ(j["skipped"].size(), 1u) << planner;
+    EXPECT_EQ(j["skipped"][0]["token"], victim.token);
+    EXPECT_EQ(j["skipped"][0]["file"], jpg);
+    EXPECT_NE(j["skipped"][0]["reason"].get<std::string>().find("cannot decode image"), std::string::npos);
+    EXPECT_EQ(j["skipped_missing_sensors"], 1);
+  }
+  // Two planners in one eval: one CSV each, on the same scenes, the skipped one reported by both.
+  const std::string csv = workDir() + "/two.csv";
+  const CmdResult r = trajdiff("eval --data " + d + " --split test --planner expert,constant-velocity --quiet --csv " +
+                               csv + " --json " + workDir() + "/two.json");
+  ASSERT_EQ(r.rc, 0) << r.err;
+  auto tokens = [&](const std::string& file) {
+    std::vector<std::string> t;
+    for (const auto& l : csvLines(file)) t.push_back(l.substr(0, l.find(',')));
+    return t;
+  };
+  const auto a = tokens(workDir() + "/two_expert.csv"), b = tokens(workDir() + "/two_constant-velocity.csv");
+  EXPECT_EQ(a.size(), set.size());
+  EXPECT_EQ(a, b);
+  for (const char* p : {"expert", "constant-velocity"}) {
+    const auto j = nlohmann::json::parse(slurp(workDir() + "/two_" + std::string(p) + ".json"));
+    ASSERT_EQ(j["skipped"].size(), 1u) << p;
+    EXPECT_EQ(j["skipped"][0]["token"], victim.token);
+  }
+}
+
+TEST_F(CliEval, UnknownAndDuplicateSplitTokensAreErrorsNamingTheSplitFile) {
+  const std::string d = copyDataset("badsplit");
+  const std::string split = d + "/splits/test.txt";
+  const std::string original = slurp(split);
+  const std::string first = original.substr(0, 16);
+  writeText(split, original + "ffffffffffffffff\n");
+  CmdResult r = trajdiff("eval --data " + d + " --split test --planner expert --quiet --csv " + workDir() + "/bs.csv");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find(split + ": token ffffffffffffffff is not a scene of any log of split 'test'"), std::string::npos)
+      << r.err;
+  writeText(split, original + first + "\n");
+  r = trajdiff("eval --data " + d + " --split test --planner expert --quiet --csv " + workDir() + "/bs.csv");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find(split + ": line " + std::to_string(lines(original) + 1) + ": token " + first +
+                       " is already on line 1"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(workDir() + "/bs.csv"));
+}
