@@ -1,6 +1,9 @@
 // Figure layout, drawing, off-screen rendering, recipes, batches and video export.
 #include "renderers/figure/figure.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -286,20 +289,24 @@ struct VideoWriter::Impl {
 
 VideoWriter::VideoWriter(const std::string& path, int width, int height, double fps)
     : m(std::make_unique<Impl>()), m_path(path), m_width(width), m_height(height) {
-  // Temp name keeps the .mp4 extension: OpenCV picks the container from it.
+  // Temp name in the target's folder (rename stays atomic) that keeps the .mp4 extension: OpenCV
+  // picks the container from it. The pid keeps two renders to one name apart.
   const std::filesystem::path p(path);
-  m_tmp = (p.parent_path() / (".tmp_" + p.filename().string())).string();
+  m_tmp = (p.parent_path() / (".tmp_" + std::to_string(::getpid()) + "_" + p.filename().string())).string();
   if (!m->writer.open(m_tmp, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
-                      cv::Size(width, height), true))
-    throw InputError(path, "OpenCV cannot open an MP4 writer (mp4v) here");
+                      cv::Size(width, height), true) ||
+      !m->writer.isOpened()) {
+    std::error_code ec;
+    std::filesystem::remove(m_tmp, ec);
+    throw InputError(path, "OpenCV cannot open an MP4 writer (mp4v) for " + m_tmp +
+                               " (no FFmpeg backend, or the folder is not writable)");
+  }
 }
 
 VideoWriter::~VideoWriter() {
-  if (m->writer.isOpened()) {
-    m->writer.release();
-    std::error_code ec;
-    std::filesystem::remove(m_tmp, ec);
-  }
+  if (m->writer.isOpened()) m->writer.release();
+  std::error_code ec;
+  std::filesystem::remove(m_tmp, ec);  // an unfinished or unverified video never stays behind
 }
 
 void VideoWriter::add(const Image8& f) {
@@ -314,9 +321,40 @@ void VideoWriter::add(const Image8& f) {
 
 void VideoWriter::close() {
   m->writer.release();
+  // cv::VideoWriter::write reports nothing (a full disk or a file size limit goes unnoticed), so the
+  // finished temp file is read back: it must open, and hold every frame at the right size, before it
+  // replaces anything. On failure the temp file goes and a previous video at m_path stays as it was.
+  namespace fs = std::filesystem;
+  auto fail = [&](const std::string& why) {
+    std::error_code ec;
+    fs::remove(m_tmp, ec);
+    throw InputError(m_path, why + "; nothing was replaced");
+  };
+  if (m_frames == 0) fail("no frames to write");
   std::error_code ec;
-  std::filesystem::rename(m_tmp, m_path, ec);
-  if (ec) throw InputError(m_path, "cannot move the finished video into place: " + ec.message());
+  const auto bytes = fs::file_size(m_tmp, ec);
+  if (ec || bytes == 0) fail("the video writer produced no data (disk full?)");
+  int frames = 0;
+  {
+    cv::VideoCapture cap(m_tmp, cv::CAP_FFMPEG);
+    if (!cap.isOpened()) fail("the written video cannot be read back (disk full or an encoder failure)");
+    cv::Mat frame;
+    while (cap.read(frame)) {
+      if (frame.cols != m_width || frame.rows != m_height)
+        fail("the written video has a " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
+             " frame, expected " + std::to_string(m_width) + "x" + std::to_string(m_height));
+      ++frames;
+    }
+  }
+  if (frames != m_frames)
+    fail("the written video reads back " + std::to_string(frames) + " of " + std::to_string(m_frames) +
+         " frames (disk full or a file size limit?)");
+  const int fd = ::open(m_tmp.c_str(), O_RDONLY);
+  const bool synced = fd >= 0 && ::fsync(fd) == 0;
+  if (fd >= 0) ::close(fd);
+  if (!synced) fail("cannot flush the video to disk");
+  fs::rename(m_tmp, m_path, ec);
+  if (ec) fail("cannot move the finished video into place: " + ec.message());
 }
 
 // ---- recipes -----------------------------------------------------------------------------------

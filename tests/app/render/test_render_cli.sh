@@ -49,4 +49,19 @@ printf 'token,valid,score\n%s,True,0.9\n%s,True,0.2\n' "$TOKEN" "$TOKEN2" > "$WO
 # Denoising video: 3 steps + the start = 4 frames.
 "$BIN" render "${BASE[@]}" --token "$TOKEN" --view filmstrip --video "$WORK/v.mp4" > /dev/null
 [ -s "$WORK/v.mp4" ] || fail "no video written"
+
+# A video write that fails (here: a 16 KiB file size limit, as a full disk would) is an error, and
+# the good video from before stays as it was, with no temp file left (issue 16: it was reported as
+# "wrote ... (N frames)" with exit 0 and the corrupt file replaced the good one).
+cp "$WORK/v.mp4" "$WORK/v_good.mp4"
+set +e
+( trap '' XFSZ; ulimit -f 16; exec "$BIN" render "${BASE[@]}" --token "$TOKEN" --steps 6 --view panel-grid --size 640x400 \
+    --video "$WORK/v.mp4" ) > /dev/null 2> "$WORK/err.txt"
+rc=$?
+set -e
+[ $rc -eq 1 ] || fail "a failed video write should exit 1, got $rc ($(cat "$WORK/err.txt"))"
+grep -q "v.mp4: .*nothing was replaced" "$WORK/err.txt" || fail "failed video message: $(cat "$WORK/err.txt")"
+! grep -q "wrote" "$WORK/err.txt" || fail "a failed video was reported as written"
+cmp -s "$WORK/v.mp4" "$WORK/v_good.mp4" || fail "the failed write replaced the previous video"
+[ -z "$(find "$WORK" -name '.tmp_*')" ] || fail "a temp video was left behind: $(find "$WORK" -name '.tmp_*')"
 echo "render CLI: ok"
