@@ -11,6 +11,7 @@ PKGS=(
   python3-torch python3-numpy python3-scipy
   xvfb x11-utils imagemagick xdotool
   qemu-user
+  clang libclang-rt-14-dev
 )
 
 missing=()

@@ -10,3 +10,6 @@ cmake --build build -j"$JOBS"
 cd build
 # Tests that need a real window start their own Xvfb (xvfb-run) — nothing else needs a display.
 ctest --output-on-failure --timeout 900 -j1 "$@"
+cd ..
+# libFuzzer targets (tests/fuzz, a clang build of its own): each runs a bounded time and any crash fails.
+TD_FUZZ_SECONDS="${TD_FUZZ_SECONDS:-20}" bash tests/fuzz/run.sh
