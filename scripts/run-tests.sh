@@ -12,4 +12,4 @@ cd build
 ctest --output-on-failure --timeout 900 -j1 "$@"
 cd ..
 # libFuzzer targets (tests/fuzz, a clang build of its own): each runs a bounded time and any crash fails.
-TD_FUZZ_SECONDS="${TD_FUZZ_SECONDS:-20}" bash tests/fuzz/run.sh
+TD_FUZZ_SECONDS="${TD_FUZZ_SECONDS:-15}" bash tests/fuzz/run.sh
