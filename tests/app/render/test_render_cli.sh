@@ -30,6 +30,8 @@ grep -q "bad.pt' does not load" "$WORK/err.txt" || fail "bad checkpoint message:
 [ ! -e "$WORK/x.png" ] || fail "a failed run left an output file"
 set +e; "$BIN" render "${BASE[@]}" --token "$TOKEN" --size 12 --out "$WORK/x.png" 2>/dev/null; rc=$?; set -e
 [ $rc -eq 2 ] || fail "bad --size should exit 2, got $rc"
+set +e; "$BIN" render "${BASE[@]}" --token "$TOKEN" --video "$WORK/f.mp4" --fps 0 2>"$WORK/err.txt"; rc=$?; set -e
+[ $rc -eq 2 ] && grep -q -- "--fps must be in (0, 240]" "$WORK/err.txt" || fail "--fps 0: exit $rc, $(cat "$WORK/err.txt")"
 
 # A figure, its saved recipe, and the same figure redone from the recipe alone: identical bytes.
 "$BIN" render "${BASE[@]}" --token "$TOKEN" --view cameras,bev --out "$WORK/a.png" --save-recipe "$WORK/r.json" > /dev/null
