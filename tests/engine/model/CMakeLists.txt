@@ -1,5 +1,6 @@
 td_add_test(NAME test_engine_model SOURCES test_modules.cpp test_config.cpp test_fast_ops.cpp test_fast_kernels.cpp
             LIBS td_engine_runtime LABELS engine)
+td_add_test(NAME test_engine_model_config SOURCES test_config_validate.cpp LIBS td_engine_model LABELS engine)
 # The fast paths again on the other backends a build meets: the BLAS split (an official LibTorch build,
 # with no visible oneDNN), oneDNN without the packed GEMM (a CPU without AVX2), and the packed GEMM's
 # AVX2 kernel (this machine picks the AVX-512 one).
