@@ -7,6 +7,7 @@ PKGS=(
   libtorch-dev libopenblas0-pthread libgloo-dev
   libopencv-dev libeigen3-dev nlohmann-json3-dev
   libimgui-dev libglfw3-dev libosmesa6-dev libgl-dev libstb-dev
+  libssl-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-torch python3-numpy python3-scipy
   xvfb x11-utils imagemagick xdotool

@@ -1,6 +1,6 @@
-// Reads a torch.save'd dict (state_dict) in C++. The default `torch.save(model.state_dict(), f)` pickles
-// an OrderedDict followed by a BUILD of its `_metadata`, which LibTorch's unpickler rejects ("Expected
-// GenericDict but got None"); we drop that trailing state from data.pkl and unpickle the rest.
+// torch.save'd dicts (state_dicts) as LibTorch values, read through the restricted unpickler
+// (engine/runtime/pickle_reader.hpp: nothing in the file is called), plus a pickle opcode walker that
+// strips the top-level object's trailing BUILD state.
 #pragma once
 #include <ATen/core/ivalue.h>
 
@@ -9,11 +9,12 @@
 
 namespace td::engine::runtime {
 
-// Returns the unpickled top-level object (a GenericDict for a state_dict).
+// Returns the file's dict of tensors as a GenericDict (name -> tensor). Throws InputError("torch.save").
 c10::IValue loadTorchSavedDict(const std::vector<char>& zipBytes);
 
-// Exposed for tests: the pickle without the top-level object's trailing `state BUILD` (unchanged when
-// there is none). Throws td::engine::Error on an opcode it does not know.
+// The pickle without the top-level object's trailing `state BUILD` (unchanged when there is none).
+// Throws td::engine::Error on an unknown opcode or a malformed/truncated pickle; every length is checked
+// against the bytes that remain, so it always terminates.
 std::string stripTopLevelBuild(const std::string& pickle);
 
 }  // namespace td::engine::runtime
