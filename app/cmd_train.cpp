@@ -25,10 +25,11 @@ namespace train = td::engine::train;
 namespace {
 std::atomic<bool> g_stop{false};
 
-// First Ctrl-C: finish the step, save RUN/last.*, exit 0. A second one kills as usual.
-extern "C" void onSigint(int) {
+// First Ctrl-C or SIGTERM (what `timeout`, schedulers and `kill` send): finish the step, save RUN/last,
+// exit 0. A second one kills as usual.
+extern "C" void onStopSignal(int sig) {
   g_stop.store(true);
-  std::signal(SIGINT, SIG_DFL);
+  std::signal(sig, SIG_DFL);
 }
 
 void applyAblation(const std::string& name, engine::model::ModelConfig& cfg, double constSigma) {
@@ -94,10 +95,14 @@ int cmdTrain(int argc, char** argv) {
            "  Trains with AdamW, linear warm-up then cosine decay, gradient clipping and the paper's loss\n"
            "  weights (200 focal + 10 diffusion; Ego-MLP: L1 on the poses). Writes RUN/train.jsonl,\n"
            "  RUN/config.json, RUN/command.txt, RUN/last.ckpt (+ last.state), RUN/best.ckpt (lowest\n"
-           "  validation loss) and RUN/step_N.ckpt. Ctrl-C finishes the step, saves last and exits 0.\n"
+           "  validation loss) and RUN/step_N.ckpt. Ctrl-C or SIGTERM finishes the step, saves last and exits 0.\n"
+           "  last (checkpoint + training state) is committed as one unit (RUN/last -> RUN/last-STEP-…/), so a\n"
+           "  kill or a full disk at any moment leaves one complete pair that --resume continues from.\n"
            "options:\n"
            "  --epochs N (10)  --batch B (32)  --lr LR (6e-4)  --warmup STEPS (500)  --weight-decay W (1e-4)\n"
            "  --clip G (1.0, 0 = off)  --ckpt-every N (0 = off)  --max-steps N (0 = all epochs)\n"
+           "  --save-every N (200)  commit RUN/last every N steps (0 = not by steps)\n"
+           "  --save-minutes M (10)  … and at least every M minutes (0 = not by time)\n"
            "  --log-every N (10)  --val-split val|none  --val-batches N (0 = whole split)  --seed S (0)\n"
            "  --device cpu|cuda  --workers N (2)  --threads N (one per core)  --resume  --quiet\n"
            "  --val-pdms N (0)  each epoch, PDMS of the chosen plan on the first N validation scenes\n"
@@ -116,7 +121,7 @@ int cmdTrain(int argc, char** argv) {
     return 0;
   }
   args.allowOnly({"config", "data", "out", "epochs", "batch", "lr", "warmup", "weight-decay", "clip", "ckpt-every",
-                  "max-steps", "log-every", "val-split", "val-batches", "seed", "device", "workers", "threads",
+                  "max-steps", "save-every", "save-minutes", "log-every", "val-split", "val-batches", "seed", "device", "workers", "threads",
                   "resume", "quiet", "variant", "ablation", "const-sigma", "cache", "resample", "resample-shift",
                   "resample-lateral", "resample-heading", "noise-inject", "noise-sigma", "val-pdms", "val-k", "nproc",
                   "help", "h"});
@@ -153,7 +158,7 @@ int cmdTrain(int argc, char** argv) {
   engine::DirLock outLock;
   if (!isRank || dopt.rank == 0) outLock = engine::DirLock(o.outDir);
   o.resume = args.has("resume");
-  const bool haveRun = fs::exists(train::lastCheckpointPath(o.outDir));
+  const bool haveRun = train::runHasCheckpoint(o.outDir);
   if (!(o.resume && haveRun)) {
     o.model = engine::model::loadModelConfig(args.require("config"));
     o.model.variant = args.get("variant", "trajdiff");
@@ -179,6 +184,8 @@ int cmdTrain(int argc, char** argv) {
   o.clipNorm = args.getDouble("clip", o.clipNorm);
   o.ckptEvery = getInt64(args, "ckpt-every", 0);
   o.maxSteps = getInt64(args, "max-steps", 0);
+  o.saveEvery = getInt64(args, "save-every", o.saveEvery);
+  o.saveMinutes = args.getDouble("save-minutes", o.saveMinutes);
   o.logEvery = getInt64(args, "log-every", o.logEvery);
   o.valSplit = args.get("val-split", "val");
   o.valBatches = args.getInt("val-batches", 0);
@@ -212,15 +219,18 @@ int cmdTrain(int argc, char** argv) {
   }
   train::Trainer trainer(o);
   if (o.valPdms > 0) trainer.setValidationScorer(validationScorer(o.dataDir, o.valSplit, valK, o.device));
-  auto previous = std::signal(SIGINT, onSigint);
+  auto previous = std::signal(SIGINT, onStopSignal);
+  auto previousTerm = std::signal(SIGTERM, onStopSignal);
   train::TrainSummary s;
   try {
     s = trainer.run();
   } catch (...) {
     std::signal(SIGINT, previous);
+    std::signal(SIGTERM, previousTerm);
     throw;
   }
   std::signal(SIGINT, previous);
+  std::signal(SIGTERM, previousTerm);
   if (dist && dist->rank() != 0) return 0;  // rank 0 reports for the launch
   std::cout << (s.interrupted ? "interrupted" : "finished") << " at step " << s.steps << " (" << s.stepsThisRun
             << " this run, " << s.epochsDone << " epochs), last loss " << s.lastLoss << ", "

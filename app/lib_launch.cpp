@@ -101,6 +101,7 @@ int launchLocalRanks(int nproc, const std::vector<std::string>& args) {
 
   g_interrupts = 0;
   auto previous = std::signal(SIGINT, onLauncherSigint);
+  auto previousTerm = std::signal(SIGTERM, onLauncherSigint);  // SIGTERM stops the ranks like Ctrl-C
   int forwarded = 0, result = 0;
   std::vector<bool> done(pids.size(), false);
   size_t running = pids.size();
@@ -123,11 +124,13 @@ int launchLocalRanks(int nproc, const std::vector<std::string>& args) {
       result = code;
       std::cerr << "trajdiff: rank " << (std::find(pids.begin(), pids.end(), p) - pids.begin()) << " exited with "
                 << code << "; stopping the other ranks\n";
+      // SIGKILL: SIGTERM would ask them to finish a step whose all-reduce waits on the failed rank.
       for (size_t i = 0; i < pids.size(); ++i)
-        if (!done[i]) ::kill(pids[i], SIGTERM);
+        if (!done[i]) ::kill(pids[i], SIGKILL);
     }
   }
   std::signal(SIGINT, previous);
+  std::signal(SIGTERM, previousTerm);
   return result >= 128 ? 1 : result;
 }
 

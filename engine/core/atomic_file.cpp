@@ -1,5 +1,6 @@
-// Crash-safe file writes (temp + rename) and whole-file reads with clear errors.
+// Crash-safe file writes (temp + rename), whole-file reads with clear errors, durable folder updates.
 #include "engine/core/atomic_file.hpp"
+#include "engine/core/durable_fs.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -23,13 +24,38 @@ std::string tempNameFor(const std::string& path) {
   return path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
 }
 void fsyncPath(const std::string& p) {
-  int fd = ::open(p.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
+  int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError(p, std::string("cannot open to fsync: ") + std::strerror(errno));
+  const int rc = ::fsync(fd), err = errno;
+  ::close(fd);
+  if (rc != 0) throw InputError(p, std::string(err == ENOSPC ? "disk full: " : "fsync failed: ") + std::strerror(err));
+}
+std::string parentOf(const std::string& path) {
+  const fs::path parent = fs::path(path).parent_path();
+  return parent.empty() ? std::string(".") : parent.string();
 }
 }  // namespace
+
+void fsyncDirectory(const std::string& dir) {
+  int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw InputError(dir, std::string("cannot open folder to fsync: ") + std::strerror(errno));
+  const int rc = ::fsync(fd), err = errno;
+  ::close(fd);
+  // Some file systems do not support fsync on folders (EINVAL); the rename is still atomic there.
+  if (rc != 0 && err != EINVAL) throw InputError(dir, std::string("fsync failed: ") + std::strerror(err));
+}
+
+void replaceWithSymlink(const std::string& link, const std::string& target) {
+  const std::string tmp = tempNameFor(link);
+  if (::symlink(target.c_str(), tmp.c_str()) != 0)
+    throw InputError(link, std::string("cannot create a symbolic link: ") + std::strerror(errno));
+  if (::rename(tmp.c_str(), link.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw InputError(link, std::string("cannot rename the new link into place: ") + std::strerror(err));
+  }
+  fsyncDirectory(parentOf(link));
+}
 
 void writeFileAtomicWith(const std::string& path,
                          const std::function<void(const std::string&)>& writer) {
@@ -55,7 +81,8 @@ void writeFileAtomic(const std::string& path, const std::string& bytes) {
     if (!out) throw InputError(tmp, std::string("cannot open for writing: ") + std::strerror(errno));
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     out.flush();
-    if (!out) throw InputError(tmp, "write failed (disk full?)");
+    out.close();
+    if (!out) throw InputError(tmp, "write failed (disk full or file size limit?)");
   });
 }
 

@@ -17,6 +17,14 @@ namespace td::engine::model {
 using nlohmann::json;
 
 namespace {
+// A value for an error message: scalars as written, containers by type only (a deeply nested value would
+// make dump() recurse without bound).
+std::string brief(const json& v) {
+  if (v.is_structured()) return std::string("a JSON ") + v.type_name();
+  std::string s = v.dump();
+  return s.size() > 80 ? s.substr(0, 77) + "..." : s;
+}
+
 // JSON numbers are range-checked before conversion (a 1e99 or 3e9 into an int would be undefined
 // behaviour or wrap); every error names the field.
 int toInt(const json& v, const std::string& field) {
@@ -24,23 +32,23 @@ int toInt(const json& v, const std::string& field) {
     const bool tooBig = v.is_number_unsigned() ? v.get<uint64_t>() > uint64_t(std::numeric_limits<int>::max())
                                                : (v.get<int64_t>() > std::numeric_limits<int>::max() ||
                                                   v.get<int64_t>() < std::numeric_limits<int>::min());
-    if (tooBig) throw Error("config: field '" + field + "' = " + v.dump() + " is out of range");
+    if (tooBig) throw Error("config: field '" + field + "' = " + brief(v) + " is out of range");
     return v.get<int>();
   }
   if (v.is_number_float()) {
     const double d = v.get<double>();
     if (!(d == std::floor(d)) || !(std::abs(d) <= double(std::numeric_limits<int>::max())))
-      throw Error("config: field '" + field + "' = " + v.dump() + " must be an integer in range");
+      throw Error("config: field '" + field + "' = " + brief(v) + " must be an integer in range");
     return int(d);
   }
-  throw Error("config: field '" + field + "' must be an integer, got " + v.dump());
+  throw Error("config: field '" + field + "' must be an integer, got " + brief(v));
 }
 double toDouble(const json& v, const std::string& field) {
-  if (!v.is_number()) throw Error("config: field '" + field + "' must be a number, got " + v.dump());
+  if (!v.is_number()) throw Error("config: field '" + field + "' must be a number, got " + brief(v));
   return v.get<double>();
 }
 std::vector<int> toInts(const json& v, const std::string& field) {
-  if (!v.is_array()) throw Error("config: field '" + field + "' must be an array of integers, got " + v.dump());
+  if (!v.is_array()) throw Error("config: field '" + field + "' must be an array of integers, got " + brief(v));
   std::vector<int> out;
   for (size_t i = 0; i < v.size(); ++i) out.push_back(toInt(v[i], field + "[" + std::to_string(i) + "]"));
   return out;
@@ -58,10 +66,10 @@ void get(const json& j, const char* key, T& out, std::set<std::string>& seen, co
   } else if constexpr (std::is_same_v<T, double>) {
     out = toDouble(v, field);
   } else if constexpr (std::is_same_v<T, bool>) {
-    if (!v.is_boolean()) throw Error("config: field '" + field + "' must be true or false, got " + v.dump());
+    if (!v.is_boolean()) throw Error("config: field '" + field + "' must be true or false, got " + brief(v));
     out = v.get<bool>();
   } else if constexpr (std::is_same_v<T, std::string>) {
-    if (!v.is_string()) throw Error("config: field '" + field + "' must be a string, got " + v.dump());
+    if (!v.is_string()) throw Error("config: field '" + field + "' must be a string, got " + brief(v));
     out = v.get<std::string>();
   } else {
     static_assert(std::is_same_v<T, std::vector<int>>);

@@ -122,7 +122,8 @@ NamedTensors manifestTensors(const ZipReader& zip, const json& m) {
         throw InputError(file, "tensor '" + name + "' has an invalid shape");
       const ZipEntry* e = zip.find(t.at("entry").get<std::string>());
       if (!e) throw InputError(file, "tensor '" + name + "': entry '" + t.at("entry").get<std::string>() + "' is missing");
-      const uint64_t want = uint64_t(numel) * uint64_t(c10::elementSize(dtype));
+      const uint64_t esize = uint64_t(c10::elementSize(dtype));
+      const uint64_t want = uint64_t(numel) <= e->size / esize ? uint64_t(numel) * esize : ~uint64_t(0);
       if (e->size != want)
         throw InputError(file, "tensor '" + name + "' entry has " + std::to_string(e->size) + " bytes, shape " +
                                    shapeStr(shape) + " needs " + std::to_string(want) + " (truncated or corrupt)");
@@ -181,14 +182,17 @@ torch::Tensor materialise(const ZipReader& zip, const std::string& prefix, const
   const int64_t esize = int64_t(c10::elementSize(dtype));
   if (st.i > int64_t(bytes.size()) / esize)
     throw InputError(file, "tensor '" + name + "': storage '" + record + "' is shorter than declared (truncated?)");
-  // The highest element the view reaches must lie inside the storage.
+  // A view may not hold more elements than its storage (stride-0 broadcasts are not weights), and the
+  // highest element it reaches must lie inside the storage (overflow-checked).
   int64_t numel = 0;
   if (!elementCount(sizes, numel) || offset < 0) throw InputError(file, "tensor '" + name + "' has an invalid size");
+  if (numel > st.i) throw InputError(file, "tensor '" + name + "' has more elements than its storage");
   int64_t last = offset;
   for (int64_t i = 0; i < nd && numel > 0; ++i) {
-    if (strides[size_t(i)] < 0 || strides[size_t(i)] > (int64_t(1) << 40))
+    int64_t reach = 0;
+    if (strides[size_t(i)] < 0 || __builtin_mul_overflow(sizes[size_t(i)] - 1, strides[size_t(i)], &reach) ||
+        __builtin_add_overflow(last, reach, &last))
       throw InputError(file, "tensor '" + name + "' has an invalid stride");
-    last += (sizes[size_t(i)] - 1) * strides[size_t(i)];
   }
   if (numel > 0 && last >= st.i) throw InputError(file, "tensor '" + name + "' reaches past the end of its storage");
   torch::Tensor storage = tensorFromBytes(file, name, dtype, {st.i}, bytes.data(), size_t(st.i * esize));

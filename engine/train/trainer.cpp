@@ -1,15 +1,19 @@
 // Trainer: the optimisation loop, logging, validation, checkpoints and resume (docs/model.md "Training").
 #include "engine/train/trainer.hpp"
 
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <sstream>
 
 #include "engine/core/atomic_file.hpp"
+#include "engine/core/durable_fs.hpp"
 #include "engine/core/error.hpp"
 #include "engine/core/log.hpp"
 #include "engine/core/progress.hpp"
@@ -26,7 +30,8 @@ namespace td::engine::train {
 namespace fs = std::filesystem;
 
 namespace {
-constexpr const char* kStateFormat = "trajdiff-train-state-v1";
+constexpr const char* kStateFormat = "trajdiff-train-state-v2";  // a data-only tensor archive
+constexpr const char* kLegacyStateFormat = "trajdiff-train-state-v1";  // LibTorch archive (before the link)
 using Clock = std::chrono::steady_clock;
 
 double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
@@ -47,6 +52,8 @@ nlohmann::json optionsJson(const TrainOptions& o) {
           {"weight_decay", o.weightDecay},
           {"clip", o.clipNorm},
           {"ckpt_every", o.ckptEvery},
+          {"save_every", o.saveEvery},
+          {"save_minutes", o.saveMinutes},
           {"max_steps", o.maxSteps},
           {"log_every", o.logEvery},
           {"val_batches", o.valBatches},
@@ -65,11 +72,6 @@ nlohmann::json optionsJson(const TrainOptions& o) {
             {"noise_sigma_m", o.augment.noiseSigma}}}};
 }
 
-c10::IValue readValue(torch::serialize::InputArchive& ar, const std::string& key, const std::string& file) {
-  c10::IValue v;
-  if (!ar.try_read(key, v)) throw InputError(file, "training state has no '" + key + "'");
-  return v;
-}
 }  // namespace
 
 double learningRate(int64_t step, double base, int64_t warmup, int64_t total) {
@@ -81,6 +83,21 @@ double learningRate(int64_t step, double base, int64_t warmup, int64_t total) {
 
 std::string lastCheckpointPath(const std::string& runDir) { return (fs::path(runDir) / "last.ckpt").string(); }
 std::string lastStatePath(const std::string& runDir) { return (fs::path(runDir) / "last.state").string(); }
+std::string lastLinkPath(const std::string& runDir) { return (fs::path(runDir) / "last").string(); }
+bool runHasCheckpoint(const std::string& runDir) {
+  std::error_code ec;
+  return fs::exists(lastCheckpointPath(runDir), ec) || fs::is_symlink(lastLinkPath(runDir), ec);
+}
+std::string committedLastDir(const std::string& runDir) {
+  std::error_code ec;
+  const fs::path link = lastLinkPath(runDir);
+  if (!fs::is_symlink(link, ec)) return "";
+  const fs::path target = fs::read_symlink(link, ec);
+  // Only a plain name made by saveLast: never follow a link out of the run folder.
+  if (ec || target.has_parent_path() || target.string().rfind("last-", 0) != 0)
+    throw InputError(link.string(), "is not a link to a last-STEP folder of this run");
+  return (fs::path(runDir) / target).string();
+}
 
 struct Trainer::Impl {
   TrainOptions opt;
@@ -102,6 +119,13 @@ struct Trainer::Impl {
   int64_t step = 0, epoch = 0, batchInEpoch = 0;
   double bestVal = std::numeric_limits<double>::infinity();
   double elapsed = 0.0;  // seconds of training over all runs
+  // The last committed save (RUN/last), so an unchanged position is not saved twice.
+  struct Saved {
+    bool valid = false;
+    int64_t step = 0, epoch = 0, batchInEpoch = 0;
+  } saved;
+  Clock::time_point lastSave = Clock::now();
+  unsigned saveCounter = 0;
 
   bool writer() const { return rank == 0; }
   int64_t rankBatch() const { return opt.batchSize / world; }
@@ -121,6 +145,9 @@ struct Trainer::Impl {
     if (!(opt.clipNorm >= 0)) throw UsageError("--clip must be >= 0 (0: off)");
     if (opt.ckptEvery < 0 || opt.maxSteps < 0) throw UsageError("--ckpt-every and --max-steps must be >= 0");
     if (opt.logEvery < 1) throw UsageError("--log-every must be >= 1");
+    if (opt.saveEvery < 0) throw UsageError("--save-every must be >= 0 (0: not by steps)");
+    if (!(opt.saveMinutes >= 0) || !std::isfinite(opt.saveMinutes))
+      throw UsageError("--save-minutes must be a finite number >= 0 (0: not by time)");
     if (opt.workers < 0 || opt.workers > 64) throw UsageError("--workers must be in [0, 64]");
     if (opt.model.variant != "trajdiff" && opt.model.variant != "ego_mlp")
       throw UsageError("--variant must be trajdiff or ego_mlp");
@@ -239,85 +266,167 @@ struct Trainer::Impl {
   void saveModel(const std::string& path, const nlohmann::json& extra = nlohmann::json::object()) {
     runtime::saveCheckpoint(path, module(), opt.model, meta(extra));
   }
+  // The checkpoint and the training state go into a new folder RUN/last-STEP-PID-N, fsynced; then the
+  // link RUN/last is renamed onto it (the commit), then the previous folder is removed. At every instant
+  // RUN/last names one complete, resumable pair. Any failure (disk full, …) removes the new folder and
+  // leaves the committed pair as it was.
   void saveLast() {
     if (!writer()) return;
-    // The state first: a crash between the two writes leaves a step mismatch that resume reports.
-    torch::serialize::OutputArchive ar;
-    ar.write("format", c10::IValue(std::string(kStateFormat)));
-    ar.write("step", c10::IValue(step));
-    ar.write("epoch", c10::IValue(epoch));
-    ar.write("batch_in_epoch", c10::IValue(batchInEpoch));
-    ar.write("best_val", c10::IValue(bestVal));
-    ar.write("elapsed", c10::IValue(elapsed));
-    ar.write("seed", c10::IValue(static_cast<int64_t>(opt.seed)));
-    ar.write("batch", c10::IValue(static_cast<int64_t>(opt.batchSize)));
-    ar.write("world", c10::IValue(static_cast<int64_t>(world)));  // resume needs the same world
-    torch::serialize::OutputArchive optAr;
-    optim->save(optAr);
-    ar.write("optimizer", optAr);
-    ar.write("loss_generator", lossGen.get_state());
-    ar.write("torch_generator", at::detail::getDefaultCPUGenerator().get_state());
-    if (device.is_cuda()) ar.write("cuda_generator", at::globalContext().defaultGenerator(device).get_state());
-    const std::string path = lastStatePath(opt.outDir);
-    writeFileAtomicWith(path, [&](const std::string& tmp) {
-      try {
-        ar.save_to(tmp);
-      } catch (const c10::Error& e) {
-        throw InputError(tmp, "cannot write training state: " + firstLine(e.what_without_backtrace()));
-      }
-    });
-    saveModel(lastCheckpointPath(opt.outDir));
+    if (saved.valid && saved.step == step && saved.epoch == epoch && saved.batchInEpoch == batchInEpoch) return;
+    const fs::path run(opt.outDir);
+    const std::string name = "last-" + std::to_string(step) + "-" + std::to_string(::getpid()) + "-" +
+                             std::to_string(saveCounter++);
+    const fs::path dir = run / name;
+    try {
+      std::error_code ec;
+      fs::create_directories(run);
+      if (!fs::create_directory(dir, ec) || ec)
+        throw InputError(dir.string(), "cannot create the checkpoint folder: " + (ec ? ec.message() : "exists"));
+      writeState((dir / "train.state").string());
+      saveModel((dir / "model.ckpt").string());
+      fsyncDirectory(dir.string());
+      replaceWithSymlink(lastLinkPath(opt.outDir), name);  // the commit
+    } catch (const std::exception& e) {
+      std::error_code ec;
+      fs::remove_all(dir, ec);
+      const std::string kept = saved.valid ? "the run stays resumable from step " + std::to_string(saved.step)
+                                           : "nothing was committed yet";
+      throw InputError(opt.outDir, "cannot save the run at step " + std::to_string(step) + " (" +
+                                       firstLine(e.what()) + "); " + kept);
+    }
+    saved = {true, step, epoch, batchInEpoch};
+    lastSave = Clock::now();
+    removeStaleLastDirs(name);
+    // The fixed names, through the link (replaces a pre-link run's regular files once the link exists).
+    for (const auto& [file, inside] : {std::pair{lastCheckpointPath(opt.outDir), "last/model.ckpt"},
+                                       std::pair{lastStatePath(opt.outDir), "last/train.state"}}) {
+      std::error_code ec;
+      if (!fs::is_symlink(file, ec) || fs::read_symlink(file, ec) != inside) replaceWithSymlink(file, inside);
+    }
+  }
+  // Folders last-* other than the committed one: the previous pair, or a save cut short by a crash.
+  void removeStaleLastDirs(const std::string& keep) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(opt.outDir, ec)) {
+      const std::string n = e.path().filename().string();
+      const bool stale = (n.rfind("last-", 0) == 0 && n != keep && !e.is_symlink()) || n.rfind("last.tmp.", 0) == 0 ||
+                         n.rfind("last.ckpt.tmp.", 0) == 0 || n.rfind("last.state.tmp.", 0) == 0;
+      if (stale) fs::remove_all(e.path(), ec);
+    }
+  }
+
+  void writeState(const std::string& path) {
+    nlohmann::json h = {{"step", step},
+                        {"epoch", epoch},
+                        {"batch_in_epoch", batchInEpoch},
+                        {"best_val", std::isfinite(bestVal) ? nlohmann::json(bestVal) : nlohmann::json(nullptr)},
+                        {"elapsed", elapsed},
+                        {"seed", opt.seed},
+                        {"batch", opt.batchSize},
+                        {"world", world}};  // resume needs the same world
+    runtime::NamedTensors t;
+    // AdamW: per parameter (by its index in the one parameter group) the step count and both moments.
+    const auto& params = optim->param_groups().at(0).params();
+    nlohmann::json adam = nlohmann::json::array();
+    for (size_t i = 0; i < params.size(); ++i) {
+      auto it = optim->state().find(c10::guts::to_string(params[i].unsafeGetTensorImpl()));
+      if (it == optim->state().end()) continue;
+      const auto& st = static_cast<const torch::optim::AdamWParamState&>(*it->second);
+      const std::string k = "adamw." + std::to_string(i) + ".";
+      adam.push_back({{"index", i}, {"step", st.step()}, {"amsgrad", st.max_exp_avg_sq().defined()}});
+      t.emplace_back(k + "exp_avg", st.exp_avg());
+      t.emplace_back(k + "exp_avg_sq", st.exp_avg_sq());
+      if (st.max_exp_avg_sq().defined()) t.emplace_back(k + "max_exp_avg_sq", st.max_exp_avg_sq());
+    }
+    h["adamw"] = {{"params", params.size()}, {"state", adam}};
+    t.emplace_back("loss_generator", lossGen.get_state());
+    t.emplace_back("torch_generator", at::detail::getDefaultCPUGenerator().get_state());
+    if (device.is_cuda()) t.emplace_back("cuda_generator", at::globalContext().defaultGenerator(device).get_state());
+    try {
+      runtime::writeTensorArchive(path, kStateFormat, h, t);
+    } catch (const c10::Error& e) {
+      throw InputError(path, "cannot write training state: " + firstLine(e.what_without_backtrace()));
+    }
   }
 
   void loadLast() {
-    const std::string ckpt = lastCheckpointPath(opt.outDir), state = lastStatePath(opt.outDir);
+    const std::string dir = committedLastDir(opt.outDir);
+    if (dir.empty()) {
+      std::error_code ec;
+      if (fs::is_regular_file(lastStatePath(opt.outDir), ec))
+        throw InputError(lastStatePath(opt.outDir),
+                         std::string("a training state from an older TrajDiff (") + kLegacyStateFormat +
+                             ", a LibTorch archive): it is not read, as loading it would need TorchScript; the run "
+                             "cannot be resumed, but its last.ckpt still loads for plan, eval and info");
+      throw InputError(lastLinkPath(opt.outDir), "missing: the run has no committed checkpoint to resume");
+    }
+    const std::string ckpt = (fs::path(dir) / "model.ckpt").string(), state = (fs::path(dir) / "train.state").string();
     const auto info = runtime::readCheckpointInfo(ckpt);
     // The run's own model config wins (the normalisation, switches and sizes it was trained with).
     opt.model = info.config;
     buildModel();
     runtime::loadCheckpointWeights(ckpt, module());
-    torch::serialize::InputArchive ar;
+    const auto a = runtime::readTensorArchive(state, kStateFormat, true);
+    std::map<std::string, torch::Tensor> tensors(a.tensors.begin(), a.tensors.end());
+    auto tensor = [&](const std::string& name) {
+      auto it = tensors.find(name);
+      if (it == tensors.end()) throw InputError(state, "training state has no tensor '" + name + "'");
+      return it->second;
+    };
+    const auto& m = a.manifest;
     try {
-      ar.load_from(state);
+      step = m.at("step").get<int64_t>();
+      epoch = m.at("epoch").get<int64_t>();
+      batchInEpoch = m.at("batch_in_epoch").get<int64_t>();
+      bestVal = m.at("best_val").is_null() ? std::numeric_limits<double>::infinity() : m.at("best_val").get<double>();
+      elapsed = m.at("elapsed").get<double>();
+      if (info.meta.step != step)
+        throw InputError(state, "training state is at step " + std::to_string(step) + " but " + ckpt +
+                                    " is at step " + std::to_string(info.meta.step));
+      const uint64_t seed = m.at("seed").get<uint64_t>();
+      const int64_t batch = m.at("batch").get<int64_t>();
+      if (seed != opt.seed || batch != opt.batchSize)
+        throw UsageError("--resume needs the run's own --seed and --batch (" + state + " has seed " +
+                         std::to_string(seed) + ", batch " + std::to_string(batch) + ")");
+      if (const int64_t w = m.at("world").get<int64_t>(); w != world)
+        throw UsageError("--resume needs the run's own number of ranks (" + state + " was trained on " +
+                         std::to_string(w) + ", this launch has " + std::to_string(world) + ")");
+      const auto& params = optim->param_groups().at(0).params();
+      if (m.at("adamw").at("params").get<size_t>() != params.size())
+        throw InputError(state, "training state is for " + std::to_string(m.at("adamw").at("params").get<size_t>()) +
+                                    " parameters, the model has " + std::to_string(params.size()));
+      for (const auto& e : m.at("adamw").at("state")) {
+        const size_t i = e.at("index").get<size_t>();
+        if (i >= params.size()) throw InputError(state, "AdamW state for parameter " + std::to_string(i) + " out of range");
+        const std::string k = "adamw." + std::to_string(i) + ".";
+        auto st = std::make_unique<torch::optim::AdamWParamState>();
+        st->step(e.at("step").get<int64_t>());
+        st->exp_avg(tensor(k + "exp_avg").to(device));
+        st->exp_avg_sq(tensor(k + "exp_avg_sq").to(device));
+        if (e.at("amsgrad").get<bool>()) st->max_exp_avg_sq(tensor(k + "max_exp_avg_sq").to(device));
+        if (st->exp_avg().sizes() != params[i].sizes() || st->exp_avg_sq().sizes() != params[i].sizes())
+          throw InputError(state, "AdamW moments of parameter " + std::to_string(i) + " do not match its shape");
+        optim->state()[c10::guts::to_string(params[i].unsafeGetTensorImpl())] = std::move(st);
+      }
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(state, std::string("training state manifest is malformed: ") + e.what());
+    }
+    try {
+      lossGen.set_state(tensor("loss_generator"));
+      {
+        at::Generator def = at::detail::getDefaultCPUGenerator();  // a handle onto the global generator
+        std::lock_guard<std::mutex> lock(def.mutex());
+        def.set_state(tensor("torch_generator"));
+      }
+      if (device.is_cuda() && tensors.count("cuda_generator")) {
+        at::Generator def = at::globalContext().defaultGenerator(device);
+        std::lock_guard<std::mutex> lock(def.mutex());
+        def.set_state(tensor("cuda_generator"));
+      }
     } catch (const c10::Error& e) {
-      throw InputError(state, "not a readable training state: " + firstLine(e.what_without_backtrace()));
+      throw InputError(state, "training state has an invalid generator state: " + firstLine(e.what_without_backtrace()));
     }
-    auto fmt = readValue(ar, "format", state);
-    if (!fmt.isString() || fmt.toStringRef() != kStateFormat)
-      throw InputError(state, std::string("not a training state (format tag '") + kStateFormat + "' missing)");
-    step = readValue(ar, "step", state).toInt();
-    epoch = readValue(ar, "epoch", state).toInt();
-    batchInEpoch = readValue(ar, "batch_in_epoch", state).toInt();
-    bestVal = readValue(ar, "best_val", state).toDouble();
-    elapsed = readValue(ar, "elapsed", state).toDouble();
-    if (info.meta.step != step)
-      throw InputError(state, "training state is at step " + std::to_string(step) + " but " + ckpt + " is at step " +
-                                  std::to_string(info.meta.step) + " (interrupted while saving?)");
-    if (readValue(ar, "seed", state).toInt() != static_cast<int64_t>(opt.seed) ||
-        readValue(ar, "batch", state).toInt() != opt.batchSize)
-      throw UsageError("--resume needs the run's own --seed and --batch (" + state + " has seed " +
-                       std::to_string(readValue(ar, "seed", state).toInt()) + ", batch " +
-                       std::to_string(readValue(ar, "batch", state).toInt()) + ")");
-    if (const int64_t w = readValue(ar, "world", state).toInt(); w != world)
-      throw UsageError("--resume needs the run's own number of ranks (" + state + " was trained on " +
-                       std::to_string(w) + ", this launch has " + std::to_string(world) + ")");
-    torch::serialize::InputArchive optAr;
-    if (!ar.try_read("optimizer", optAr)) throw InputError(state, "training state has no optimizer");
-    optim->load(optAr);
-    torch::Tensor g;
-    if (!ar.try_read("loss_generator", g)) throw InputError(state, "training state has no loss_generator");
-    lossGen.set_state(g);
-    if (!ar.try_read("torch_generator", g)) throw InputError(state, "training state has no torch_generator");
-    {
-      at::Generator def = at::detail::getDefaultCPUGenerator();  // a handle onto the global generator
-      std::lock_guard<std::mutex> lock(def.mutex());
-      def.set_state(g);
-    }
-    if (device.is_cuda() && ar.try_read("cuda_generator", g)) {
-      at::Generator def = at::globalContext().defaultGenerator(device);
-      std::lock_guard<std::mutex> lock(def.mutex());
-      def.set_state(g);
-    }
+    saved = {true, step, epoch, batchInEpoch};
   }
 
   // ---- logs ----
@@ -327,6 +436,7 @@ struct Trainer::Impl {
     if (!f) throw InputError(runFile("train.jsonl"), "cannot append to the training log");
     f << j.dump() << "\n";
     f.flush();
+    if (!f) throw InputError(runFile("train.jsonl"), "cannot append to the training log (disk full?)");
   }
   // On resume: drop log lines written after the saved step (they will be written again).
   void truncateLog() {
@@ -476,7 +586,13 @@ struct Trainer::Impl {
   }
 
   TrainSummary run() {
-    if (writer()) fs::create_directories(opt.outDir);
+    if (writer()) {
+      fs::create_directories(opt.outDir);
+      // A save cut short by a crash leaves an uncommitted last-* folder: garbage, never read.
+      const std::string committed = committedLastDir(opt.outDir);
+      removeStaleLastDirs(committed.empty() ? "" : fs::path(committed).filename().string());
+    }
+    lastSave = Clock::now();
     writeRunFiles();
     if (opt.resume) truncateLog();
     else if (writer()) writeFileAtomic(runFile("train.jsonl"), "");
@@ -533,6 +649,10 @@ struct Trainer::Impl {
         if (callback) callback(step, r.loss);
         if (opt.ckptEvery > 0 && step % opt.ckptEvery == 0 && writer())
           saveModel(runFile("step_" + std::to_string(step) + ".ckpt"));
+        // RUN/last every --save-every steps and every --save-minutes: a kill loses at most that much.
+        if (writer() && ((opt.saveEvery > 0 && step % opt.saveEvery == 0) ||
+                         (opt.saveMinutes > 0 && secondsSince(lastSave) >= 60.0 * opt.saveMinutes)))
+          saveLast();
         // Several ranks: the all-reduced flag, so all stop at the same step; one: the flag as it is now.
         if (world > 1 ? stopNow : opt.stop && opt.stop->load()) {
           interrupted = true;
@@ -582,10 +702,8 @@ Trainer::Trainer(TrainOptions opt) : m(std::make_unique<Impl>()) {
   }
   if (m->device.is_cuda() && !torch::cuda::is_available())
     throw Error("--device " + o.device + " requested but this LibTorch has no CUDA or no GPU is visible");
-  const bool haveRun = fs::exists(lastCheckpointPath(o.outDir));
+  const bool haveRun = runHasCheckpoint(o.outDir);
   if (o.resume && haveRun) {
-    if (!fs::exists(lastStatePath(o.outDir)))
-      throw InputError(lastStatePath(o.outDir), "missing: the run cannot be resumed (last.ckpt has no state)");
     m->loadLast();
   } else {
     if (haveRun) throw UsageError(o.outDir + " already holds a run (last.ckpt); pass --resume or use a new --out");

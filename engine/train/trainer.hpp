@@ -34,6 +34,8 @@ struct TrainOptions {
   double weightDecay = 1e-4;
   double clipNorm = 1.0;      // max global L2 norm of the gradients; 0: no clipping
   int64_t ckptEvery = 0;      // RUN/step_N.ckpt every N steps; 0: never
+  int64_t saveEvery = 200;    // commit RUN/last (checkpoint + training state) every N steps; 0: not by steps
+  double saveMinutes = 10.0;  // … and at least every M minutes of wall time; 0: not by time
   int64_t maxSteps = 0;       // stop after this many optimiser steps in total; 0: all epochs
   int64_t logEvery = 10;      // one JSONL line per this many steps
   int valBatches = 0;         // validation batches per epoch; 0: the whole split
@@ -90,8 +92,15 @@ class Trainer {
   std::unique_ptr<Impl> m;
 };
 
-// Paths inside a run folder.
+// Paths inside a run folder. RUN/last is a symbolic link to the committed folder RUN/last-STEP-… that holds
+// model.ckpt and train.state, written and fsynced before the link is renamed onto it (one rename commits
+// both); RUN/last.ckpt and RUN/last.state are fixed links through RUN/last.
 std::string lastCheckpointPath(const std::string& runDir);   // RUN/last.ckpt (Planner-loadable)
 std::string lastStatePath(const std::string& runDir);        // RUN/last.state (optimiser, RNG, data order)
+std::string lastLinkPath(const std::string& runDir);         // RUN/last
+// True when RUN holds a run to resume (RUN/last, or a pre-link run's RUN/last.ckpt).
+bool runHasCheckpoint(const std::string& runDir);
+// The committed folder RUN/last points at ("" when there is none, e.g. a run from before the link).
+std::string committedLastDir(const std::string& runDir);
 
 }  // namespace td::engine::train

@@ -1,7 +1,7 @@
 // libFuzzer target: arbitrary bytes into the checkpoint reader (ZIP, manifest JSON, SHA-256, config
 // validation, the restricted unpickler for LibTorch archives and torch.save files, tensor views).
 // Any exception other than td::engine::Error (the reader's clear refusal), any crash, hang or
-// out-of-bounds access is a bug. Seeds: tests/fuzz/corpus/checkpoint/.
+// out-of-bounds access is a bug. Seeds: tests/fuzz/corpus/fuzz_checkpoint/; build: fuzz_checkpoint.cmake.
 #include <cstddef>
 #include <cstdint>
 #include <string_view>

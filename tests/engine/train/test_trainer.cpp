@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "engine/core/atomic_file.hpp"
@@ -337,4 +338,61 @@ TEST(Trainer, ClearErrorsForBadInput) {
   o = tinyOptions(freshDir("bad"));
   o.dataDir = "/nonexistent/dataset";
   EXPECT_THROW({ train::Trainer t(o); }, Error);
+}
+
+// RUN/last is committed every --save-every steps as one unit: a link to a folder holding both files.
+TEST(Trainer, SavesLastPeriodicallyAsOneCommittedPair) {
+  const std::string out = freshDir("periodic");
+  auto o = tinyOptions(out);
+  o.maxSteps = 5;
+  o.saveEvery = 2;
+  o.valSplit = "none";
+  std::map<int64_t, std::string> committedAt;  // what RUN/last named when step N had just been taken
+  train::Trainer t(o);
+  t.setStepCallback([&](int64_t step, double) { committedAt[step] = train::committedLastDir(out); });
+  t.run();
+  auto stepOf = [](const std::string& dir) {
+    const std::string n = fs::path(dir).filename().string();  // last-STEP-PID-N
+    return dir.empty() ? int64_t(-1) : std::stoll(n.substr(5, n.find('-', 5) - 5));
+  };
+  EXPECT_EQ(stepOf(committedAt[1]), -1);  // nothing committed before the first save
+  EXPECT_EQ(stepOf(committedAt[3]), 2);
+  EXPECT_EQ(stepOf(committedAt[5]), 4);
+  const std::string last = train::committedLastDir(out);
+  EXPECT_EQ(stepOf(last), 5);
+  EXPECT_TRUE(fs::is_symlink(out + "/last.ckpt"));
+  EXPECT_TRUE(fs::is_symlink(out + "/last.state"));
+  EXPECT_EQ(fs::canonical(out + "/last.ckpt"), fs::canonical(last + "/model.ckpt"));
+  EXPECT_EQ(runtime::readCheckpointInfo(out + "/last.ckpt").meta.step, 5);
+  int folders = 0;
+  for (const auto& e : fs::directory_iterator(out))
+    if (e.path().filename().string().rfind("last-", 0) == 0) ++folders;
+  EXPECT_EQ(folders, 1);  // the previous pairs were removed after each commit
+  // A folder left by a save cut short is removed at the next start and never read.
+  fs::create_directories(out + "/last-99-1-0");
+  writeFileAtomic(out + "/last-99-1-0/model.ckpt", "half a file");
+  auto r = tinyOptions(out);
+  r.valSplit = "none";
+  r.maxSteps = 6;
+  r.resume = true;
+  train::Trainer again(r);
+  EXPECT_EQ(again.run().steps, 6);
+  EXPECT_FALSE(fs::exists(out + "/last-99-1-0"));
+}
+
+TEST(Trainer, ARunFromBeforeTheLinkIsNotResumedThroughTorchScript) {
+  const std::string out = freshDir("legacy_run");
+  auto cfg = model::loadModelConfig("tiny");
+  model::TrajDiff net(cfg);
+  runtime::saveCheckpoint(out + "/last.ckpt", *net, cfg, {});
+  writeFileAtomic(out + "/last.state", "PK a LibTorch archive of the old trainer");
+  auto o = tinyOptions(out);
+  o.resume = true;
+  try {
+    train::Trainer t(o);
+    FAIL() << "resumed";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("older TrajDiff"), std::string::npos) << e.what();
+    EXPECT_EQ(e.file(), out + "/last.state");
+  }
 }
