@@ -3,12 +3,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
+#include <limits>
 #include <map>
 #include <queue>
 #include <set>
 #include <unordered_map>
 
 #include "engine/core/error.hpp"
+#include "engine/eval/ego_state.hpp"
 
 namespace td::engine::eval {
 
@@ -31,42 +34,291 @@ bool onRoute(const data::Lane& lane, const std::set<int>& routeSet) {
 
 }  // namespace
 
-int startingLane(const data::MapAnnotations& map, const std::vector<int>& routeRoadblocks,
-                 const Pose2& rearAxle) {
-  const std::set<int> routeSet(routeRoadblocks.begin(), routeRoadblocks.end());
-  const Vec2 p = rearAxle.position();
-  int best = -1;
-  double bestHeadingError = 1e300;
-  for (size_t i = 0; i < map.lanes.size(); ++i) {
-    const data::Lane& lane = map.lanes[i];
-    if (!onRoute(lane, routeSet) || lane.centerline.size() < 2 || lane.polygon.size() < 3) continue;
-    if (!pointInPolygon(toPolygon(lane.polygon), p)) continue;
-    // Heading of the centreline at its vertex nearest to the rear axle (PDM reads the discrete
-    // path's nearest state).
-    size_t k = 0;
-    double dk = 1e300;
-    for (size_t j = 0; j < lane.centerline.size(); ++j) {
-      const double d = (lane.centerline[j] - p).squaredNorm();
-      if (d < dk) dk = d, k = j;
+namespace {
+
+// Nearest vertex of a lane's baseline to p and the baseline heading there (nuPlan's discrete_path:
+// heading to the next vertex, the last vertex repeats the one before). First minimum, as argmin.
+void nearestBaselineState(const data::Lane& lane, const Vec2& p, double& dist, double& heading) {
+  size_t k = 0;
+  double best = 1e300;
+  for (size_t j = 0; j < lane.centerline.size(); ++j) {
+    const double d = (lane.centerline[j] - p).norm();
+    if (d < best) best = d, k = j;
+  }
+  const size_t a = std::min(k, lane.centerline.size() - 2);
+  const Vec2 dir = lane.centerline[a + 1] - lane.centerline[a];
+  dist = best;
+  heading = std::atan2(dir.y(), dir.x());
+}
+
+double normalizeAngle(double a) {  // pdm_geometry_utils.normalize_angle
+  return std::atan2(std::sin(a), std::cos(a));
+}
+
+// The roadblock graph of our map format (see correctRoute in the header).
+struct RoadblockGraph {
+  std::vector<int> ids;  // first appearance in map.lanes
+  std::unordered_map<int, size_t> index;
+  std::vector<std::vector<size_t>> lanes;  // interior lanes (indices into map.lanes)
+  std::vector<std::vector<int>> outgoing, incoming;
+  std::vector<bool> connector;
+  std::vector<std::vector<Polygon>> polygons;  // the roadblock polygon, else its lanes' polygons
+
+  explicit RoadblockGraph(const data::MapAnnotations& map) {
+    for (size_t i = 0; i < map.lanes.size(); ++i) {
+      const data::Lane& l = map.lanes[i];
+      auto it = index.find(l.roadblock);
+      if (it == index.end()) {
+        it = index.emplace(l.roadblock, ids.size()).first;
+        ids.push_back(l.roadblock);
+        lanes.emplace_back();
+        connector.push_back(l.connector);
+      }
+      lanes[it->second].push_back(i);
     }
-    const size_t a = std::min(k, lane.centerline.size() - 2);
-    const Vec2 dir = lane.centerline[a + 1] - lane.centerline[a];
-    const double err = std::abs(wrapAngle(std::atan2(dir.y(), dir.x()) - rearAxle.heading));
-    if (err < kMaxStartHeadingError && err < bestHeadingError) {
-      bestHeadingError = err;
-      best = static_cast<int>(i);
+    outgoing.resize(ids.size());
+    incoming.resize(ids.size());
+    polygons.resize(ids.size());
+    std::unordered_map<int, int> roadblockOfLane;
+    for (const data::Lane& l : map.lanes) roadblockOfLane[l.id] = l.roadblock;
+    for (const data::Lane& l : map.lanes) {
+      for (int succ : l.successors) {
+        const auto f = roadblockOfLane.find(succ);
+        if (f == roadblockOfLane.end() || f->second == l.roadblock) continue;
+        auto& out = outgoing[index.at(l.roadblock)];
+        if (std::find(out.begin(), out.end(), f->second) == out.end()) out.push_back(f->second);
+        auto& in = incoming[index.at(f->second)];
+        if (std::find(in.begin(), in.end(), l.roadblock) == in.end()) in.push_back(l.roadblock);
+      }
+    }
+    for (const data::DrivablePolygon& d : map.drivable) {
+      const auto it = index.find(d.roadblock);
+      if (it != index.end() && !d.intersection && polygons[it->second].empty())
+        polygons[it->second].push_back(toPolygon(d.polygon));
+    }
+    for (size_t r = 0; r < ids.size(); ++r) {
+      if (!polygons[r].empty()) continue;
+      for (size_t li : lanes[r])
+        if (map.lanes[li].polygon.size() >= 3)
+          polygons[r].push_back(toPolygon(map.lanes[li].polygon));
     }
   }
-  if (best >= 0) return best;
-  // No on-route lane holds the ego with a compatible heading: nearest on-route centreline.
-  double bestDist = 1e300;
-  for (size_t i = 0; i < map.lanes.size(); ++i) {
+  bool has(int id) const { return index.count(id) > 0; }
+  double distance(int id, const Vec2& p) const {
+    double d = 1e300;
+    for (const Polygon& poly : polygons[index.at(id)])
+      d = std::min(d, pointPolygonDistance(poly, p));
+    return d;
+  }
+  double overlapArea(int a, int b) const {
+    double area = 0.0;
+    for (const Polygon& p : polygons[index.at(a)])
+      for (const Polygon& q : polygons[index.at(b)]) area += intersectionArea(p, q);
+    return area;
+  }
+};
+
+// BreadthFirstSearchRoadBlock.search as NAVSIM writes it: a queue with None depth markers, no
+// visited set, parent[(id, depth)] overwritten by the last edge that reaches it, the last pushed
+// edge as the path end when no target is found. Returns the path (driving order when forward, from
+// the found roadblock back to the start when backward) and whether a target was found.
+std::pair<std::vector<int>, bool> bfsRoadblocks(const RoadblockGraph& g, int start,
+                                                const std::vector<int>& targets, int maxDepth,
+                                                bool forward) {
+  constexpr int kMarker = std::numeric_limits<int>::min();
+  std::deque<int> queue = {start, kMarker};
+  std::map<std::pair<int, int>, int> parent;  // (id, depth) -> parent id (kMarker: none)
+  int depth = 1, endEdge = start, endDepth = 1;
+  bool found = false;
+  parent[{start, 1}] = kMarker;
+  while (!queue.empty()) {
+    const int cur = queue.front();
+    queue.pop_front();
+    if (depth > maxDepth) break;
+    if (cur == kMarker) {
+      ++depth;
+      queue.push_back(kMarker);
+      if (queue.front() == kMarker) break;
+      continue;
+    }
+    if (std::find(targets.begin(), targets.end(), cur) != targets.end()) {
+      endEdge = cur;
+      endDepth = depth;
+      found = true;
+      break;
+    }
+    const auto& next = forward ? g.outgoing[g.index.at(cur)] : g.incoming[g.index.at(cur)];
+    for (int n : next) {
+      queue.push_back(n);
+      parent[{n, depth + 1}] = cur;
+      endEdge = n;
+      endDepth = depth + 1;
+    }
+  }
+  std::vector<int> path = {endEdge};
+  for (int e = endEdge, d = endDepth; parent.at({e, d}) != kMarker; --d) {
+    e = parent.at({e, d});
+    path.push_back(e);
+  }
+  if (forward) std::reverse(path.begin(), path.end());
+  return {path, found};
+}
+
+// get_current_roadblock_candidates: the ego's roadblock and the candidate list.
+int currentRoadblock(const data::MapAnnotations& map, const RoadblockGraph& g,
+                     const std::set<int>& route, const Pose2& ego, std::vector<int>& candidateIds) {
+  constexpr double kHeadingThreshold = kPi / 4.0, kDisplacementThreshold = 3.0, kRadius = 1.0;
+  std::vector<int> candidates;
+  // nuPlan returns the ROADBLOCK layer, then ROADBLOCK_CONNECTOR.
+  for (bool conn : {false, true})
+    for (size_t r = 0; r < g.ids.size(); ++r)
+      if (g.connector[r] == conn && g.distance(g.ids[r], ego.position()) <= kRadius)
+        candidates.push_back(g.ids[r]);
+  if (candidates.empty()) {
+    for (bool conn : {false, true}) {
+      int best = 0;
+      double bestDist = 1e300;
+      for (size_t r = 0; r < g.ids.size(); ++r) {
+        if (g.connector[r] != conn) continue;
+        const double d = g.distance(g.ids[r], ego.position());
+        if (d < bestDist) bestDist = d, best = g.ids[r];
+      }
+      if (bestDist < 1e300) candidates.push_back(best);
+    }
+  }
+  std::vector<int> onRoute, others;
+  std::vector<double> onRouteErr, otherErr, blockErr;
+  for (int id : candidates) {
+    double laneDisp = 1e300;
+    for (size_t li : g.lanes[g.index.at(id)]) {
+      const data::Lane& lane = map.lanes[li];
+      if (lane.centerline.size() < 2) continue;
+      double disp = 0.0, heading = 0.0;
+      nearestBaselineState(lane, ego.position(), disp, heading);
+      const double headingErr = std::abs(normalizeAngle(heading - ego.heading));
+      laneDisp = std::min(laneDisp, disp);
+      if (headingErr < kHeadingThreshold && disp < kDisplacementThreshold) {
+        if (route.count(id))
+          onRoute.push_back(id), onRouteErr.push_back(disp);
+        else
+          others.push_back(id), otherErr.push_back(disp);
+      }
+    }
+    blockErr.push_back(laneDisp);
+  }
+  auto argmin = [](const std::vector<double>& v) {
+    return static_cast<size_t>(std::min_element(v.begin(), v.end()) - v.begin());
+  };
+  if (!onRoute.empty()) {
+    candidateIds = onRoute;
+    return onRoute[argmin(onRouteErr)];
+  }
+  if (!others.empty()) {
+    candidateIds = others;
+    return others[argmin(otherErr)];
+  }
+  candidateIds = candidates;
+  return candidates.empty() ? 0 : candidates[argmin(blockErr)];
+}
+
+}  // namespace
+
+std::vector<int> correctRoute(const data::MapAnnotations& map, const std::vector<int>& route,
+                              const Pose2& rearAxle) {
+  const RoadblockGraph g(map);
+  // _load_route_dicts: repeated ids dropped, order kept; ids the map lacks dropped.
+  std::vector<int> ids;
+  for (int id : route)
+    if (g.has(id) && std::find(ids.begin(), ids.end(), id) == ids.end()) ids.push_back(id);
+  if (ids.empty() || g.ids.empty()) return ids;
+  const std::set<int> routeSet(ids.begin(), ids.end());
+  std::vector<int> candidates;
+  const int start = currentRoadblock(map, g, routeSet, rearAxle, candidates);
+
+  // Fix 1: the ego starts off the route.
+  if (!candidates.empty() && !routeSet.count(start)) {
+    auto [path, found] = bfsRoadblocks(g, ids.front(), candidates, 15, false);
+    if (found) {
+      ids.insert(ids.begin(), path.begin(), path.end() - 1);
+    } else {
+      const std::vector<int> firstThree(ids.begin(), ids.begin() + std::min<size_t>(3, ids.size()));
+      auto [fwd, ok] = bfsRoadblocks(g, start, firstThree, 30, true);
+      if (ok) {
+        const size_t end = std::find(ids.begin(), ids.end(), fwd.back()) - ids.begin();
+        ids.erase(ids.begin(), ids.begin() + static_cast<long>(end + 1));
+        ids.insert(ids.begin(), fwd.begin(), fwd.end());
+      }
+    }
+  }
+  // Fix 2: link consecutive roadblocks that are not connected.
+  std::vector<std::pair<size_t, std::vector<int>>> inserts;
+  for (size_t i = 0; i + 1 < ids.size(); ++i) {
+    const auto& in = g.incoming[g.index.at(ids[i + 1])];
+    if (std::find(in.begin(), in.end(), ids[i]) != in.end()) continue;
+    auto [path, found] = bfsRoadblocks(g, ids[i], {ids[i + 1]}, 30, true);
+    if (found && path.size() >= 3)
+      inserts.emplace_back(i, std::vector<int>(path.begin() + 1, path.end() - 1));
+  }
+  size_t offset = 1;
+  for (const auto& [i, path] : inserts) {
+    ids.insert(ids.begin() + static_cast<long>(i + offset), path.begin(), path.end());
+    offset += path.size();
+  }
+  // Fix 3: remove_route_loops, over roadblock connectors only.
+  std::vector<int> seenConnectors;
+  for (size_t idx = 0; idx < ids.size(); ++idx) {
+    if (!g.connector[g.index.at(ids[idx])]) continue;
+    bool loop = false;
+    for (int prev : seenConnectors)
+      if (g.overlapArea(prev, ids[idx]) > 1.0) loop = true;
+    if (loop && !seenConnectors.empty()) {
+      ids.resize(idx);
+      break;
+    }
+    seenConnectors.push_back(ids[idx]);
+  }
+  // _load_route_dicts again on the corrected ids.
+  std::vector<int> out;
+  for (int id : ids)
+    if (std::find(out.begin(), out.end(), id) == out.end()) out.push_back(id);
+  return out;
+}
+
+int startingLane(const data::MapAnnotations& map, const std::vector<int>& routeRoadblocks,
+                 const Pose2& rearAxle) {
+  // The route lane dictionary: interior lanes of the route roadblocks, in route order.
+  std::vector<size_t> routeLanes;
+  for (int rb : routeRoadblocks)
+    for (size_t i = 0; i < map.lanes.size(); ++i)
+      if (map.lanes[i].roadblock == rb &&
+          std::find(routeLanes.begin(), routeLanes.end(), i) == routeLanes.end())
+        routeLanes.push_back(i);
+  const Vec2 p = rearAxle.position();
+  // 1. On-route lanes whose polygon holds the rear axle: smallest heading error (first minimum).
+  int best = -1;
+  double bestHeadingError = 1e300;
+  for (size_t i : routeLanes) {
     const data::Lane& lane = map.lanes[i];
-    if (!onRoute(lane, routeSet) || lane.centerline.size() < 2) continue;
-    const Polyline c(std::vector<Vec2>(lane.centerline.begin(), lane.centerline.end()));
-    if (!c.valid()) continue;
-    const double d = (c.interpolate(c.project(p)).position() - p).norm();
-    if (d < bestDist) bestDist = d, best = static_cast<int>(i);
+    if (lane.centerline.size() < 2 || lane.polygon.size() < 3) continue;
+    if (!pointInPolygon(toPolygon(lane.polygon), p)) continue;
+    double dist = 0.0, heading = 0.0;
+    nearestBaselineState(lane, p, dist, heading);
+    const double err = std::abs(normalizeAngle(heading - rearAxle.heading));
+    if (err < bestHeadingError) bestHeadingError = err, best = static_cast<int>(i);
+  }
+  if (best >= 0) return best;
+  // 2. The first on-route lane holding the ego's box centre, else the one nearest the footprint.
+  EgoState ego;
+  ego.x = rearAxle.x, ego.y = rearAxle.y, ego.heading = rearAxle.heading;
+  const Vec2 centre = egoCentre(ego);
+  const Polygon footprint = egoFootprint(ego);
+  double closest = 1e300;
+  for (size_t i : routeLanes) {
+    const Polygon poly = toPolygon(map.lanes[i].polygon);
+    if (poly.size() < 3) continue;
+    if (pointInPolygon(poly, centre)) return static_cast<int>(i);
+    const double d = polygonDistance(poly, footprint);
+    if (d < closest) closest = d, best = static_cast<int>(i);
   }
   return best;
 }
@@ -209,7 +461,8 @@ PdmScene pdmSceneFromScene(const data::Scene& scene) {
          d.intersection ? DrivableType::Intersection : DrivableType::Roadblock,
          toPolygon(d.polygon)});
   }
-  const std::vector<int>& route = cur.annotations.routeRoadblocks;
+  // NAVSIM corrects the logged route before building the route lanes and the centreline.
+  const std::vector<int> route = correctRoute(map, cur.annotations.routeRoadblocks, cur.ego.pose);
   const std::set<int> routeSet(route.begin(), route.end());
   for (const data::Lane& l : map.lanes) {
     PdmLane lane;

@@ -76,6 +76,93 @@ bool polygonsIntersect(const Polygon& p, const Polygon& q) {
   return pointInPolygon(q, p[0]) || pointInPolygon(p, q[0]);
 }
 
+double pointSegmentDistance(const Vec2& p, const Vec2& a, const Vec2& b) {
+  const Vec2 ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+double pointPolygonDistance(const Polygon& poly, const Vec2& p) {
+  if (poly.empty()) return 1e300;
+  if (pointInPolygon(poly, p)) return 0.0;
+  double d = 1e300;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++)
+    d = std::min(d, pointSegmentDistance(p, poly[j], poly[i]));
+  return d;
+}
+
+double polygonDistance(const Polygon& p, const Polygon& q) {
+  if (p.empty() || q.empty()) return 1e300;
+  if (polygonsIntersect(p, q)) return 0.0;
+  double d = 1e300;
+  for (const Vec2& v : p) d = std::min(d, pointPolygonDistance(q, v));
+  for (const Vec2& v : q) d = std::min(d, pointPolygonDistance(p, v));
+  return d;
+}
+
+namespace {
+// Sum of (x dy - y dx) / 2 over the pieces of p's boundary inside q (relative to `origin`, which
+// keeps the rounding of long edges small). `sharedCounts`: count a piece lying on q's boundary
+// when the two boundaries run the same way there.
+double boundaryInside(const Polygon& p, const Polygon& q, const Vec2& origin, bool sharedCounts) {
+  double sum = 0.0;
+  const size_t n = p.size(), m = q.size();
+  std::vector<double> ts;
+  for (size_t i = 0; i < n; ++i) {
+    const Vec2 a = p[i] - origin, b = p[(i + 1) % n] - origin;
+    const Vec2 ab = b - a;
+    const double len = ab.norm();
+    if (len <= 0.0) continue;
+    ts.assign({0.0, 1.0});
+    for (size_t k = 0; k < m; ++k) {
+      const Vec2 c = q[k] - origin, d = q[(k + 1) % m] - origin;
+      const Vec2 cd = d - c;
+      const double den = cross2(ab, cd);
+      if (std::abs(den) > 1e-15 * len * cd.norm()) {
+        const double t = cross2(c - a, cd) / den, u = cross2(c - a, ab) / den;
+        if (t > 0.0 && t < 1.0 && u >= -1e-12 && u <= 1.0 + 1e-12) ts.push_back(t);
+      } else {  // parallel: the end points of a collinear overlap split the edge
+        for (const Vec2& e : {c, d}) {
+          const double t = (e - a).dot(ab) / (len * len);
+          if (t > 0.0 && t < 1.0 && pointSegmentDistance(e, a, b) < 1e-9) ts.push_back(t);
+        }
+      }
+    }
+    std::sort(ts.begin(), ts.end());
+    for (size_t j = 0; j + 1 < ts.size(); ++j) {
+      if (ts[j + 1] - ts[j] <= 1e-15) continue;
+      const Vec2 s0 = a + ts[j] * ab, s1 = a + ts[j + 1] * ab;
+      const Vec2 mid = 0.5 * (s0 + s1);
+      bool inside = false, onBoundary = false;
+      for (size_t k = 0; k < m && !onBoundary; ++k) {
+        const Vec2 c = q[k] - origin, d = q[(k + 1) % m] - origin;
+        if (pointSegmentDistance(mid, c, d) < 1e-9) {
+          onBoundary = true;
+          inside = sharedCounts && (d - c).dot(ab) > 0.0;
+        }
+      }
+      if (!onBoundary) inside = pointInPolygon(q, mid + origin);
+      if (inside) sum += 0.5 * cross2(s0, s1);
+    }
+  }
+  return sum;
+}
+Polygon counterClockwise(const Polygon& p) {
+  Polygon out = p;
+  if (signedArea(out) < 0.0) std::reverse(out.begin(), out.end());
+  return out;
+}
+}  // namespace
+
+double intersectionArea(const Polygon& p, const Polygon& q) {
+  if (p.size() < 3 || q.size() < 3) return 0.0;
+  if (!Aabb::of(p).overlaps(Aabb::of(q))) return 0.0;
+  const Polygon a = counterClockwise(p), b = counterClockwise(q);
+  const Vec2 origin = a[0];
+  return std::max(0.0, boundaryInside(a, b, origin, true) + boundaryInside(b, a, origin, false));
+}
+
 double signedArea(const Polygon& poly) {
   double a = 0.0;
   const size_t n = poly.size();

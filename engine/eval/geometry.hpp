@@ -43,6 +43,18 @@ bool segmentIntersectsPolygon(const Vec2& a, const Vec2& b, const Polygon& poly)
 // polygon lying inside the other.
 bool polygonsIntersect(const Polygon& p, const Polygon& q);
 
+// Distance from p to the segment [a, b].
+double pointSegmentDistance(const Vec2& p, const Vec2& a, const Vec2& b);
+// Distance from p to the polygon: 0 inside, else to the nearest edge (shapely distance).
+double pointPolygonDistance(const Polygon& poly, const Vec2& p);
+// Distance between two polygons: 0 when they intersect, else the smallest vertex-edge distance.
+double polygonDistance(const Polygon& p, const Polygon& q);
+// Area of the intersection of two simple polygons (shapely p.intersection(q).area), by integrating
+// x dy - y dx over the parts of each boundary inside the other. A stretch of boundary shared by
+// both counts once when both run the same way round and not at all otherwise, as for interiors
+// that touch along an edge.
+double intersectionArea(const Polygon& p, const Polygon& q);
+
 // Signed area (positive when counter-clockwise) and area centroid.
 double signedArea(const Polygon& poly);
 Vec2 centroid(const Polygon& poly);

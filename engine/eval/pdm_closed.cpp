@@ -73,8 +73,10 @@ PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map,
   ctx.observation = &forecast;
   ctx.centreline = &centreline;
   ctx.map = &map;
-  ctx.config.progressDistanceThreshold = 0.1;
+  // PDMClosedPlanner's PDMScorer uses PDMScorerConfig() as is: progress threshold 5 m in v1.1.
+  ctx.config = ScorerConfig{};
 
+  std::vector<std::vector<Pose2>> references;
   std::vector<std::vector<EgoState>> simulated;
   std::vector<ProposalMetrics> metrics;
   for (double offset : p.lateralOffsets) {
@@ -102,6 +104,7 @@ PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map,
         ref[t] = path.interpolate(prog);
       }
       simulated.push_back(simulate(ref, initial));
+      references.push_back(std::move(ref));
       metrics.push_back(scoreProposal(simulated.back(), ctx));
     }
   }
@@ -117,6 +120,7 @@ PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map,
     }
   }
   r.states = simulated[r.bestProposal];
+  r.reference = references[r.bestProposal];
   return r;
 }
 

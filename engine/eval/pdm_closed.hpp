@@ -22,7 +22,10 @@ struct PdmClosedParams {
 };
 
 struct PdmClosedResult {
-  std::vector<EgoState> states;  // 41 simulated states of the best proposal
+  // The best proposal's 41 IDM poses (t = 0 ... 4 s), unsimulated: NAVSIM caches
+  // PDMGenerator.generate_trajectory(argmax), the IDM unroll, and pdm_score simulates it once.
+  std::vector<Pose2> reference;
+  std::vector<EgoState> states;  // the best proposal as PDM-Closed simulated it for its own scoring
   int bestProposal = 0;
   double bestScore = 0.0;
   std::vector<double> proposalScores;
@@ -30,7 +33,7 @@ struct PdmClosedResult {
 
 // IDM along the route centreline and its offsets, each proposal simulated with the LQR + bicycle
 // and scored against the constant-velocity forecast of the current objects (PDM-Closed's own
-// scorer, EP threshold 0.1 m as in PDMScorerConfig's default), best one kept.
+// scorer with PDMScorerConfig's defaults, EP threshold 5 m in v1.1), best one kept (first argmax).
 PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map,
                               const Polyline& centreline, const PdmClosedParams& p = {});
 

@@ -27,9 +27,17 @@ ObservedObject makeObject(int track, const BoxState& b, bool agent) {
   return o;
 }
 
+// The speed of each track's first occurrence, scanning the steps in time order: NAVSIM's
+// PDMObservation.update_detections_tracks keeps `if token not in unique_objects` (the first-seen
+// object per token), and get_collision_type / is_track_stopped read the velocity from there.
 void fillTrackSpeeds(PdmObservation& obs) {
+  std::vector<bool> seen(obs.tracks.size(), false);
   for (const auto& step : obs.steps) {
-    for (const ObservedObject& o : step) obs.tracks[o.track].speed = o.velocity.norm();
+    for (const ObservedObject& o : step) {
+      if (seen[o.track]) continue;
+      seen[o.track] = true;
+      obs.tracks[o.track].speed = o.velocity.norm();
+    }
   }
 }
 }  // namespace
@@ -114,8 +122,11 @@ PdmObservation interpolateObservation(const std::vector<PdmTrack>& tracks) {
       b.x = p.x + a * (q.x - p.x);
       b.y = p.y + a * (q.y - p.y);
       b.heading = wrapAngle(p.heading + a * (q.heading - p.heading));
-      b.length = p.length + a * (q.length - p.length);
-      b.width = p.width + a * (q.width - p.width);
+      // The box size of the track's first annotated frame at every step
+      // (metric_cache_processor._interpolate_gt_observation builds each OrientedBox from
+      // unique_detection_tracks[token].box.length / width).
+      b.length = boxes[0].length;
+      b.width = boxes[0].width;
       b.vx = p.vx + a * (q.vx - p.vx);
       b.vy = p.vy + a * (q.vy - p.vy);
       obs.steps[k].push_back(makeObject(static_cast<int>(ti), b, agent));

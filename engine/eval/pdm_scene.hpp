@@ -103,8 +103,9 @@ struct ObservedObject {
 struct ObservedTrack {
   std::string id;
   ObjectType type = ObjectType::Vehicle;
-  // Speed of the track's last occurrence: NAVSIM's PDMObservation keeps the last seen object per
-  // token in `unique_objects`, and get_collision_type reads the velocity from there.
+  // Speed of the track's first occurrence in the observation: NAVSIM's PDMObservation keeps the
+  // first-seen object per token in `unique_objects` (pdm_observation.py, `if token not in
+  // unique_objects`), and is_track_stopped in get_collision_type reads its velocity.
   double speed = 0.0;
 };
 
@@ -113,10 +114,10 @@ struct PdmObservation {
   std::vector<std::vector<ObservedObject>> steps;  // kNumObservationSteps (or more for forecasts)
 };
 
-// 2 Hz boxes -> 51 steps at 10 Hz: linear interpolation of x, y, heading (unwrapped), size and
-// velocity between annotated frames; no extrapolation beyond the first/last annotated frame; a
-// track annotated in one frame only is held constant over the whole horizon (reference §1
-// Observation).
+// 2 Hz boxes -> 51 steps at 10 Hz: linear interpolation of x, y, heading (unwrapped) and velocity
+// between annotated frames, box size of the first annotated frame throughout; no extrapolation
+// beyond the first/last annotated frame; a track annotated in one frame only is held constant over
+// the whole horizon (reference §1 Observation).
 PdmObservation interpolateObservation(const std::vector<PdmTrack>& tracks);
 
 // PDM-Closed's own planning observation: the current frame's boxes moved with constant velocity

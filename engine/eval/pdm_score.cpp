@@ -1,6 +1,7 @@
 // Metric cache construction and trajectory scoring (agent proposal scored next to PDM-Closed).
 #include "engine/eval/pdm_score.hpp"
 
+#include "engine/core/error.hpp"
 #include "engine/eval/simulator.hpp"
 #include "engine/eval/trajectory.hpp"
 
@@ -17,10 +18,9 @@ MetricCache buildMetricCache(const PdmScene& scene, const ScorerConfig& config) 
   c.centreline = Polyline(scene.map.routeCentreline);
   c.map = DrivableIndex(scene.map);
   c.pdmClosed = planPdmClosed(scene, c.map, c.centreline);
-  // pdm_score.py re-simulates the cached PDM-Closed trajectory (its 41 poses) as proposal 0.
-  std::vector<Pose2> ref;
-  for (const EgoState& s : c.pdmClosed.states) ref.push_back(s.pose());
-  c.pdmStates = simulate(ref, c.initialState);
+  // The metric cache holds PDM-Closed's unsimulated IDM trajectory; pdm_score.py samples it at
+  // 0, 0.1, ..., 4 s and simulates it once, as proposal 0 next to the agent's.
+  c.pdmStates = simulate(c.pdmClosed.reference, c.initialState);
   ScoringContext ctx{&c.observation, &c.centreline, &c.map, c.config};
   c.pdmMetrics = scoreProposal(c.pdmStates, ctx);
   return c;
@@ -28,6 +28,10 @@ MetricCache buildMetricCache(const PdmScene& scene, const ScorerConfig& config) 
 
 PdmResult scoreTrajectory(const MetricCache& cache, const std::vector<Pose2>& poses,
                           const std::string& source) {
+  if (cache.version != kMetricCacheVersion)
+    throw Error("metric cache of scene " + cache.token + " has version " +
+                std::to_string(cache.version) + ", this build scores version " +
+                std::to_string(kMetricCacheVersion) + ": rebuild it");
   const std::vector<Pose2> ref = referencePoses(cache.ego, poses, source);
   PdmResult r;
   r.token = cache.token;

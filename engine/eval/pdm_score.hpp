@@ -12,8 +12,16 @@
 
 namespace td::engine::eval {
 
+// Version of what a MetricCache holds and means. Bump it whenever the cached content or its
+// meaning changes, so that a cache kept by a caller (session, figures) is never scored by code that
+// reads it differently. 2: observation with NAVSIM's first-seen track speed and box size,
+// PDM-Closed scored with the 5 m progress threshold and cached as its unsimulated IDM poses
+// (simulated once), route corrected with route_roadblock_correction.
+constexpr int kMetricCacheVersion = 2;
+
 // Everything that depends on the scene only, built once (metric_cache_processor.py).
 struct MetricCache {
+  int version = kMetricCacheVersion;
   std::string token;
   EgoInitialState ego;
   EgoState initialState;
@@ -21,7 +29,7 @@ struct MetricCache {
   Polyline centreline;
   DrivableIndex map;
   PdmClosedResult pdmClosed;        // the planner's best proposal
-  std::vector<EgoState> pdmStates;  // its trajectory re-simulated as in pdm_score (proposal 0)
+  std::vector<EgoState> pdmStates;  // its IDM poses simulated once, as in pdm_score (proposal 0)
   ProposalMetrics pdmMetrics;       // scored against the GT observation
   ScorerConfig config;
 };
@@ -42,6 +50,7 @@ struct PdmResult {
 };
 
 // Scores 8 ego-frame poses (x, y, heading at 0.5 ... 4.0 s). `source` names the input in errors.
+// Throws Error when the cache was built with another kMetricCacheVersion.
 PdmResult scoreTrajectory(const MetricCache& cache, const std::vector<Pose2>& poses,
                           const std::string& source = "trajectory");
 

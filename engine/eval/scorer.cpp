@@ -24,19 +24,22 @@ const char* collisionTypeName(CollisionType t) {
   return "?";
 }
 
+// nuPlan idm/utils.get_agent_relative_angle: arccos of the ego heading vector dotted with the unit
+// rear-axle -> agent vector, without clipping. A zero distance (0/0) or a rounded dot product just
+// above 1 gives NaN, which is neither ahead (< 30 deg) nor behind (> 150 deg): every comparison
+// with NaN is false, as in is_agent_ahead / is_agent_behind.
+double agentRelativeAngle(const EgoState& ego, const Vec2& agent) {
+  const Vec2 d = agent - Vec2(ego.x, ego.y);
+  const double n = std::sqrt(d.x() * d.x() + d.y() * d.y());  // np.linalg.norm
+  const double dot = std::cos(ego.heading) * (d.x() / n) + std::sin(ego.heading) * (d.y() / n);
+  return std::acos(dot);  // NaN outside [-1, 1] or for n = 0
+}
+
 namespace {
 
-// nuPlan idm/utils: angle between the ego heading and the rear-axle -> agent vector, in [0, pi].
-double relativeAngle(const EgoState& ego, const Vec2& agent) {
-  const Vec2 d = agent - Vec2(ego.x, ego.y);
-  const double n = d.norm();
-  if (n < 1e-12) return 0.0;
-  const double dot =
-      std::clamp((std::cos(ego.heading) * d.x() + std::sin(ego.heading) * d.y()) / n, -1.0, 1.0);
-  return std::acos(dot);
-}
-constexpr double kAheadAngle = 30.0 * kPi / 180.0;
-constexpr double kBehindAngle = 150.0 * kPi / 180.0;
+// is_agent_ahead / is_agent_behind tolerances, np.deg2rad(30) and np.deg2rad(150) (x * (pi / 180)).
+constexpr double kAheadAngle = 30.0 * (kPi / 180.0);
+constexpr double kBehindAngle = 150.0 * (kPi / 180.0);
 constexpr double kCollisionStoppedSpeed = 5e-2;  // get_collision_type default
 
 CollisionType classifyCollision(const EgoState& ego, const Polygon& egoPoly,
@@ -44,7 +47,7 @@ CollisionType classifyCollision(const EgoState& ego, const Polygon& egoPoly,
   if (std::hypot(ego.vx, ego.vy) <= kCollisionStoppedSpeed) return CollisionType::StoppedEgo;
   if (!isAgentType(track.type) || track.speed <= kCollisionStoppedSpeed)
     return CollisionType::StoppedTrack;
-  if (relativeAngle(ego, obj.centre) > kBehindAngle) return CollisionType::ActiveRear;
+  if (agentRelativeAngle(ego, obj.centre) > kBehindAngle) return CollisionType::ActiveRear;
   // Front bumper: exterior coords[0] (FL) to coords[3] (FR).
   if (segmentIntersectsPolygon(egoPoly[0], egoPoly[3], obj.corners))
     return CollisionType::ActiveFront;
@@ -111,11 +114,12 @@ ProposalMetrics scoreProposal(const std::vector<EgoState>& states, const Scoring
                              type == CollisionType::StoppedTrack ||
                              (type == CollisionType::ActiveLateral && laneOrOffroad);
         if (atFault) {
+          // NC is the minimum over the at-fault collisions; the reported event is the earliest
+          // one (pdm_scorer._collision_time_idcs = min(time_idx, ...)), the first found at it.
           const double score = isAgentType(track.type) ? 0.0 : 0.5;
-          if (score < m.noAtFaultCollision) {
-            m.noAtFaultCollision = score;
+          m.noAtFaultCollision = std::min(m.noAtFaultCollision, score);
+          if (!m.atFaultCollision)
             m.atFaultCollision = CollisionEvent{track.id, track.type, type, t, t * kSimDt};
-          }
         } else {
           ignored.push_back(o.track);
         }
@@ -128,8 +132,9 @@ ProposalMetrics scoreProposal(const std::vector<EgoState>& states, const Scoring
     if (m.areas[t].nonDrivable) m.drivableAreaCompliance = 0.0;
   }
 
-  // DDC (weight 0 in v1.1): centre displacement while oncoming, summed over 1 s windows. NAVSIM's
-  // window sum iterates over proposals instead of time steps; we compute the intended per-step sum.
+  // DDC (weight 0 in v1.1): centre displacement while oncoming, summed over the windows
+  // [t - 1 s, t] of every time step, worst window scored
+  // (pdm_scorer._calculate_driving_direction_compliance).
   {
     const int horizon = static_cast<int>(std::lround(cfg.drivingDirectionHorizon / kSimDt));
     std::vector<double> prog(n, 0.0);
@@ -170,7 +175,7 @@ ProposalMetrics scoreProposal(const std::vector<EgoState>& states, const Scoring
         for (const ObservedObject& o : obs.steps[t + k]) {
           if (!o.box.overlaps(mb) || contains(ignored, o.track)) continue;
           if (!polygonsIntersect(moved, o.corners)) continue;
-          const double angle = relativeAngle(states[t], o.centre);
+          const double angle = agentRelativeAngle(states[t], o.centre);
           const bool laneOffroadOrJunction =
               m.areas[t].multipleLanes || m.areas[t].nonDrivable || m.areas[t].inIntersection;
           if (angle < kAheadAngle || (laneOffroadOrJunction && !(angle > kBehindAngle))) {

@@ -16,7 +16,7 @@ namespace td::engine::eval {
 struct ScorerConfig {
   double progressWeight = 5.0, ttcWeight = 5.0, comfortWeight = 2.0, drivingDirectionWeight = 0.0;
   double stoppedSpeedThreshold = 5e-3;     // TTC
-  double progressDistanceThreshold = 5.0;  // EP (v1.1; PDM-Closed's own scorer keeps 0.1)
+  double progressDistanceThreshold = 5.0;  // EP (PDMScorerConfig v1.1; it was 0.1 in v1.0)
   double drivingDirectionHorizon = 1.0, drivingDirectionCompliance = 2.0,
          drivingDirectionViolation = 6.0;
 };
@@ -46,7 +46,7 @@ struct ProposalMetrics {
   double comfort = 1.0;
   std::array<bool, kNumComfortChecks> comfortChecks{};
   double rawProgress = 0.0;  // m along the centreline, clipped at 0 (before the NC*DAC factor)
-  std::optional<CollisionEvent> atFaultCollision;  // the one that set the NC value
+  std::optional<CollisionEvent> atFaultCollision;  // the earliest at-fault collision
   std::optional<CollisionEvent> ttcInfraction;
   std::vector<EgoAreas> areas;
   double multiplier() const { return noAtFaultCollision * drivableAreaCompliance; }
@@ -58,6 +58,10 @@ struct ScoringContext {
   const DrivableIndex* map = nullptr;
   ScorerConfig config;
 };
+
+// nuPlan's get_agent_relative_angle from the ego rear axle to an object centre, in [0, pi], or NaN
+// when the distance is 0 or the rounded dot product leaves [-1, 1] (no clipping, as nuPlan).
+double agentRelativeAngle(const EgoState& ego, const Vec2& agent);
 
 // Every metric of one simulated proposal (41 states), except the normalised EP.
 ProposalMetrics scoreProposal(const std::vector<EgoState>& states, const ScoringContext& ctx);

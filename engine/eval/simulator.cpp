@@ -16,8 +16,9 @@ ReferenceProfiles fitReferenceProfiles(const std::vector<Pose2>& poses, const Lq
   const int m = n - 1;  // displacements
   const double dt = p.dt;
   // Least squares for x = [v0, a_0 .. a_{m-2}]: displacement_i = dt * (cos h_i, sin h_i) * v_i with
-  // v_i = v0 + dt * sum_{j<i} a_j, plus jerk_penalty * ||a_{j+1} - a_j||^2
-  // (_fit_initial_velocity_and_acceleration_profile). Row i of A is u_i = dt*[1, dt (j<=i), 0 ...]
+  // v_i = v0 + dt * sum_{j<i} a_j, plus the velocity-fit penalty
+  // (_fit_initial_velocity_and_acceleration_profile; see LqrParams::intendedJerkPenalty for the
+  // penalty NAVSIM applies). Row i of A is u_i = dt*[1, dt (j<=i), 0 ...]
   // times the unit heading, so A^T A and A^T y have closed forms.
   Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(m, m);
   Eigen::VectorXd aty = Eigen::VectorXd::Zero(m);
@@ -41,13 +42,21 @@ ReferenceProfiles fitReferenceProfiles(const std::vector<Pose2>& poses, const Lq
     }
     aty(0) = dt * (suffix + proj[0]);
   }
-  // R = [0 | banded difference (m-2) x (m-1)]: R^T R is the second-difference-free Laplacian on a.
-  for (int r = 0; r < m - 2; ++r) {
-    const int a = r + 1, b = r + 2;  // columns of a_r and a_{r+1}
+  // Regularisation R = [0 | banded (M-2) x (M-1) matrix] on x = [v0, a_0 .. a_{M-2}]; we add
+  // jerkPenalty * R^T R to A^T A. Column j + 1 of x is a_j.
+  auto addDifference = [&](int a, int b) {  // (x_b - x_a)^2
     ata(a, a) += p.jerkPenalty;
     ata(b, b) += p.jerkPenalty;
     ata(a, b) -= p.jerkPenalty;
     ata(b, a) -= p.jerkPenalty;
+  };
+  if (p.intendedJerkPenalty) {
+    for (int r = 0; r < m - 2; ++r) addDifference(r + 1, r + 2);
+  } else {
+    // NAVSIM's matrix as its code builds it: rows 0 .. M-4 are -a_r, the last row a_{M-2} -
+    // a_{M-3}.
+    for (int r = 0; r < m - 3; ++r) ata(r + 1, r + 1) += p.jerkPenalty;
+    addDifference(m - 2, m - 1);
   }
   const Eigen::VectorXd x = ata.ldlt().solve(aty);
   ReferenceProfiles out;

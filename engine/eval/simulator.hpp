@@ -16,6 +16,12 @@ struct LqrParams {
   double dt = kSimDt;
   int trackingHorizon = 10;
   double jerkPenalty = 1e-4;
+  // false (default): the velocity-fit penalty NAVSIM actually applies. Its
+  // batch_lqr_utils._make_banded_difference_matrix writes `[:, 1:] = eye` and then
+  // `[:, :-1] = -eye`, which overwrites the +1 band except in the last row, so the penalty is
+  // jerkPenalty * (a_0^2 + ... + a_{M-4}^2 + (a_{M-2} - a_{M-3})^2) for M displacements (an
+  // acceleration-size penalty). true: the documented jerk penalty sum (a_{j+1} - a_j)^2.
+  bool intendedJerkPenalty = false;
   double curvatureRatePenalty = 1e-2;
   double initialCurvaturePenalty = 1e-10;
   double stoppingGain = 0.5;
