@@ -22,7 +22,11 @@ const std::array<const char*, kNumMetricColumns> kMetricColumns = {"no_at_fault_
                                                                    "score"};
 
 namespace {
-constexpr const char* kTextColumns[] = {"token", "log_name", "scenario_type"};
+// The CSV follows NAVSIM v1.1 run_pdm_score.py: token, valid, then the PDMResults fields in their
+// dataclass order (navsim/common/dataclasses.py: no_at_fault_collisions, drivable_area_compliance,
+// ego_progress, time_to_collision_within_bound, comfort, driving_direction_compliance, score); our
+// log_name and scenario_type follow. kCsvOrder[k] is the kMetricColumns index of CSV metric k.
+constexpr int kCsvOrder[kNumMetricColumns] = {0, 1, 4, 3, 5, 2, 6};
 
 std::vector<std::string> splitCsvLine(const std::string& line) {
   std::vector<std::string> out;
@@ -54,11 +58,9 @@ std::string shortName(int column) {
 }  // namespace
 
 std::string csvHeader() {
-  std::string h;
-  for (const char* c : kTextColumns) h += std::string(c) + ",";
-  for (int i = 0; i < kNumMetricColumns; ++i)
-    h += std::string(kMetricColumns[i]) + (i + 1 < kNumMetricColumns ? "," : "");
-  return h;
+  std::string h = "token,valid";
+  for (int k = 0; k < kNumMetricColumns; ++k) h += std::string(",") + kMetricColumns[kCsvOrder[k]];
+  return h + ",log_name,scenario_type";
 }
 
 std::string csvText(const std::vector<EvalRow>& rows) {
@@ -66,10 +68,11 @@ std::string csvText(const std::vector<EvalRow>& rows) {
   os << csvHeader() << "\n";
   os << std::setprecision(17);
   for (const EvalRow& r : rows) {
-    os << checkedField(r.token) << "," << checkedField(r.logName) << ","
-       << checkedField(r.scenarioType);
-    for (double v : r.metrics) os << "," << v;
-    os << "\n";
+    // Every written row was scored (NAVSIM writes valid = False for a failed token; ours are left
+    // out and reported instead).
+    os << checkedField(r.token) << ",True";
+    for (int k = 0; k < kNumMetricColumns; ++k) os << "," << r.metrics[kCsvOrder[k]];
+    os << "," << checkedField(r.logName) << "," << checkedField(r.scenarioType) << "\n";
   }
   return os.str();
 }
@@ -89,17 +92,19 @@ std::vector<EvalRow> parseCsv(const std::string& text, const std::string& file) 
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     const auto f = splitCsvLine(line);
-    const size_t want = 3 + kNumMetricColumns;
+    const size_t want = 4 + kNumMetricColumns;
     if (f.size() != want)
       throw InputError(file, "line " + std::to_string(n) + ": expected " + std::to_string(want) +
                                  " fields, got " + std::to_string(f.size()));
     EvalRow r;
     r.token = f[0];
-    r.logName = f[1];
-    r.scenarioType = f[2];
     if (r.token.empty()) throw InputError(file, "line " + std::to_string(n) + ": empty token");
-    for (int i = 0; i < kNumMetricColumns; ++i) {
-      const std::string& v = f[3 + static_cast<size_t>(i)];
+    if (f[1] != "True")
+      throw InputError(file, "line " + std::to_string(n) + ": valid '" + f[1] +
+                                 "' (only scored rows, valid = True, can be merged)");
+    for (int k = 0; k < kNumMetricColumns; ++k) {
+      const int i = kCsvOrder[k];
+      const std::string& v = f[2 + static_cast<size_t>(k)];
       char* end = nullptr;
       const double d = std::strtod(v.c_str(), &end);
       if (v.empty() || *end || !std::isfinite(d))
@@ -107,6 +112,8 @@ std::vector<EvalRow> parseCsv(const std::string& text, const std::string& file) 
                                    "' is not a finite number");
       r.metrics[static_cast<size_t>(i)] = d;
     }
+    r.logName = f[2 + kNumMetricColumns];
+    r.scenarioType = f[3 + kNumMetricColumns];
     rows.push_back(std::move(r));
   }
   return rows;

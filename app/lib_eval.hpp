@@ -27,7 +27,9 @@ extern const std::array<const char*, kNumMetricColumns> kMetricColumns;
 // time_to_collision_within_bound, ego_progress, comfort, score
 constexpr int kScoreColumn = 6;
 
-// Header line of the CSV: token,log_name,scenario_type,<metric columns>.
+// Header line of the CSV, NAVSIM v1.1's run_pdm_score columns first: token,valid,
+// no_at_fault_collisions,drivable_area_compliance,ego_progress,time_to_collision_within_bound,
+// comfort,driving_direction_compliance,score, then ours: log_name,scenario_type.
 std::string csvHeader();
 // The whole CSV text: header + one line per row, metrics with 17 significant digits so that a
 // merge of shards reproduces the unsharded means exactly.

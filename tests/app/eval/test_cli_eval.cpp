@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -94,8 +95,16 @@ class CliEval : public ::testing::Test {
 };
 
 const std::string kHeader =
-    "token,log_name,scenario_type,no_at_fault_collisions,drivable_area_compliance,driving_"
-    "direction_compliance,time_to_collision_within_bound,ego_progress,comfort,score";
+    "token,valid,no_at_fault_collisions,drivable_area_compliance,ego_progress,time_to_collision_"
+    "within_bound,comfort,driving_direction_compliance,score,log_name,scenario_type";
+
+// The score column of a CSV line (column 9, NAVSIM's order; log_name and scenario_type follow).
+double scoreOf(const std::string& line) {
+  std::vector<std::string> f;
+  std::stringstream ss(line);
+  for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+  return f.size() >= 9 && f[1] == "True" ? std::stod(f[8]) : std::nan("");
+}
 
 }  // namespace
 
@@ -203,7 +212,7 @@ TEST_F(CliEval, EvalExpertShardsAndMerge) {
   // The mean of the CSV's score column is the summary's.
   const auto rows = csvLines(csv);
   double sum = 0;
-  for (size_t i = 1; i < rows.size(); ++i) sum += std::stod(rows[i].substr(rows[i].rfind(',') + 1));
+  for (size_t i = 1; i < rows.size(); ++i) sum += scoreOf(rows[i]);
   EXPECT_NEAR(sum / static_cast<double>(set.size()), mean, 1e-12);
 
   // Two shards cover the split exactly once; the merge gives back the same rows and summary.
@@ -305,7 +314,7 @@ TEST_F(CliEval, OracleSelectionIsBestOfK) {
   auto scores = [](const std::string& csv) {
     std::vector<double> v;
     const auto rows = csvLines(csv);
-    for (size_t i = 1; i < rows.size(); ++i) v.push_back(std::stod(rows[i].substr(rows[i].rfind(',') + 1)));
+    for (size_t i = 1; i < rows.size(); ++i) v.push_back(scoreOf(rows[i]));
     return v;
   };
   const std::string d = workDir() + "/oracle";
