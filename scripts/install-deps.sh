@@ -9,7 +9,7 @@ PKGS=(
   libimgui-dev libglfw3-dev libosmesa6-dev libgl-dev libstb-dev
   libssl-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3-torch python3-numpy python3-scipy
+  python3-torch python3-numpy python3-scipy python3-shapely python3-pyproj
   xvfb x11-utils imagemagick xdotool
   qemu-user
   clang libclang-rt-14-dev

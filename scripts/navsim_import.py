@@ -8,6 +8,9 @@ cameras (CAM_L0, CAM_F0, CAM_R0, raw 1920x1080 JPEGs, layout "raw") and lidar/<t
 x, y, z, intensity in the LiDAR frame).
 
 Needs only python3 and numpy (Debian: /usr/bin/python3 with python3-numpy); no navsim install.
+With --maps NUPLAN_MAPS_ROOT it also reads each log's nuPlan GeoPackage map (scripts/nuplan_map.py;
+python3-shapely and python3-pyproj) and writes the lanes, lane connectors, roadblocks,
+intersections and car parks around the ego path, and each frame's traffic-light status.
 Field conventions: docs/data-format.md "Importing NAVSIM"; they follow navsim v1.1
 (navsim/common/dataloader.py, dataclasses.py) and OpenScene's create_openscene_metadata.py.
 The .pkl files are Python pickles: only import logs from a source you trust.
@@ -33,6 +36,9 @@ except ImportError:
         "  Run the importer with Debian's /usr/bin/python3 (apt-get install python3-numpy),\n"
         "  or install numpy for this interpreter (pip install numpy).\n" % sys.executable)
     sys.exit(1)
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import nuplan_map  # noqa: E402  (scripts/nuplan_map.py: the GeoPackage map reader for --maps)
 
 DATASET_VERSION = 1  # engine/data/dataset.hpp kDatasetVersion
 CAMERAS = ("CAM_L0", "CAM_F0", "CAM_R0")  # engine/data/scene.cpp kCameraNames
@@ -379,7 +385,7 @@ def camera_calibration(frames, pkl, sensor_root, name, l2e, stats):
     return calib
 
 
-def convert_log(pkl, sensor_root, out_dir, log_name, args, stats, roadblocks, seen_tokens):
+def convert_log(pkl, sensor_root, out_dir, log_name, args, stats, roadblocks, seen_tokens, maps):
     frames = load_pickle(pkl)
     if not frames:
         raise InputFailure(pkl, "the log has no frames")
@@ -393,6 +399,7 @@ def convert_log(pkl, sensor_root, out_dir, log_name, args, stats, roadblocks, se
     map_name = frames[0].get("map_location", "") or ""
 
     out_frames, last_ts = [], None
+    raw_routes, raw_lights = [], []
     for i, fr in enumerate(frames):
         F = Fields(fr, pkl, "frames[%d]" % i)
         token = F.string("token")
@@ -491,15 +498,59 @@ def convert_log(pkl, sensor_root, out_dir, log_name, args, stats, roadblocks, se
                            "length": r4(length), "width": r4(width), "height": r4(height),
                            "vx": r4(c * vx - s * vy), "vy": r4(s * vx + c * vy)})
         route_ids = F.get("roadblock_ids")
-        route = [roadblocks.id(r) for r in (route_ids if route_ids is not None else [])]
+        raw_routes.append([str(r) for r in (route_ids if route_ids is not None else [])])
+        lights = fr.get("traffic_lights") or []
+        if not isinstance(lights, (list, tuple)):
+            F.fail("expected a list of (lane_connector_id, is_red)", "traffic_lights")
+        raw_lights.append(lights)
         out_frames.append({"token": token, "timestamp_us": ts, "ego": ego, "cams": cam_files,
                            "lidar": lidar_rel,
-                           "annotations": {"route_roadblocks": route, "agents": agents}})
+                           "annotations": {"route_roadblocks": [], "agents": agents}})
+
+    # The map: NAVSIM logs carry none (it lives in the nuPlan maps); --maps reads it from there.
+    log_map = {"lanes": [], "drivable": [], "curbs": []}
+    roadblock_id = connector_id = None
+    if args.maps:
+        location = str(map_name)
+        if not location:
+            raise InputFailure(pkl, "field 'frames[0].map_location': empty, cannot pick a nuPlan map")
+        if location not in maps:
+            try:
+                maps[location] = nuplan_map.NuplanMap(args.maps, args.map_version, location)
+            except nuplan_map.MapFailure as e:
+                raise InputFailure(pkl, "map '%s': %s" % (location, e))
+        path_xy = [(f["ego"]["x"], f["ego"]["y"]) for f in out_frames]
+        try:
+            log_map, roadblock_id, connector_id = nuplan_map.log_map(maps[location], path_xy, args.map_margin,
+                                                                     r4, stats)
+        except nuplan_map.MapFailure as e:
+            raise InputFailure(pkl, "map '%s': %s" % (location, e))
+    for i, fr in enumerate(out_frames):
+        route = []
+        for r in raw_routes[i]:
+            v = roadblock_id(r) if roadblock_id else None
+            route.append(v if v is not None and 0 <= v <= INT32_MAX else roadblocks.id(r))
+        fr["annotations"]["route_roadblocks"] = route
+        # nuPlan / OpenScene traffic_lights: (lane_connector_id, is_red) per frame; NAVSIM's PDM-Closed
+        # acts on the red ones (pdm_observation._get_traffic_light_geometries).
+        lights = []
+        for k, entry in enumerate(raw_lights[i]):
+            try:
+                lc, red = entry[0], entry[1]
+                lc_id = connector_id(lc) if connector_id else int(str(lc))
+            except (TypeError, ValueError, IndexError):
+                lc_id = None
+            if lc_id is None or not 0 <= lc_id <= INT32_MAX:
+                stats.warn("traffic light", "%s frame %d entry %d: %r is not (lane_connector_id, is_red); "
+                           "skipped" % (pkl, i, k, entry))
+                continue
+            lights.append({"lane_connector": lc_id, "status": "red" if bool(red) else "green"})
+        if lights:
+            fr["annotations"]["traffic_lights"] = lights
 
     log = {"version": DATASET_VERSION, "name": log_name, "map_name": str(map_name), "scenario": "",
            "cameras": cameras, "lidar_to_ego": [r8(v) for v in l2e.reshape(-1)],
-           # NAVSIM logs carry no map polygons (they live in the nuPlan maps): see docs/data-format.md.
-           "map": {"lanes": [], "drivable": [], "curbs": []}, "frames": out_frames}
+           "map": log_map, "frames": out_frames}
     write_atomic(os.path.join(log_dir, "log.json"), dump_json(log))  # last: marks the log finished
     return log
 
@@ -547,6 +598,15 @@ def parse_args(argv):
                                          " (only with one --split)")
     p.add_argument("--link", default="copy", choices=("copy", "hardlink", "symlink"),
                    help="how camera JPEGs reach the dataset (default copy)")
+    p.add_argument("--maps", metavar="NUPLAN_MAPS_ROOT",
+                   help="nuPlan maps root (holds nuplan-maps-v1.0.json and <location>/<version>/map.gpkg): "
+                        "writes each log's lanes, lane connectors, roadblocks, intersections and car parks "
+                        "around the ego path, so the logs can be PDM-scored")
+    p.add_argument("--map-version", default="nuplan-maps-v1.0", help="map version file name (default "
+                                                                     "nuplan-maps-v1.0)")
+    p.add_argument("--map-margin", type=float, default=120.0,
+                   help="metres of map kept around the ego path (default 120; NAVSIM reads 100 m around "
+                        "the ego and PDM-Closed plans up to ~80 m ahead)")
     p.add_argument("--resume", action="store_true",
                    help="keep logs whose log.json already exists from an earlier run")
     a = p.parse_args(argv)
@@ -563,6 +623,10 @@ def parse_args(argv):
         p.error("--sensor-root needs exactly one --split")
     if a.max_logs < 0:
         p.error("--max-logs must be >= 0")
+    if a.maps and not os.path.isdir(a.maps):
+        p.error("--maps %s: not a folder" % a.maps)
+    if not a.map_margin > 0:
+        p.error("--map-margin must be > 0")
     return a
 
 
@@ -591,7 +655,7 @@ def run(args):
     token_filter = read_token_filter(args.tokens) if args.tokens else None
 
     os.makedirs(os.path.join(args.out, "splits"), exist_ok=True)
-    stats, roadblocks, seen = Stats(), Roadblocks(), {}
+    stats, roadblocks, seen, maps = Stats(), Roadblocks(), {}, {}
     split_logs = {s: [] for s in SPLITS}
     split_tokens = {s: [] for s in SPLITS}
     mix = {}
@@ -608,7 +672,7 @@ def run(args):
             except (ValueError, KeyError, TypeError):
                 log = None
         if log is None:
-            log = convert_log(pkl, sensor_root, args.out, log_name, args, stats, roadblocks, seen)
+            log = convert_log(pkl, sensor_root, args.out, log_name, args, stats, roadblocks, seen, maps)
         tokens, commands = scene_summary(log)
         if token_filter is not None:
             tokens = [t for t in tokens if t in token_filter]
@@ -628,7 +692,8 @@ def run(args):
     for s in SPLITS:
         write_atomic(os.path.join(args.out, "splits", s + ".txt"), "".join(t + "\n" for t in split_tokens[s]).encode())
     info = {"version": DATASET_VERSION, "seed": 0, "preset": args.preset,
-            "settings": {"source": "navsim_import", "has_map": False,
+            "settings": {"source": "navsim_import", "has_map": bool(args.maps),
+                         "map_version": args.map_version if args.maps else "",
                          "navsim_splits": {n: d for n, d in args.split_map},
                          "val_fraction": args.val_fraction,
                          "token_filter": os.path.basename(args.tokens) if args.tokens else "",
@@ -636,8 +701,9 @@ def run(args):
             "logs": [e[2] for e in plan], "splits": split_logs, "scenario_mix": mix}
     write_atomic(os.path.join(args.out, "dataset.json"), (json.dumps(info, indent=1, sort_keys=True) + "\n").encode())
 
-    print("dataset %s: %d logs imported from %s (no map polygons: see docs/data-format.md)"
-          % (args.out, len(plan), args.root))
+    print("dataset %s: %d logs imported from %s (%s)"
+          % (args.out, len(plan), args.root,
+             "maps from %s" % args.maps if args.maps else "no map polygons: see docs/data-format.md"))
     for s in SPLITS:
         print("  %s: %d logs, %d scenes" % (s, len(split_logs[s]), len(split_tokens[s])))
     if token_filter is not None:

@@ -10,5 +10,11 @@ else()
   endif()
 endif()
 td_add_test(NAME test_navsim_import SOURCES test_navsim_import.cpp LIBS td::engine_data td::engine_eval opencv_imgcodecs
-            LABELS engine TIMEOUT 60)
-target_compile_definitions(test_navsim_import PRIVATE TD_IMPORT_PYTHON="${TD_IMPORT_PYTHON}")
+            opencv_imgproc LABELS engine TIMEOUT 120)
+# The --maps tests run `trajdiff eval` and `trajdiff render` on the imported scenes.
+add_dependencies(test_navsim_import trajdiff)
+target_compile_definitions(test_navsim_import PRIVATE TD_IMPORT_PYTHON="${TD_IMPORT_PYTHON}"
+                           TD_TRAJDIFF_BIN="$<TARGET_FILE:trajdiff>")
+# scripts/pdm_csv_diff.py on hand-written CSVs (ours vs a NAVSIM run_pdm_score CSV).
+add_test(NAME test_pdm_csv_diff COMMAND ${TD_IMPORT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_pdm_csv_diff.py)
+set_tests_properties(test_pdm_csv_diff PROPERTIES LABELS engine TIMEOUT 30)

@@ -1,7 +1,13 @@
 #!/usr/bin/python3
 """Writes a small OpenScene v1.1 / NAVSIM layout fixture for tests/scripts/test_navsim_import.cpp.
 
-usage: make_openscene_fixture.py ROOT CAM_L0.jpg CAM_F0.jpg CAM_R0.jpg
+usage: make_openscene_fixture.py ROOT CAM_L0.jpg CAM_F0.jpg CAM_R0.jpg [MAPS_ROOT]
+
+With MAPS_ROOT it also writes the split navsim_logs/mapped (logs L = 3, 4) and a nuPlan map root for
+them (see MAPPED below): MAPS_ROOT/nuplan-maps-v1.0.json and
+MAPS_ROOT/us-nv-las-vegas-strip/9.15.1915/map.gpkg, a GeoPackage with nuPlan's layer names and
+columns, geometries in WGS84 lon/lat and meta.projectedCoordSystem = epsg:32611 (UTM 11N), as the
+real nuplan-maps-v1.0 files store them.
 
 The values follow closed-form rules that the C++ test re-derives by hand (keep both in sync):
   logs        L = 0, 1 in navsim_logs/mini (16 and 15 frames), L = 2 in navsim_logs/test (14 frames)
@@ -25,6 +31,7 @@ The values follow closed-form rules that the C++ test re-derives by hand (keep b
   missing     log 1 frame 4 has no CAM_L0 file (its data_path is still listed)
 """
 
+import json
 import math
 import os
 import pickle
@@ -148,7 +155,165 @@ def main(root, jpegs):
             pickle.dump(frames, f)
 
 
+MAPPED = """
+MAPPED (UTM 11N, X0 = 664400, Y0 = 3997400; every lane 3.5 m wide, speed limit 8 m/s):
+  lane group 100   x in [X0-20, X0+60], y in [Y0-1.75, Y0+5.25]: lanes 1001 (centre y = Y0) and
+                   1002 (y = Y0+3.5), both driving +x
+  lane group 110   x in [X0-20, X0+60], y in [Y0+5.25, Y0+8.75]: lane 1101 (y = Y0+7) driving -x
+  intersection 300 x in [X0+60, X0+80], y in [Y0-1.75, Y0+8.75]
+  lane group connector 200 (in 300, from 100 to 400): lane connectors 2001 (1001 -> 3001, y = Y0)
+                   and 2002 (1002 -> 3002, y = Y0+3.5); polygons in
+                   gen_lane_connectors_scaled_width_polygons
+  lane group 400   x in [X0+80, X0+260], y in [Y0-1.75, Y0+5.25]: lanes 3001 (y = Y0), 3002 (y = Y0+3.5)
+  car park 500     x in [X0, X0+30], y in [Y0-25, Y0-8]
+  far lane group 900 (x in [X0+5000, X0+5100]): outside every log's margin, never written
+logs (split "mapped", 30 frames, 0.5 s apart): L = 3 route ["100", "200", "400"]; L = 4 route
+  ["100", "400"] (a gap that route correction fills with 200). Ego rear axle (X0 + 4 k, Y0), yaw 0,
+  dynamics [8, 0, 0, 0]; boxes: a lead vehicle 30 m ahead in the ego lane at 8 m/s (ego frame
+  (30, 0), velocity (8, 0)) and an oncoming vehicle in lane 1101 (ego frame (100 - 8 k, 7, yaw pi),
+  velocity (-8, 0)); traffic_lights [(2001, False), (2002, k >= 10)].
+"""
+
+X0, Y0 = 664400.0, 3997400.0
+
+
+def gp_blob(geom, srs_id=4326):
+    """GeoPackage binary geometry: 'GP', version 0, flags (little endian, xy envelope), srs, WKB."""
+    import struct
+    import shapely.wkb
+    minx, miny, maxx, maxy = geom.bounds
+    return (b"GP" + bytes([0, 0x03]) + struct.pack("<i", srs_id) + struct.pack("<4d", minx, maxx, miny, maxy)
+            + shapely.wkb.dumps(geom, hex=False, big_endian=False))
+
+
+def write_map(maps_root):
+    import sqlite3
+    import pyproj
+    from shapely.geometry import LineString, Polygon
+    to_ll = pyproj.Transformer.from_crs("epsg:32611", "EPSG:4326", always_xy=True)
+
+    def ll(coords):
+        xs, ys = to_ll.transform([X0 + c[0] for c in coords], [Y0 + c[1] for c in coords])
+        return list(zip(xs, ys))
+
+    def rect(x0, y0, x1, y1):
+        return Polygon(ll([(x0, y0), (x1, y0), (x1, y1), (x0, y1)]))
+
+    def line(pts):
+        return LineString(ll(pts))
+
+    folder = os.path.join(maps_root, "us-nv-las-vegas-strip", "9.15.1915")
+    os.makedirs(folder, exist_ok=True)
+    with open(os.path.join(maps_root, "nuplan-maps-v1.0.json"), "w") as f:
+        json.dump({"us-nv-las-vegas-strip": {"version": "9.15.1915"}, "sg-one-north": {"version": "9.17.1964"}}, f)
+    path = os.path.join(folder, "map.gpkg")
+    if os.path.exists(path):
+        os.remove(path)
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE gpkg_spatial_ref_sys (srs_name TEXT, srs_id INTEGER PRIMARY KEY, organization TEXT,"
+               " organization_coordsys_id INTEGER, definition TEXT, description TEXT)")
+    db.execute("INSERT INTO gpkg_spatial_ref_sys VALUES ('WGS 84 geodetic', 4326, 'EPSG', 4326, '', '')")
+    db.execute("CREATE TABLE gpkg_contents (table_name TEXT PRIMARY KEY, data_type TEXT, identifier TEXT,"
+               " description TEXT, last_change TEXT, min_x REAL, min_y REAL, max_x REAL, max_y REAL, srs_id INTEGER)")
+    db.execute("CREATE TABLE gpkg_geometry_columns (table_name TEXT, column_name TEXT, geometry_type_name TEXT,"
+               " srs_id INTEGER, z INTEGER, m INTEGER)")
+    db.execute("CREATE TABLE meta (fid INTEGER PRIMARY KEY AUTOINCREMENT, key TEXT, value TEXT)")
+    db.execute("INSERT INTO gpkg_contents (table_name, data_type) VALUES ('meta', 'attributes')")
+    db.execute("INSERT INTO meta (key, value) VALUES ('projectedCoordSystem', 'epsg:32611')")
+
+    def layer(name, gtype, columns, rows):
+        db.execute("CREATE TABLE \"%s\" (fid INTEGER PRIMARY KEY AUTOINCREMENT, geom %s%s)"
+                   % (name, gtype, "".join(", \"%s\" %s" % c for c in columns)))
+        db.execute("INSERT INTO gpkg_contents (table_name, data_type, srs_id) VALUES (?, 'features', 4326)", (name,))
+        db.execute("INSERT INTO gpkg_geometry_columns VALUES (?, 'geom', ?, 4326, 0, 0)", (name, gtype))
+        for fid, geom, values in rows:
+            db.execute("INSERT INTO \"%s\" VALUES (?, ?%s)" % (name, ", ?" * len(columns)),
+                       (fid, gp_blob(geom)) + tuple(values))
+
+    lanes = [(1001, 100, -20, 60, 0.0), (1002, 100, -20, 60, 3.5), (1101, 110, -20, 60, 7.0),
+             (3001, 400, 80, 260, 0.0), (3002, 400, 80, 260, 3.5), (9001, 900, 5000, 5100, 0.0)]
+    layer("lanes_polygons", "POLYGON", [("lane_fid", "INTEGER"), ("lane_group_fid", "INTEGER"),
+                                       ("lane_index", "INTEGER"), ("speed_limit_mps", "REAL"),
+                                       ("left_boundary_fid", "INTEGER"), ("right_boundary_fid", "INTEGER")],
+          [(fid, rect(x0, y - 1.75, x1, y + 1.75), (fid, g, 0, 8.0, 0, 0)) for fid, g, x0, x1, y in lanes])
+    layer("lane_connectors", "LINESTRING", [("entry_lane_fid", "TEXT"), ("exit_lane_fid", "TEXT"),
+                                           ("lane_group_connector_fid", "TEXT"), ("speed_limit_mps", "REAL"),
+                                           ("traffic_light_stop_line_fids", "TEXT")],
+          [(2001, line([(60, 0), (80, 0)]), ("1001", "3001", "200", 8.0, "")),
+           (2002, line([(60, 3.5), (80, 3.5)]), ("1002", "3002", "200", 8.0, ""))])
+    layer("gen_lane_connectors_scaled_width_polygons", "POLYGON",
+          [("lane_connector_fid", "TEXT"), ("left_boundary_fid", "INTEGER"), ("right_boundary_fid", "INTEGER")],
+          [(1, rect(60, -1.75, 80, 1.75), ("2001", 0, 0)), (2, rect(60, 1.75, 80, 5.25), ("2002", 0, 0))])
+    base = []
+    for fid, g, x0, x1, y in lanes:
+        pts = [(x0, y), (0.5 * (x0 + x1), y), (x1, y)]
+        base.append((len(base) + 1, line(pts if fid != 1101 else pts[::-1]), (fid, None)))
+    base.append((len(base) + 1, line([(60, 0), (70, 0), (80, 0)]), (None, 2001)))
+    base.append((len(base) + 1, line([(60, 3.5), (70, 3.5), (80, 3.5)]), (None, 2002)))
+    layer("baseline_paths", "LINESTRING", [("lane_fid", "INTEGER"), ("lane_connector_fid", "INTEGER")], base)
+    layer("lane_groups_polygons", "POLYGON", [("from_edge_fid", "INTEGER"), ("to_edge_fid", "INTEGER")],
+          [(100, rect(-20, -1.75, 60, 5.25), (0, 0)), (110, rect(-20, 5.25, 60, 8.75), (0, 0)),
+           (400, rect(80, -1.75, 260, 5.25), (0, 0)), (900, rect(5000, -1.75, 5100, 1.75), (0, 0))])
+    layer("lane_group_connectors", "POLYGON", [("from_lane_group_fid", "TEXT"), ("to_lane_group_fid", "TEXT"),
+                                              ("intersection_fid", "TEXT")],
+          [(200, rect(60, -1.75, 80, 5.25), ("100", "400", "300"))])
+    layer("intersections", "POLYGON", [("intersection_type_fid", "INTEGER")],
+          [(300, rect(60, -1.75, 80, 8.75), (1,))])
+    layer("carpark_areas", "POLYGON", [], [(500, rect(0, -25, 30, -8), ())])
+    db.commit()
+    db.close()
+
+
+def write_mapped_logs(root, jpegs):
+    l2e = se3(rz(math.pi / 2), [1.0, 0.0, 1.8])
+    r_f = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    cam_to_ego = {"CAM_L0": se3(rz(math.radians(55)) @ r_f, [1.5, 0.3, 1.55]),
+                  "CAM_F0": se3(r_f, [1.6, 0.0, 1.55]),
+                  "CAM_R0": se3(rz(math.radians(-55)) @ r_f, [1.5, -0.3, 1.55])}
+    K = np.array([[1545.0, 0.0, 960.0], [0.0, 1545.0, 560.0], [0.0, 0.0, 1.0]])
+    for L, route in ((3, ["100", "200", "400"]), (4, ["100", "400"])):
+        log = "2021.06.03.12.00.00_veh-0%d_00001_00100" % L
+        blobs = os.path.join(root, "sensor_blobs", "mapped", log)
+        for c in list(cam_to_ego) + ["MergedPointCloud"]:
+            os.makedirs(os.path.join(blobs, c), exist_ok=True)
+        os.makedirs(os.path.join(root, "navsim_logs", "mapped"), exist_ok=True)
+        frames = []
+        for k in range(30):
+            token = "%02x%014x" % (0xA0 + L, k)
+            t = np.array([X0 + 4.0 * k, Y0, 0.5])
+            cams = {}
+            for j, (c, c2e) in enumerate(cam_to_ego.items()):
+                s2l = np.linalg.inv(l2e) @ c2e
+                rel = "%s/%s/%s.jpg" % (log, c, token)
+                cams[c] = {"data_path": rel, "sensor2lidar_rotation": s2l[:3, :3],
+                           "sensor2lidar_translation": s2l[:3, 3], "cam_intrinsic": K.copy(), "distortion": np.zeros(5)}
+                shutil.copyfile(jpegs[j], os.path.join(blobs, c, token + ".jpg"))
+            lidar_rel = "%s/MergedPointCloud/%s.pcd" % (log, token)
+            write_pcd(os.path.join(root, "sensor_blobs", "mapped", lidar_rel), 0, k, ascii=False)
+            anns = {"gt_boxes": np.array([[30, 0, 0.8, 4.5, 1.9, 1.6, 0.0], [100 - 8 * k, 7, 0.8, 4.5, 1.9, 1.6, math.pi]]),
+                    "gt_names": np.array(["vehicle", "vehicle"]),
+                    "gt_velocity_3d": np.array([[8.0, 0, 0], [-8.0, 0, 0]]),
+                    "instance_tokens": ["inst_lead", "inst_oncoming"], "track_tokens": ["lead_1", "oncoming_1"]}
+            e2g = se3(rz(0.0), t)
+            frames.append({
+                "token": token, "frame_idx": k, "timestamp": 1622700000000000 + L * 10**9 + 500000 * k,
+                "log_name": log, "log_token": "log%d" % L, "scene_name": "scene%d" % L,
+                "scene_token": "scenetok%d" % L, "map_location": "us-nv-las-vegas-strip",
+                "roadblock_ids": route, "vehicle_name": "veh", "can_bus": np.zeros(18),
+                "lidar_path": lidar_rel, "lidar2ego_translation": l2e[:3, 3].copy(),
+                "lidar2ego_rotation": np.array([math.cos(math.pi / 4), 0, 0, math.sin(math.pi / 4)]),
+                "ego2global_translation": t, "ego2global_rotation": np.array([1.0, 0.0, 0.0, 0.0]),
+                "ego_dynamic_state": [8.0, 0.0, 0.0, 0.0], "traffic_lights": [("2001", False), ("2002", k >= 10)],
+                "driving_command": np.array([0.0, 1.0, 0.0, 0.0]), "cams": cams, "sample_prev": None,
+                "sample_next": None, "ego2global": e2g, "lidar2ego": l2e, "lidar2global": e2g @ l2e, "anns": anns})
+        with open(os.path.join(root, "navsim_logs", "mapped", log + ".pkl"), "wb") as f:
+            pickle.dump(frames, f)
+
+
 if __name__ == "__main__":
-    if len(sys.argv) != 5:
+    if len(sys.argv) not in (5, 6):
         sys.exit(__doc__)
     main(sys.argv[1], sys.argv[2:5])
+    if len(sys.argv) == 6:
+        write_map(sys.argv[5])
+        write_mapped_logs(sys.argv[1], sys.argv[2:5])

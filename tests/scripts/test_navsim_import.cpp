@@ -9,7 +9,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "engine/core/atomic_file.hpp"
@@ -72,8 +74,8 @@ DrivingCommand commandOf(int k) {
 }
 
 struct Imported {
-  std::string root, fixture, out, out2;
-  RunResult importRun, importRun2;
+  std::string root, fixture, out, out2, maps, out3;
+  RunResult importRun, importRun2, importRun3;
 };
 
 Imported& imported() {
@@ -86,6 +88,8 @@ Imported& imported() {
     im->fixture = im->root + "/openscene";
     im->out = im->root + "/ds";
     im->out2 = im->root + "/ds2";
+    im->maps = im->root + "/nuplan-maps";
+    im->out3 = im->root + "/ds_mapped";
     // Three solid 1920x1080 JPEGs (BGR): CAM_L0 red, CAM_F0 green, CAM_R0 blue.
     const cv::Scalar colors[3] = {{30, 30, 220}, {30, 220, 30}, {220, 30, 30}};
     std::string jpegs;
@@ -97,7 +101,7 @@ Imported& imported() {
     const RunResult fx =
         run(python() + " " +
                 q(std::string(TD_SOURCE_DIR) + "/tests/scripts/make_openscene_fixture.py") + " " +
-                q(im->fixture) + jpegs,
+                q(im->fixture) + jpegs + " " + q(im->maps),
             im->root + "/fixture.log");
     if (fx.rc != 0) ADD_FAILURE() << "fixture script failed:\n" << fx.output;
     const std::string importer =
@@ -106,6 +110,9 @@ Imported& imported() {
         " --root " + q(im->fixture) + " --split mini --split test --val-fraction 0.5 --out ";
     im->importRun = run(importer + args + q(im->out), im->root + "/import.log");
     im->importRun2 = run(importer + args + q(im->out2), im->root + "/import2.log");
+    im->importRun3 = run(importer + " --root " + q(im->fixture) + " --split mapped:test --maps " +
+                             q(im->maps) + " --out " + q(im->out3),
+                         im->root + "/import3.log");
     return im;
   }();
   return *s;
@@ -463,4 +470,155 @@ TEST_F(NavsimImport, ResumeKeepsFinishedLogsAndRedoesOthers) {
             4u * 52u);
   EXPECT_EQ(TrainingSet::open(ds3, "all").size(), 4u);
   EXPECT_EQ(readLog(ds3, kLogNames[0])->scenario, "kept");
+}
+
+// ---- --maps: nuPlan GeoPackage maps (make_openscene_fixture.py MAPPED)
+// ----------------------------
+
+namespace {
+constexpr double kX0 = 664400.0, kY0 = 3997400.0;
+const char* const kMappedLogs[2] = {"2021.06.03.12.00.00_veh-03_00001_00100",
+                                    "2021.06.03.12.00.00_veh-04_00001_00100"};
+const data::Lane* laneById(const MapAnnotations& m, int id) {
+  for (const auto& l : m.lanes)
+    if (l.id == id) return &l;
+  return nullptr;
+}
+}  // namespace
+
+TEST(NavsimImportMaps, GeoPackageLayersBecomeTheLogMap) {
+  const Imported& im = imported();
+  ASSERT_EQ(im.importRun3.rc, 0) << im.importRun3.output;
+  EXPECT_NE(im.importRun3.output.find("maps from"), std::string::npos) << im.importRun3.output;
+  EXPECT_EQ(readDatasetInfo(im.out3).settings.value("has_map", false), true);
+  const auto l = readLog(im.out3, kMappedLogs[0]);
+  const MapAnnotations& m = l->map;
+  // Lanes 1001, 1002, 1101, 3001, 3002 and connectors 2001, 2002; lane 9001 is 5 km away.
+  ASSERT_EQ(m.lanes.size(), 7u);
+  EXPECT_EQ(laneById(m, 9001), nullptr);
+  const data::Lane* a = laneById(m, 1001);
+  ASSERT_NE(a, nullptr);
+  EXPECT_EQ(a->roadblock, 100);
+  EXPECT_FALSE(a->connector);
+  EXPECT_EQ(a->successors, (std::vector<int>{2001}));
+  EXPECT_DOUBLE_EQ(a->speedLimit, 8.0);
+  EXPECT_NEAR(a->width, 3.5, 1e-3);
+  // WGS84 in the GeoPackage, projected back to UTM 11N: the fixture's metres within 0.1 mm.
+  ASSERT_EQ(a->centerline.size(), 3u);
+  EXPECT_NEAR(a->centerline[0].x(), kX0 - 20, 1e-4);
+  EXPECT_NEAR(a->centerline[2].x(), kX0 + 60, 1e-4);
+  EXPECT_NEAR(a->centerline[1].y(), kY0, 1e-4);
+  ASSERT_EQ(a->polygon.size(), 4u);
+  const data::Lane* c = laneById(m, 2001);
+  ASSERT_NE(c, nullptr);
+  EXPECT_TRUE(c->connector);
+  EXPECT_EQ(c->roadblock, 200);
+  EXPECT_EQ(c->successors, (std::vector<int>{3001}));
+  const data::Lane* onc = laneById(m, 1101);
+  ASSERT_NE(onc, nullptr);
+  EXPECT_GT(onc->centerline.front().x(), onc->centerline.back().x());  // drives -x
+  // Drivable: lane groups 100, 110, 400, intersection 300, car park 500 (id -500); no polygon for
+  // the lane group connector (NAVSIM's DAC does not use it).
+  std::vector<std::pair<int, bool>> drv;
+  for (const auto& d : m.drivable) drv.emplace_back(d.roadblock, d.intersection);
+  std::sort(drv.begin(), drv.end());
+  EXPECT_EQ(drv, (std::vector<std::pair<int, bool>>{
+                     {-500, false}, {100, false}, {110, false}, {300, true}, {400, false}}));
+  // Routes and traffic lights (frame 12: 2002 red from k = 10).
+  EXPECT_EQ(l->frames[12].annotations.routeRoadblocks, (std::vector<int>{100, 200, 400}));
+  const auto l4 = readLog(im.out3, kMappedLogs[1]);
+  EXPECT_EQ(l4->frames[12].annotations.routeRoadblocks, (std::vector<int>{100, 400}));
+  const std::string text = readFile(logJsonPath(im.out3, kMappedLogs[1]));
+  EXPECT_NE(text.find("\"traffic_lights\":[{\"lane_connector\":2001,\"status\":\"green\"},"
+                      "{\"lane_connector\":2002,\"status\":\"red\"}]"),
+            std::string::npos);
+}
+
+TEST(NavsimImportMaps, ImportedScenesScoreEndToEnd) {
+  const Imported& im = imported();
+  ASSERT_EQ(im.importRun3.rc, 0) << im.importRun3.output;
+  const EvalSet set = EvalSet::open(im.out3, "test");
+  ASSERT_EQ(set.size(), 34u);  // 2 logs x (30 - 14 + 1) windows
+  for (size_t i = 0; i < set.size(); ++i) {
+    const Scene& sc = set.scene(i);
+    const eval::PdmScene ps = eval::pdmSceneFromScene(sc);
+    // Log 4's route [100, 400] has a gap: route correction puts lane group connector 200 back, so
+    // connector 2001 is on the route and the centreline runs through the intersection.
+    const auto& ids = ps.map.routeLaneIds;
+    EXPECT_NE(std::find(ids.begin(), ids.end(), "2001"), ids.end()) << sc.token;
+    ASSERT_FALSE(ps.map.routeCentreline.empty());
+    EXPECT_NEAR(ps.map.routeCentreline.back().x(), kX0 + 260, 1e-3)
+        << sc.token;  // end of lane 3001
+    // The logged drive (8 m/s along lane 1001 -> 2001 -> 3001, the lead car 30 m ahead) scores
+    // NC = DAC = TTC = C = 1 with full progress.
+    const eval::PdmResult r =
+        eval::scoreTrajectory(eval::buildMetricCache(ps), eval::expertPoses(sc), "expert");
+    EXPECT_EQ(r.noAtFaultCollision, 1.0) << sc.token;
+    EXPECT_EQ(r.drivableAreaCompliance, 1.0) << sc.token;
+    EXPECT_EQ(r.timeToCollision, 1.0) << sc.token;
+    EXPECT_EQ(r.comfort, 1.0) << sc.token;
+    EXPECT_GE(r.score, 0.95) << sc.token;
+  }
+}
+
+TEST(NavsimImportMaps, EvalCsvAndRenderOnImportedScenes) {
+  const Imported& im = imported();
+  ASSERT_EQ(im.importRun3.rc, 0) << im.importRun3.output;
+  const std::string bin = TD_TRAJDIFF_BIN;
+  const std::string csv = im.root + "/mapped_expert.csv";
+  const RunResult e = run(q(bin) + " eval --data " + q(im.out3) +
+                              " --split test --planner expert --quiet --csv " + q(csv),
+                          im.root + "/mapped_eval.log");
+  ASSERT_EQ(e.rc, 0) << e.output;
+  std::istringstream is(readFile(csv));
+  std::string line;
+  std::getline(is, line);
+  EXPECT_EQ(line,
+            "token,valid,no_at_fault_collisions,drivable_area_compliance,ego_progress,time_to_"
+            "collision_within_bound,comfort,driving_direction_compliance,score,log_name,"
+            "scenario_type");
+  int rows = 0;
+  while (std::getline(is, line)) {
+    if (line.empty()) continue;
+    ++rows;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    ASSERT_GE(f.size(), 9u) << line;
+    EXPECT_EQ(f[1], "True");
+    EXPECT_GE(std::stod(f[8]), 0.95) << line;
+  }
+  EXPECT_EQ(rows, 34);
+
+  // The BEV with --annotations draws the imported map: the same scene renders differently once the
+  // log's map is emptied.
+  const EvalSet set = EvalSet::open(im.out3, "test");
+  const std::string token = set.scene(0).token;
+  auto render = [&](const std::string& data, const std::string& png) {
+    return run(q(bin) + " render --random-init tiny --data " + q(data) + " --token " + token +
+                   " --view bev --annotations --size 160x160 --k 2 --steps 2 --out " + q(png),
+               png + ".log");
+  };
+  const RunResult withMap = render(im.out3, im.root + "/bev_map.png");
+  ASSERT_EQ(withMap.rc, 0) << withMap.output;
+  const std::string bare = im.root + "/ds_mapped_bare";
+  fs::remove_all(bare);
+  fs::copy(im.out3, bare, fs::copy_options::recursive);
+  for (const char* name : kMappedLogs) {
+    nlohmann::json j = nlohmann::json::parse(readFile(logJsonPath(bare, name)));
+    j["map"] = {{"lanes", nlohmann::json::array()},
+                {"drivable", nlohmann::json::array()},
+                {"curbs", nlohmann::json::array()}};
+    writeFileAtomic(logJsonPath(bare, name), j.dump());
+  }
+  const RunResult noMap = render(bare, im.root + "/bev_bare.png");
+  ASSERT_EQ(noMap.rc, 0) << noMap.output;
+  const cv::Mat a = cv::imread(im.root + "/bev_map.png"), b = cv::imread(im.root + "/bev_bare.png");
+  ASSERT_FALSE(a.empty());
+  ASSERT_EQ(a.size(), b.size());
+  cv::Mat diff;
+  cv::absdiff(a, b, diff);
+  cv::cvtColor(diff, diff, cv::COLOR_BGR2GRAY);
+  EXPECT_GT(cv::countNonZero(diff),
+            500);  // lanes and road polygons cover much of the 160 x 160 view
 }
