@@ -100,9 +100,9 @@ DatasetInfo readDatasetInfo(const std::string& dir) {
   const JsonField f(j, file);
   DatasetInfo info;
   info.version = static_cast<int>(f["version"].integer());
-  if (info.version != kDatasetVersion)
+  if (info.version < kOldestDatasetVersion || info.version > kDatasetVersion)
     f["version"].fail("unsupported version " + std::to_string(info.version) + " (this build reads " +
-                      std::to_string(kDatasetVersion) + ")");
+                      std::to_string(kOldestDatasetVersion) + " to " + std::to_string(kDatasetVersion) + ")");
   info.seed = static_cast<uint64_t>(f["seed"].integer());
   info.preset = f["preset"].str();
   info.settings = f.has("settings") ? j["settings"] : json::object();
@@ -176,6 +176,13 @@ json logToJson(const Log& log) {
                         {"heading", r4(a.pose.heading)}, {"length", r4(a.length)}, {"width", r4(a.width)},
                         {"height", r4(a.height)}, {"vx", r4(a.vx)}, {"vy", r4(a.vy)}});
     const auto& e = f.ego;
+    json ann = {{"route_roadblocks", f.annotations.routeRoadblocks}, {"agents", agents}};
+    if (!f.annotations.trafficLights.empty()) {
+      json lights = json::array();
+      for (const auto& t : f.annotations.trafficLights)
+        lights.push_back({{"lane_connector", t.laneConnector}, {"status", trafficLightStatusName(t.status)}});
+      ann["traffic_lights"] = lights;
+    }
     frames.push_back({{"token", f.token},
                       {"timestamp_us", f.timestampUs},
                       {"ego",
@@ -183,7 +190,7 @@ json logToJson(const Log& log) {
                         {"vy", r4(e.vy)}, {"ax", r4(e.ax)}, {"ay", r4(e.ay)}, {"command", commandName(e.command)}}},
                       {"cams", cf},
                       {"lidar", f.lidarFile},
-                      {"annotations", {{"route_roadblocks", f.annotations.routeRoadblocks}, {"agents", agents}}}});
+                      {"annotations", ann}});
   }
   j["frames"] = frames;
   return j;
@@ -192,7 +199,8 @@ json logToJson(const Log& log) {
 Log logFromJson(const json& j, const std::string& file) {
   const JsonField f(j, file);
   Log log;
-  if (f["version"].integer() != kDatasetVersion) f["version"].fail("unsupported log version");
+  const int64_t version = f["version"].integer();
+  if (version < kOldestDatasetVersion || version > kDatasetVersion) f["version"].fail("unsupported log version");
   log.name = f["name"].str();
   log.mapName = f["map_name"].str();
   log.scenario = f["scenario"].str();
@@ -264,6 +272,23 @@ Log logFromJson(const json& j, const std::string& file) {
       if (b.length <= 0 || b.width <= 0 || b.height <= 0) a["length"].fail("box dimensions must be positive");
       b.vx = a["vx"].num(), b.vy = a["vy"].num();
       frame.annotations.agents.push_back(std::move(b));
+    }
+    // Optional (dataset version 2): the signal of each lane connector this frame.
+    if (ann.has("traffic_lights")) {
+      const JsonField lights = ann["traffic_lights"];
+      for (size_t k = 0; k < lights.size(); ++k) {
+        const JsonField t = lights.at(k);
+        TrafficLightState st;
+        st.laneConnector = static_cast<int>(t["lane_connector"].integer());
+        try {
+          st.status = trafficLightStatusFromName(t["status"].str());
+        } catch (const InputError&) {
+          throw;
+        } catch (const Error& err) {
+          t["status"].fail(err.what());
+        }
+        frame.annotations.trafficLights.push_back(st);
+      }
     }
     log.frames.push_back(std::move(frame));
   }

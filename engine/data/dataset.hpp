@@ -12,7 +12,10 @@
 
 namespace td::engine::data {
 
-constexpr int kDatasetVersion = 1;
+// Version 2 (world v2): frames may carry "traffic_lights"; dataset.json settings may name the
+// LiDAR split height. Version 1 datasets still load (no lights, NAVSIM's 0.2 m split).
+constexpr int kDatasetVersion = 2;
+constexpr int kOldestDatasetVersion = 1;
 extern const std::array<const char*, 3> kSplitNames;  // train, val, test
 
 // dataset.json

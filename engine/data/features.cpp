@@ -35,6 +35,7 @@ LidarBev lidarHistogram(const std::vector<float>& xyzi, const SensorPreset& pres
   bev.data.assign(static_cast<size_t>(bev.bins) * bev.bins, 0.0f);
   const double cell = 2.0 * bev.range / bev.bins;
   std::vector<int> counts(bev.data.size(), 0);
+  const float split = static_cast<float>(preset.lidarSplitHeight);
   auto binOf = [&](double v) {
     // np.histogramdd: half-open bins except the last, which includes the right edge.
     if (v < -bev.range || v > bev.range) return -1;
@@ -43,8 +44,8 @@ LidarBev lidarHistogram(const std::vector<float>& xyzi, const SensorPreset& pres
   };
   for (size_t i = 0; i + 3 < xyzi.size(); i += 4) {
     const float z = xyzi[i + 2];
-    // transfuser_features.py: keep z < max_height_lidar (100) and z > lidar_split_height (0.2).
-    if (!(z < 100.0f) || !(z > 0.2f)) continue;
+    // transfuser_features.py: keep z < max_height_lidar (100) and z > lidar_split_height.
+    if (!(z < 100.0f) || !(z > split)) continue;
     const int bx = binOf(xyzi[i]), by = binOf(xyzi[i + 1]);
     if (bx < 0 || by < 0) continue;
     ++counts[static_cast<size_t>(bx) * bev.bins + by];
@@ -134,6 +135,14 @@ TrainingSet TrainingSet::open(const std::string& dir, const std::string& split, 
   TrainingSet set;
   const DatasetInfo info = readDatasetInfo(dir);
   set.m_preset = sensorPreset(preset.empty() ? info.preset : preset);
+  // The dataset's own split height (world v2 writes it); absent: NAVSIM's 0.2 m.
+  if (info.settings.is_object() && info.settings.contains("lidar_split_height_m")) {
+    const auto& h = info.settings["lidar_split_height_m"];
+    if (!h.is_number() || !(h.get<double>() >= 0.0))
+      throw InputError((fs::path(dir) / "dataset.json").string(),
+                       "settings.lidar_split_height_m: expected a non-negative number");
+    set.m_preset.lidarSplitHeight = h.get<double>();
+  }
   std::vector<std::string> splits;
   if (split == "all")
     splits.assign(kSplitNames.begin(), kSplitNames.end());

@@ -24,7 +24,8 @@ struct CameraTensor {
   uint8_t at(int row, int col, int ch) const { return rgb[(static_cast<size_t>(row) * width + col) * 3 + ch]; }
 };
 
-// LiDAR BEV histogram, NAVSIM Transfuser style: points with 0.2 < z < 100 (lidar frame), counted on
+// LiDAR BEV histogram, NAVSIM Transfuser style: points with preset.lidarSplitHeight (NAVSIM 0.2) < z <
+// 100 (lidar frame), counted on
 // a bins x bins grid over [-range, range]^2, clipped at 5, divided by 5. Layout [x-bin][y-bin]:
 // index = xBin * bins + yBin, xBin grows with x (forward), yBin grows with y (left);
 // bin i covers [-range + i * cell, -range + (i + 1) * cell).

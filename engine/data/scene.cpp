@@ -11,7 +11,15 @@ namespace {
 const char* const kCommandNames[] = {"left", "forward", "right", "unknown"};
 const char* const kAgentTypeNames[] = {"vehicle",  "pedestrian", "bicycle",       "traffic_cone",
                                        "barrier",  "czone_sign", "generic_object"};
+const char* const kTrafficLightNames[] = {"green", "yellow", "red", "unknown"};
 }  // namespace
+
+const char* trafficLightStatusName(TrafficLightStatus s) { return kTrafficLightNames[static_cast<int>(s)]; }
+TrafficLightStatus trafficLightStatusFromName(const std::string& s) {
+  for (int i = 0; i < 4; ++i)
+    if (s == kTrafficLightNames[i]) return static_cast<TrafficLightStatus>(i);
+  throw Error("unknown traffic light status '" + s + "' (expected green, yellow, red or unknown)");
+}
 
 const char* commandName(DrivingCommand c) { return kCommandNames[static_cast<int>(c)]; }
 DrivingCommand commandFromName(const std::string& s) {

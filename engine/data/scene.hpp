@@ -78,10 +78,23 @@ struct MapAnnotations {
   std::vector<std::vector<Eigen::Vector2d>> curbs;  // polylines along road edges
 };
 
+// nuPlan TrafficLightStatusType. NAVSIM's PDM-Closed only acts on kRed (pdm_observation.py).
+enum class TrafficLightStatus { kGreen = 0, kYellow = 1, kRed = 2, kUnknown = 3 };
+const char* trafficLightStatusName(TrafficLightStatus s);
+TrafficLightStatus trafficLightStatusFromName(const std::string& s);  // throws Error on an unknown name
+
+// The signal governing one lane connector in one frame (nuPlan TrafficLightStatusData /
+// OpenScene traffic_lights: lane_connector_id + status).
+struct TrafficLightState {
+  int laneConnector = 0;  // a Lane id with connector = true
+  TrafficLightStatus status = TrafficLightStatus::kUnknown;
+};
+
 // Everything annotated in one frame (evaluation / display only, never a training target).
 struct FrameAnnotations {
   std::vector<AgentBox> agents;
   std::vector<int> routeRoadblocks;  // OpenScene roadblock_ids: the ego's route
+  std::vector<TrafficLightState> trafficLights;  // empty where the log has none (dataset version 1)
 };
 
 // A camera's calibration as stored: intrinsics of the STORED image (already scaled / cropped, see

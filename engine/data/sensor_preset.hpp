@@ -12,6 +12,11 @@ struct SensorPreset {
   // LiDAR simulation (the world ray-caster): beams x azimuth steps, max range.
   int lidarBeams = 32, lidarAzimuthSteps = 1024;
   double lidarMaxRange = 60.0;
+  // The BEV histogram keeps points with z > lidarSplitHeight (NAVSIM transfuser_config
+  // lidar_split_height = 0.2 m). A dataset may name its own (dataset.json settings
+  // "lidar_split_height_m"): the synthetic world's ground is exactly z = 0 and its kerbs are 0.15 m
+  // high, so world v2 datasets use 0.05 m and the road edges reach the LiDAR input.
+  double lidarSplitHeight = 0.2;
   double metersPerBin() const { return 2.0 * lidarRange / lidarBins; }
 };
 
