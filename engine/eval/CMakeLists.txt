@@ -8,6 +8,7 @@ add_library(td_engine_eval STATIC
   pdm_score.cpp
   scorer.cpp
   simulator.cpp
+  traffic_lights.cpp
   trajectory.cpp
 )
 td_target_defaults(td_engine_eval)

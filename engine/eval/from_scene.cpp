@@ -477,6 +477,9 @@ PdmScene pdmSceneFromScene(const data::Scene& scene) {
     out.map.lanes.push_back(std::move(lane));
   }
   out.map.routeCentreline = routeCentreline(map, route, cur.ego.pose);
+  for (const data::TrafficLightState& t : cur.annotations.trafficLights)
+    if (t.status == data::TrafficLightStatus::kRed)
+      out.redLightConnectors.push_back(std::to_string(t.laneConnector));
   return out;
 }
 

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "engine/eval/simulator.hpp"
+#include "engine/eval/traffic_lights.hpp"
 #include "engine/eval/trajectory.hpp"
 
 namespace td::engine::eval {
@@ -65,6 +66,8 @@ PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map,
   }
   // The planner sees the current objects forecast with constant velocity.
   const PdmObservation forecast = constantVelocityObservation(scene.tracks, kNumStates + 9);
+  // Red on-route connectors are static obstacles for the IDM only (NAVSIM v1.1).
+  const std::vector<Polygon> redLights = redLightPolygons(scene);
   // The path starts at the ego's projection on the centreline.
   const double s0 = centreline.project(rear);
   const Polyline base = centreline.sub(s0, centreline.length());
@@ -91,7 +94,9 @@ PdmClosedResult planPdmClosed(const PdmScene& scene, const DrivableIndex& map,
         // IDM (Treiber et al.): a = a_max (1 - (v/v0)^4 - (s*/s)^2), s* = s0 + vT + v dv / (2
         // sqrt(ab)).
         double accel = p.accelMax * (1.0 - std::pow(v / target, 4.0));
-        const Lead lead = findLead(path, prog, forecast.steps[t - 1], p.lookahead);
+        Lead lead = findLead(path, prog, forecast.steps[t - 1], p.lookahead);
+        if (const auto red = redLightGap(path, prog, redLights, p.lookahead))
+          if (!lead.found || *red < lead.gap) lead = {true, *red, 0.0};
         if (lead.found) {
           const double sStar = p.minGapToLead + v * p.headwayTime +
                                v * (v - lead.velocity) / (2.0 * std::sqrt(p.accelMax * p.decelMax));

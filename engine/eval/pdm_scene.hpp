@@ -81,6 +81,9 @@ struct PdmScene {
   EgoInitialState ego;
   std::vector<PdmTrack> tracks;
   PdmMap map;
+  // Lane connectors whose traffic light is red at the current frame (NAVSIM traffic_light_data of
+  // iteration 0); see engine/eval/traffic_lights.hpp for how PDM-Closed uses them.
+  std::vector<std::string> redLightConnectors;
 };
 
 // Throws InputError(token, problem) on NaN poses, empty polygons, a missing centreline, ...
