@@ -147,7 +147,8 @@ int cmdGen(int argc, char** argv) {
                    {"split_ratios", ratios}, {"camera", {preset.cameraWidth, preset.cameraHeight}},
                    {"lidar_bins", preset.lidarBins}, {"lidar_beams", preset.lidarBeams},
                    {"lidar_azimuth_steps", preset.lidarAzimuthSteps}, {"lidar_max_range_m", preset.lidarMaxRange},
-                   {"generator", "trajdiff gen 0.1.0"}};
+                   {"lidar_split_height_m", world::kLidarSplitHeight}, {"world_version", world::kWorldVersion},
+                   {"generator", "trajdiff gen 0.2.0"}};
   for (int i = 0; i < nLogs; ++i) {
     char name[32];
     std::snprintf(name, sizeof name, "log_%04d", i);

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <set>
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -45,6 +46,13 @@ std::vector<std::string> sceneTags(const data::Log& log, int first) {
     if (a.type == data::AgentType::kVehicle && std::abs(p.y()) < 1.8) lead = true;
   }
   if (lead) tags.push_back("lead_vehicle");
+  // A red light on a connector of the ego's route ahead (forward lanes: id % 100 < 50).
+  const std::set<int> route(cur.annotations.routeRoadblocks.begin(), cur.annotations.routeRoadblocks.end());
+  for (const auto& t : cur.annotations.trafficLights)
+    if (t.status == data::TrafficLightStatus::kRed && t.laneConnector % 100 < 50 && route.count(t.laneConnector / 100)) {
+      tags.push_back("red_light");
+      break;
+    }
   if (ped) tags.push_back("pedestrian_ahead");
   if (tags.empty()) tags.push_back("cruise");
   return tags;

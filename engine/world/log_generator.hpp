@@ -12,6 +12,13 @@
 
 namespace td::engine::world {
 
+// World v2: traffic lights, sudden braking, cut-ins, gap acceptance, pedestrians who wait or step
+// out late, overtaking, several events per log (docs/data-format.md).
+constexpr int kWorldVersion = 2;
+// The LiDAR histogram split for this world (dataset.json settings "lidar_split_height_m"): the
+// ground is exactly z = 0 and kerbs are 0.15 m high, so 0.05 m keeps kerbs and drops the ground.
+constexpr double kLidarSplitHeight = 0.05;
+
 struct GenerateOptions {
   data::SensorPreset preset;
   WorldParams world;
@@ -37,7 +44,7 @@ LogSummary generateLog(const std::string& datasetDir, const std::string& logName
 LogSummary summarizeLog(const data::Log& log);
 
 // Scene tags used in the scenario statistics (turn_left, turn_right, stop, stationary, curve,
-// lead_vehicle, pedestrian_ahead, lane_change, cruise).
+// lead_vehicle, pedestrian_ahead, red_light, lane_change, cruise).
 std::vector<std::string> sceneTags(const data::Log& log, int firstFrame);
 
 }  // namespace td::engine::world

@@ -88,8 +88,24 @@ std::vector<Vec2> bandPolygon(const Polyline& ref, double u0, double u1, double 
 const char* scenarioName(Scenario s) {
   static const char* const kNames[] = {
       "follow",     "stopped_vehicle",   "curve",      "s_bend",         "turn_left",
-      "turn_right", "junction_straight", "pedestrian", "parked_blockage"};
+      "turn_right", "junction_straight", "pedestrian", "parked_blockage", "traffic_light",
+      "red_light_start", "lead_brake", "cut_in", "unprotected_cross", "overtake"};
   return kNames[static_cast<int>(s)];
+}
+
+data::TrafficLightStatus Junction::signal(bool routeAxis, double t) const {
+  using S = data::TrafficLightStatus;
+  if (!signalized) return S::kUnknown;
+  const double c = cycle();
+  double tau = std::fmod(t + signalOffset, c);
+  if (tau < 0) tau += c;
+  const double crossStart = greenRoute + kYellow + kAllRed;
+  if (routeAxis) {
+    if (tau < greenRoute) return S::kGreen;
+    return tau < greenRoute + kYellow ? S::kYellow : S::kRed;
+  }
+  if (tau < crossStart || tau >= crossStart + greenCross + kYellow) return S::kRed;
+  return tau < crossStart + greenCross ? S::kGreen : S::kYellow;
 }
 
 bool RoadNetwork::drivable(const Vec2& p) const {
@@ -115,6 +131,8 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
   RoadNetwork net;
   const double pLanes = rng.uniform();
   net.lanes = pLanes < 0.4 ? 1 : (pLanes < 0.8 ? 2 : 3);
+  if (params.scenario == Scenario::kCutIn) net.lanes = std::max(net.lanes, 2);
+  if (params.scenario == Scenario::kOvertake) net.lanes = 1;
   net.laneWidth = rng.uniform(3.3, 3.7);
   net.speedLimit = rng.uniform(11.0, 14.0);
   const double hw = net.halfWidth(), kb = net.kerbOffset();
@@ -177,7 +195,19 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
     net.junctions.push_back(j);
     mark(j.uEntry, static_cast<int>(net.junctions.size()) - 1);
   };
+  auto signalize = [&](Junction& j) {
+    j.signalized = true;
+    j.greenRoute = rng.uniform(8, 14);
+    j.greenCross = rng.uniform(7, 11);
+    j.signalOffset = rng.uniform(0, j.cycle());
+  };
   const double sign = rng.bernoulli(0.5) ? 1.0 : -1.0;
+  // A straight-through junction further along (a second event in the log), signalised or not.
+  auto laterJunction = [&](double p) {
+    if (!rng.bernoulli(p)) return;
+    junction(0, rng.bernoulli(0.3));
+    if (rng.bernoulli(0.6)) signalize(net.junctions.back());
+  };
   switch (params.scenario) {
     case Scenario::kCurve:
       straight(rng.uniform(40, 70));
@@ -198,11 +228,38 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
                                                                  : 0;
       straight(rng.uniform(80, 120));
       junction(turn, rng.bernoulli(0.4));
+      if (rng.bernoulli(0.4)) signalize(net.junctions.back());
       straight(100);
       break;
     }
+    case Scenario::kTrafficLight:
+    case Scenario::kUnprotectedCross: {
+      const double r = rng.uniform();
+      const int turn = r < 0.25 ? 1 : (r < 0.5 ? -1 : 0);
+      straight(rng.uniform(45, 95));
+      junction(turn, rng.bernoulli(0.3));
+      if (params.scenario == Scenario::kTrafficLight) signalize(net.junctions.back());
+      straight(rng.uniform(60, 100));
+      laterJunction(0.3);
+      break;
+    }
+    case Scenario::kRedLightStart: {
+      // The stop line 1 m before the junction: the ego (rear axle at u = 15) waits right at it
+      // or queued behind one or two cars.
+      straight(15.0 + 4.05 + 1.5 + (rng.bernoulli(0.5) ? 0.0 : rng.uniform(12, 24)));
+      junction(rng.bernoulli(0.7) ? 0 : (rng.bernoulli(0.5) ? 1 : -1), rng.bernoulli(0.3));
+      signalize(net.junctions.back());
+      straight(rng.uniform(80, 120));
+      laterJunction(0.4);
+      break;
+    }
+    case Scenario::kOvertake:
+      straight(rng.uniform(160, 220));
+      break;
     default:
-      straight(rng.uniform(150, 220));
+      straight(rng.uniform(120, 170));
+      laterJunction(0.45);
+      straight(rng.uniform(20, 60));
       if (rng.bernoulli(0.5)) arc(rng.uniform(150, 400), sign * rng.uniform(0.2, 0.5));
       break;
   }
@@ -223,9 +280,7 @@ RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng) {
   // ---- annotations: lanes, drivable polygons, curbs
   // ----------------------------------------------
   const double w = net.laneWidth;
-  auto laneId = [](int roadblock, int dir, int k) {
-    return roadblock * 100 + (dir > 0 ? k : 50 + k);
-  };
+  auto laneId = [](int roadblock, int dir, int k) { return laneIdOf(roadblock, dir, k); };
   for (size_t si = 0; si < net.spans.size(); ++si) {
     const auto& s = net.spans[si];
     for (int dir : {1, -1})

@@ -21,9 +21,16 @@ enum class Scenario {
   kTurnRight,
   kJunctionStraight,
   kPedestrian,
-  kParkedBlockage
+  kParkedBlockage,
+  // World v2: events where the ego status alone cannot tell what comes next.
+  kTrafficLight,       // a signalised junction reached at any phase (stop at red, go at green)
+  kRedLightStart,      // the ego waits at a red light (first or queued) and restarts at green
+  kLeadBrake,          // the lead vehicle brakes hard without warning, stops, drives on
+  kCutIn,              // a car from the next lane cuts in ahead of the ego
+  kUnprotectedCross,   // unsignalised junction whose cross traffic does not yield: wait for a gap
+  kOvertake            // a broken-down car on a one-lane road: pass it through the oncoming lane
 };
-constexpr int kNumScenarios = 9;
+constexpr int kNumScenarios = 15;
 const char* scenarioName(Scenario s);
 
 // A junction on the route. `heading` is the route's incoming heading; arms are
@@ -41,6 +48,15 @@ struct Junction {
   Polyline cross;
   double crossArmLength = 80;
   bool crossArmOpen[2] = {false, false};  // left arm / right arm exists and is not the route's exit
+  // Traffic signal (world v2). Two phases: the route axis (route and oncoming traffic) and the
+  // cross axis, each green -> yellow (kYellow s) -> all red (kAllRed s); the cycle starts at
+  // t = -signalOffset with the route axis green.
+  bool signalized = false;
+  double greenRoute = 10, greenCross = 8, signalOffset = 0;
+  static constexpr double kYellow = 3.0, kAllRed = 2.0;
+  double cycle() const { return greenRoute + greenCross + 2 * (kYellow + kAllRed); }
+  // The light shown to the route axis (routeAxis) or the cross axis at time t.
+  data::TrafficLightStatus signal(bool routeAxis, double t) const;
 };
 
 struct RouteSpan {
@@ -81,6 +97,9 @@ struct RoadParams {
   Scenario scenario = Scenario::kFollow;
   double minLength = 450;  // route reference length to generate at least
 };
+
+// Lane ids of the lane graph: roadblock * 100 + k (forward lane k) or + 50 + k (oncoming lane k).
+inline int laneIdOf(int roadblock, int dir, int k) { return roadblock * 100 + (dir > 0 ? k : 50 + k); }
 
 // Deterministic for a given Rng state.
 RoadNetwork generateRoadNetwork(const RoadParams& params, Rng& rng);

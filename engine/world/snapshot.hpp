@@ -32,7 +32,8 @@ struct GroundLine {
   int layer = 10;
 };
 
-enum class BoxKind { kVehicle, kPedestrian, kBicycle, kBuilding, kBarrier, kCone, kCurb, kOther };
+// kLamp: a lit signal lamp, drawn self-luminous (no shading) by the sensor renderer.
+enum class BoxKind { kVehicle, kPedestrian, kBicycle, kBuilding, kBarrier, kCone, kCurb, kOther, kLamp };
 
 // An oriented box: pose is the centre of its footprint; it spans z in [z0, z0 + height].
 struct Box {

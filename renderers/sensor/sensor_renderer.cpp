@@ -148,10 +148,11 @@ void main() {
   vec3 n = normalize(vNormal);
   vec3 base = vColor;
   // Vehicles: a dark glass band round the cabin on the side faces reads as a car at low resolution.
-  if (vFlags > 0.5 && abs(n.z) < 0.5 && vLocalZ > 0.58 && vLocalZ < 0.86) {
+  if (vFlags > 0.5 && vFlags < 1.5 && abs(n.z) < 0.5 && vLocalZ > 0.58 && vLocalZ < 0.86) {
     base = base * 0.25 + vec3(0.05, 0.07, 0.10);
   }
-  outColor = vec4(fogged(base * lightOf(n), vDist), 1.0);
+  // Lit signal lamps (flags 2) glow: their colour is not shaded.
+  outColor = vec4(fogged(vFlags > 1.5 ? base : base * lightOf(n), vDist), 1.0);
   outDepth = vCamZ;
 })";
 
@@ -464,7 +465,8 @@ class OsmesaCameraRenderer final : public CameraRenderer {
     for (const Box& b : w.boxes) {
       if (!(b.length > 0 && b.width > 0 && b.height > 0)) continue;  // nothing to draw
       out.push_back(instance(b.pose.x, b.pose.y, b.z0, b.pose.heading, b.length, b.width, b.height,
-                             b.kind == BoxKind::kVehicle ? 1.0f : 0.0f, b.color));
+                             b.kind == BoxKind::kVehicle ? 1.0f : (b.kind == BoxKind::kLamp ? 2.0f : 0.0f),
+                             b.color));
     }
     return out;
   }

@@ -1,5 +1,6 @@
 // Generator throughput: frames/s of the full per-frame pipeline (simulation, 3 OSMesa camera renders,
-// LiDAR ray-cast, JPEG/bin writes) at the small and paper presets, plus the LiDAR alone.
+// LiDAR ray-cast, JPEG/bin writes) at the small and paper presets, the simulation alone over the
+// scenario mix, and the LiDAR alone.
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
@@ -39,7 +40,12 @@ static void BM_SimulateOnly(benchmark::State& state) {
   p.duration = 20;
   int64_t frames = 0;
   uint64_t seed = 1;
-  for (auto _ : state) frames += static_cast<int64_t>(world::simulateLog(p, world::Scenario::kTurnLeft, seed++, "b").log.frames.size());
+  for (auto _ : state) {
+    // The generator's scenario mix (world v2: lights, cut-ins, gap acceptance, overtakes).
+    Rng pick(seed);
+    frames += static_cast<int64_t>(world::simulateLog(p, world::drawScenario(pick), seed, "b").log.frames.size());
+    ++seed;
+  }
   state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_SimulateOnly)->Unit(benchmark::kMillisecond);

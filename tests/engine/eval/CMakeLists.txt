@@ -4,5 +4,5 @@ td_add_test(NAME test_eval
   LIBS td_engine_eval
   LABELS engine
   TIMEOUT 120)
-td_add_test(NAME test_eval_from_scene SOURCES test_from_scene.cpp
+td_add_test(NAME test_eval_from_scene SOURCES test_from_scene.cpp test_traffic_lights.cpp
   LIBS td_engine_eval td::engine_world LABELS engine TIMEOUT 120)

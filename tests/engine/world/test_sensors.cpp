@@ -1,9 +1,13 @@
 // Sensor tests: LiDAR hit distances on a known box / the ground, camera intrinsics and projection.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
+#include "engine/data/features.hpp"
 #include "engine/data/sensor_preset.hpp"
+#include "engine/world/log_generator.hpp"
+#include "engine/world/simulator.hpp"
 #include "engine/world/sensors.hpp"
 
 using namespace td::engine;
@@ -106,4 +110,37 @@ TEST(Cameras, KnownPointLandsOnItsPixel) {
   ASSERT_TRUE(projectToPixel(tiny[1], {11.6, 1.0, 1.05}, px));
   EXPECT_NEAR(px.x(), (805.5 + 0.5) / 32 - 0.5, 1e-9);
   EXPECT_NEAR(px.y(), (617.25 - 28 + 0.5) / 32 - 0.5, 1e-9);
+}
+
+// The road edge reaches the LiDAR input: on a generated road the ray-cast kerbs (0.15 m) fill
+// BEV cells along both kerb lines with the world's split height, and none with NAVSIM's 0.2 m.
+TEST(Lidar, KerbsReachTheHistogram) {
+  WorldParams p;
+  p.duration = 7;
+  const auto sim = simulateLog(p, Scenario::kCurve, 3, "kerb");
+  WorldSnapshot road = sim.net.scenery;
+  // Only the kerbs: the test is about the road edge, not the buildings behind it.
+  road.boxes.erase(std::remove_if(road.boxes.begin(), road.boxes.end(),
+                                  [](const Box& b) { return b.kind != BoxKind::kCurb; }),
+                   road.boxes.end());
+  road.cylinders.clear(), road.spheres.clear();
+  const Pose2 ego = sim.log.frames.front().ego.pose;
+  const auto pts = castLidar(road, ego, LidarConfig::fromPreset(data::sensorPreset("small")));
+  data::SensorPreset preset = data::sensorPreset("small");
+  auto kerbCells = [&](double split) {
+    preset.lidarSplitHeight = split;
+    const auto bev = data::lidarHistogram(pts, preset);
+    int n = 0;
+    for (float v : bev.data) n += v > 0;
+    return n;
+  };
+  EXPECT_EQ(kerbCells(0.2), 0);
+  // Both kerbs, ~10-25 m each side within the beams' reach at 0.5 m cells.
+  EXPECT_GT(kerbCells(kLidarSplitHeight), 30);
+  // The bare ground never counts.
+  WorldSnapshot flat;
+  const auto ground = castLidar(flat, ego, LidarConfig::fromPreset(data::sensorPreset("small")));
+  EXPECT_FALSE(ground.empty());
+  preset.lidarSplitHeight = kLidarSplitHeight;
+  for (float v : data::lidarHistogram(ground, preset).data) ASSERT_EQ(v, 0.0f);
 }
