@@ -89,8 +89,11 @@ diff -r "$WORK/a" "$WORK/d" > /dev/null || fail "redone logs differ from a clean
 FIRST=$!
 for _ in $(seq 1 400); do [ -d "$WORK/e/log_0000" ] && break; sleep 0.05; done
 [ -d "$WORK/e/log_0000" ] || fail "the first gen did not start"
+# Pause the first gen (it keeps its lock) so the second always meets it running, however fast gen is.
+kill -STOP $FIRST
 set +e
 "$BIN" gen --out "$WORK/e" "${ARGS[@]}" > /dev/null 2> "$WORK/e2.err"; rc=$?
+kill -CONT $FIRST
 wait $FIRST; rc1=$?
 set -e
 [ $rc -eq 1 ] || fail "a second concurrent gen should exit 1, got $rc ($(cat "$WORK/e2.err"))"
