@@ -1,6 +1,7 @@
 // `trajdiff eval` (PDMS of a planner over a split, shardable) and `trajdiff eval-merge` (joins the
 // shards' CSVs and recomputes the summary).
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -35,8 +36,8 @@ namespace {
 
 constexpr const char* kEvalHelp =
     "usage: trajdiff eval --data DIR --split NAME --planner P --csv OUT.csv [--json OUT.json]\n"
-    "                     [--ckpt FILE [--k K] [--steps S] [--seed N] [--device cpu]\n"
-    "                      [--precision fp32|bf16]]\n"
+    "                     [--ckpt FILE [--select single|medoid|oracle] [--k K] [--steps S]\n"
+    "                      [--seed N] [--device cpu] [--precision fp32|bf16]]\n"
     "                     [--shard i/n] [--limit N] [--quiet]\n"
     "  Scores a planner on every scene of a split with the NAVSIM v1.1 PDM score\n"
     "  (docs/metrics.md) and writes one CSV row per scene with NAVSIM's column names:\n"
@@ -55,13 +56,20 @@ constexpr const char* kEvalHelp =
     "map)\n"
     "                ckpt               a TrajDiff checkpoint (--ckpt FILE; giving --ckpt implies "
     "it):\n"
-    "                                   K samples from the scene's camera, LiDAR and status, the\n"
-    "                                   chosen plan (PlanResult.chosen) is scored\n"
-    "  --select chosen|oracle   ckpt: score the planner's chosen sample (default), or every sample\n"
-    "                and keep the best (best-of-K oracle, paper Table 5; the JSON then also has the\n"
-    "                mean over scenes of the standard deviation of the K samples' PDMS)\n"
-    "  --k K, --steps S, --seed N, --device D   ckpt sampling: samples (10), DDIM steps (config),\n"
-    "                seed (0; scene j of the split list uses N + j), device (cpu, cuda, cuda:N)\n"
+    "                                   samples from the scene's camera, LiDAR and status\n"
+    "  --select S    ckpt: which sample is scored (docs/metrics.md \"Protocol\"):\n"
+    "                single  one sample per scene, the paper's protocol (Table 1, Table 5 \"Rollout\n"
+    "                        1\"); the default, with --k 1\n"
+    "                medoid  the medoid of K samples (default --k 10); a departure from the paper\n"
+    "                oracle  the best of K samples by PDMS (best-of-K, paper Table 5; privileged)\n"
+    "                With K > 1 every sample is scored and all three are reported (sample 0 is the\n"
+    "                single sample; the JSON has each summary and the mean over scenes of the\n"
+    "                standard deviation of the K samples' PDMS). The CSV holds the selected one.\n"
+    "  --seed N      ckpt: the noise of a scene is seeded from its token and N (0), so a scene plans\n"
+    "                the same samples whatever the split order, --limit or --shard; sample i of a\n"
+    "                K-sample plan is the same for every K\n"
+    "  --k K, --steps S, --device D   ckpt sampling: samples (see --select), DDIM steps (config),\n"
+    "                device (cpu, cuda, cuda:N)\n"
     "  --precision fp32|bf16   ckpt: float inference (default) or bfloat16 backbone and matrix\n"
     "                products (CPU only; faster, not bit-identical to fp32; docs/model.md)\n"
     "  --split NAME  train, val, test or all\n"
@@ -131,8 +139,9 @@ int cmdEval(int argc, char** argv) {
   const Shard shard = parseShard(args.get("shard", "0/1"));
   const int limit = args.getInt("limit", -1);
   if (args.has("limit") && limit < 1) throw UsageError("--limit must be a positive integer");
+  const Selection select = selection(args.get("select", "single"));
   engine::runtime::PlanRequest req;
-  req.k = args.getInt("k", req.k);
+  req.k = args.getInt("k", select == Selection::Single ? 1 : 10);
   req.steps = args.getInt("steps", req.steps);
   if (req.k < 1) throw UsageError("--k must be >= 1");
   if (args.has("steps") && req.steps < 1) throw UsageError("--steps must be >= 1");
@@ -155,7 +164,7 @@ int cmdEval(int argc, char** argv) {
     job.plannerName = name;
     const bool ckpt = plannerKind(name) == PlannerKind::Checkpoint;
     job.planner = ckpt ? planner.get() : nullptr;
-    job.select = ckpt ? args.get("select", "chosen") : "chosen";
+    job.select = ckpt ? select : Selection::Single;
     outcomes.push_back(runEval(job));
   }
   // Every planner on the same scene set: a scene that one planner skipped (a planner failure; data
@@ -211,13 +220,17 @@ int cmdEval(int argc, char** argv) {
                      {"seed", seedArg},
                      {"device", args.get("device", "cpu")},
                      {"precision", req.precision},
-                     {"select", args.get("select", "chosen")},
+                     {"select", selectionName(select)},
                      {"plans_per_second", out.planSeconds > 0 ? double(out.plans) / out.planSeconds : 0.0},
                      {"plan_ms_mean", out.plans > 0 ? 1000.0 * out.planSeconds / double(out.plans) : 0.0}};
       if (!out.sampleScoreStd.empty()) {
         double m = 0;
         for (double v : out.sampleScoreStd) m += v;
         j["mean_sample_pdms_std"] = m / double(out.sampleScoreStd.size());
+      }
+      if (!out.bySelection.empty()) {
+        j["selections"] = nlohmann::json::object();
+        for (const auto& [name, selRows] : out.bySelection) j["selections"][name] = summaryJson(summarize(selRows));
       }
       j["data"] = dir;
       j["split"] = split;
@@ -239,7 +252,26 @@ int cmdEval(int argc, char** argv) {
               << skippedSensors << " skipped (missing sensor files), " << skippedInvalid
               << " skipped (not scoreable)\n";
     for (const auto& t : out.skipped) std::cout << "  skipped " << t.token << "  " << t.file << ": " << t.reason << "\n";
+    if (kind == PlannerKind::Checkpoint)
+      std::cout << "select " << selectionName(select) << " (K = " << req.k << ")"
+                << (select == Selection::Single ? ": one sample per scene, the paper's protocol\n"
+                                                : ": a departure from the paper's single-sample protocol\n");
     printSummaryTable(std::cout, summary);
+    if (out.bySelection.size() > 1) {
+      // The other selections over the same samples, one line each (overall means).
+      for (const auto& [name, selRows] : out.bySelection) {
+        const EvalSummary o = summarize(selRows);
+        std::printf("%-8s PDMS %.4f  NC %.4f  DAC %.4f  EP %.4f%s\n", name.c_str(), o.overall.means[kScoreColumn],
+                    o.overall.means[0], o.overall.means[1], o.overall.means[4],
+                    name == selectionName(select) ? "  (the rows above)" : "");
+      }
+      if (!out.sampleScoreStd.empty()) {
+        double m = 0;
+        for (double v : out.sampleScoreStd) m += v;
+        std::printf("mean std of the %d samples' PDMS: %.4f\n", req.k, m / double(out.sampleScoreStd.size()));
+      }
+      std::fflush(stdout);
+    }
     if (rows.empty()) TD_WARN("no scene was scored by " << plannerName);
   }
   return 0;

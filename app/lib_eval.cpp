@@ -175,6 +175,31 @@ nlohmann::json summaryJson(const EvalSummary& s) {
   return j;
 }
 
+uint64_t sceneSeed(const std::string& token, uint64_t seed) {
+  uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a 64
+  for (unsigned char c : token) h = (h ^ c) * 0x100000001b3ULL;
+  uint64_t z = h ^ (seed + 0x9E3779B97F4A7C15ULL);  // splitmix64 finaliser
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+Selection selection(const std::string& name) {
+  if (name == "single") return Selection::Single;
+  if (name == "medoid") return Selection::Medoid;
+  if (name == "oracle") return Selection::Oracle;
+  if (name == "chosen") throw UsageError("--select chosen is now --select medoid (the default is single)");
+  throw UsageError("--select must be single, medoid or oracle, got '" + name + "'");
+}
+
+const char* selectionName(Selection s) {
+  switch (s) {
+    case Selection::Single: return "single";
+    case Selection::Medoid: return "medoid";
+    default: return "oracle";
+  }
+}
+
 Shard parseShard(const std::string& text) {
   const auto slash = text.find('/');
   auto parse = [&](const std::string& v, int& out) {

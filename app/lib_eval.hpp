@@ -2,6 +2,7 @@
 // the summary (overall and per scenario type) as a table and as JSON, and --shard parsing.
 #pragma once
 #include <array>
+#include <cstdint>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <ostream>
@@ -66,19 +67,36 @@ enum class PlannerKind { Expert, ConstantVelocity, PdmClosed, Checkpoint };
 // expert | constant-velocity | pdm-closed | ckpt; throws UsageError otherwise.
 PlannerKind plannerKind(const std::string& name);
 
+// The seed of a scene's sampling noise: a hash of its token and the run's --seed (FNV-1a 64 of the
+// token, mixed with the seed by splitmix64). It depends on nothing else, so a scene plans the same
+// samples whatever the split order, --limit, --shard or thread count.
+uint64_t sceneSeed(const std::string& token, uint64_t seed);
+
+// Which of a checkpoint's K samples is scored (docs/metrics.md "Protocol"):
+//   single  sample 0 of the scene's draw: the paper's protocol (Table 1; Table 5 "Rollout 1")
+//   medoid  the sample closest to the others (summed L2 over waypoints): a departure, ours
+//   oracle  the best of the K samples by PDMS (paper Table 5, best-of-K): privileged, it scores all K
+enum class Selection { Single, Medoid, Oracle };
+// single | medoid | oracle; throws UsageError otherwise.
+Selection selection(const std::string& name);
+const char* selectionName(Selection s);
+
 // One evaluation: a planner over (a shard of) a split.
 struct EvalJob {
   std::string dataDir, split;
   std::string plannerName = "ckpt";           // as plannerKind() reads it
   const engine::runtime::Planner* planner = nullptr;  // for ckpt
-  const engine::runtime::PlanRequest* request = nullptr;  // for ckpt (k, steps, eta); seed set per scene
-  uint64_t seed = 0;                          // scene j of the split list plans with seed + j
+  // For ckpt (k, steps, eta, precision). Its seed is replaced per scene by sceneSeed(token, seed), and
+  // each sample draws its own noise (PlanRequest::perSampleNoise), so sample 0 of a K-sample plan is
+  // the K = 1 plan of the same scene.
+  const engine::runtime::PlanRequest* request = nullptr;
+  uint64_t seed = 0;
   size_t limit = 0;                           // only the first `limit` scenes (0: all), before sharding
   Shard shard;
   bool progress = true;
-  // ckpt: which of the K samples is scored. "chosen": the planner's pick (PlanResult.chosen);
-  // "oracle": every sample is scored and the best one kept (best-of-K, paper Table 5).
-  std::string select = "chosen";
+  // ckpt: which of the K samples gives the rows. With K > 1 every sample is scored and the other
+  // selections are kept too (EvalOutcome::bySelection).
+  Selection select = Selection::Single;
   // false (default): a scene whose log, sensor files or scorer input cannot be read, or that the planner
   // fails on, is reported in EvalOutcome::skipped and the rest is scored (NAVSIM run_pdm_score's
   // per-token isolation). true: the first such scene aborts the evaluation (Error naming it).
@@ -90,11 +108,14 @@ struct SkippedToken {
   bool sensors = false;  // a missing or undecodable camera / LiDAR file (else: log, scorer or planner)
 };
 struct EvalOutcome {
-  std::vector<EvalRow> rows;
+  std::vector<EvalRow> rows;  // the job's selection
+  // ckpt: the rows of every selection computed for the same samples: "single" always, "medoid" and
+  // "oracle" when K > 1 (each sample scored). Per scene oracle >= single and oracle >= medoid.
+  std::map<std::string, std::vector<EvalRow>> bySelection;
   size_t scenesInShard = 0, skippedSensors = 0, skippedInvalid = 0;
   double planSeconds = 0;  // ckpt: wall time inside Planner::plan, summed over the scored scenes
   size_t plans = 0;
-  std::vector<double> sampleScoreStd;  // oracle: per scene, the standard deviation of the K samples' PDMS
+  std::vector<double> sampleScoreStd;  // K > 1: per scene, the standard deviation of the K samples' PDMS
   // Every scene left out, in split order. Tokens of a log that cannot be read are reported by shard 0
   // only (they have no place in the scene order the shards divide).
   std::vector<SkippedToken> skipped;

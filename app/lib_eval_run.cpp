@@ -1,5 +1,6 @@
 // runEval: one planner over (a shard of) a split, scored scene by scene with the PDM score.
 #include <chrono>
+#include <map>
 #include <cmath>
 #include <optional>
 #include <unordered_map>
@@ -35,12 +36,12 @@ PlannerKind plannerKind(const std::string& name) {
 
 EvalOutcome runEval(const EvalJob& job) {
   const PlannerKind kind = plannerKind(job.plannerName);
-  if (job.select != "chosen" && job.select != "oracle")
-    throw UsageError("--select must be chosen or oracle, got '" + job.select + "'");
-  const bool oracle = job.select == "oracle";
-  if (oracle && kind != PlannerKind::Checkpoint) throw UsageError("--select oracle applies to --planner ckpt only");
+  if (job.select != Selection::Single && kind != PlannerKind::Checkpoint)
+    throw UsageError(std::string("--select ") + selectionName(job.select) + " applies to --planner ckpt only");
   if (kind == PlannerKind::Checkpoint && (!job.planner || !job.request))
     throw engine::Error("runEval: a ckpt evaluation needs a planner and a request");
+  if (kind == PlannerKind::Checkpoint && job.select != Selection::Single && job.request->k < 2)
+    throw UsageError(std::string("--select ") + selectionName(job.select) + " needs --k >= 2 samples");
   EvalOutcome out;
   std::vector<data::SkippedScene> unreadable;  // tokens of logs that cannot be read
   const data::EvalSet set = data::EvalSet::open(job.dataDir, job.split, job.strict ? nullptr : &unreadable);
@@ -61,6 +62,16 @@ EvalOutcome runEval(const EvalJob& job) {
     if (job.shard.owns(j)) mine.push_back(j);
 
   out.scenesInShard = mine.size();
+  auto rowOf = [](const data::Scene& scene, const eval::PdmResult& r) {
+    EvalRow row;
+    row.token = scene.token;
+    row.logName = scene.log->name;
+    row.scenarioType = scene.log->scenario.empty() ? "unknown" : scene.log->scenario;
+    row.metrics = {r.noAtFaultCollision, r.drivableAreaCompliance, r.drivingDirectionCompliance,
+                   r.timeToCollision,    r.egoProgress,            r.comfort,
+                   r.score};
+    return row;
+  };
   engine::ProgressBar bar(static_cast<int64_t>(mine.size()), "eval " + job.plannerName, job.progress);
   // A model whose trajectories the PDM score cannot take fails every scene: not a per-scene skip.
   struct ModelMismatch : engine::Error {
@@ -109,7 +120,8 @@ EvalOutcome runEval(const EvalJob& job) {
           break;
         case PlannerKind::Checkpoint: {
           engine::runtime::PlanRequest r = *job.request;
-          r.seed = job.seed + j;
+          r.seed = sceneSeed(scene.token, job.seed);
+          r.perSampleNoise = true;
           const auto t0 = std::chrono::steady_clock::now();
           const engine::runtime::PlanResult plan = job.planner->plan(engine::runtime::planInputFrom(features), r);
           out.planSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -123,32 +135,36 @@ EvalOutcome runEval(const EvalJob& job) {
             for (int p = 0; p < plan.numPoses; ++p) ps.emplace_back(t[3 * p], t[3 * p + 1], t[3 * p + 2]);
             return ps;
           };
-          if (!oracle) {
-            poses = samplePoses(plan.chosen);
-            break;
+          if (plan.k == 1) {
+            const EvalRow row = rowOf(scene, eval::scoreTrajectory(cache, samplePoses(0), job.plannerName + " plan"));
+            out.bySelection["single"].push_back(row);
+            out.rows.push_back(row);
+            bar.advance();
+            continue;
           }
-          // Best-of-K: score every sample, keep the best; record the spread of the K scores.
-          double best = -1, sum = 0, sum2 = 0;
+          // K > 1: every sample scored; single = sample 0, medoid = PlanResult.chosen, oracle = the best
+          // (the first of equal bests); the spread of the K scores is recorded.
+          std::vector<eval::PdmResult> scored;
+          double sum = 0, sum2 = 0;
+          int best = 0;
           for (int k = 0; k < plan.k; ++k) {
-            auto ps = samplePoses(k);
-            const double sc = eval::scoreTrajectory(cache, ps, "sample").score;
+            scored.push_back(eval::scoreTrajectory(cache, samplePoses(k), job.plannerName + " sample"));
+            const double sc = scored.back().score;
             sum += sc, sum2 += sc * sc;
-            if (sc > best) best = sc, poses = std::move(ps);
+            if (sc > scored[size_t(best)].score) best = k;
           }
           const double mean = sum / plan.k;
           out.sampleScoreStd.push_back(std::sqrt(std::max(0.0, sum2 / plan.k - mean * mean)));
-          break;
+          const std::map<Selection, int> pick{
+              {Selection::Single, 0}, {Selection::Medoid, plan.chosen}, {Selection::Oracle, best}};
+          for (const auto& [sel, k] : pick)
+            out.bySelection[selectionName(sel)].push_back(rowOf(scene, scored[size_t(k)]));
+          out.rows.push_back(rowOf(scene, scored[size_t(pick.at(job.select))]));
+          bar.advance();
+          continue;
         }
       }
-      const eval::PdmResult r = eval::scoreTrajectory(cache, poses, job.plannerName + " plan");
-      EvalRow row;
-      row.token = scene.token;
-      row.logName = scene.log->name;
-      row.scenarioType = scene.log->scenario.empty() ? "unknown" : scene.log->scenario;
-      row.metrics = {r.noAtFaultCollision, r.drivableAreaCompliance, r.drivingDirectionCompliance,
-                     r.timeToCollision,    r.egoProgress,            r.comfort,
-                     r.score};
-      out.rows.push_back(std::move(row));
+      out.rows.push_back(rowOf(scene, eval::scoreTrajectory(cache, poses, job.plannerName + " plan")));
       bar.advance();
     } catch (const ModelMismatch&) {
       throw;

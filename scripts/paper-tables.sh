@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Reproduces the paper-style tables of docs/results.md on our generated benchmark: generates the dataset,
 # trains TrajDiff, its ablations and the Ego-MLP with the same trainer and budget, evaluates everything on
-# the test split and prints the Markdown tables (scripts/paper_tables.py).
+# the test split by the paper's protocol (one sample per scene) and prints the Markdown tables
+# (scripts/paper_tables.py).
 #   bash scripts/paper-tables.sh [BUILD_DIR] [OUT_DIR]      (defaults: build, runs/bench)
 # Steps already done (a run with last.ckpt at its final step, an eval JSON) are skipped, so the script
 # can be stopped and started again. On the 2-core machine the trainings take about 20-30 minutes each.
@@ -36,9 +37,12 @@ ev() {  # json name, eval flags...
 ev expert --planner expert
 ev constant-velocity --planner constant-velocity
 ev pdm-closed --planner pdm-closed
+# The paper's protocol: one sample per scene (eval's default --select single, K = 1), seeded per scene.
 for r in trajdiff no-trajbev ego-mlp no-bev-cross-attn no-ego-bev const-radius const-radius-8m; do
-  [ -f "$OUT/$r/last.ckpt" ] && ev "$r" --ckpt "$OUT/$r/last.ckpt" --k 10
+  [ -f "$OUT/$r/last.ckpt" ] && ev "$r" --ckpt "$OUT/$r/last.ckpt"
 done
-for k in 1 3 5 10; do ev "oracle-k$k" --ckpt "$OUT/trajdiff/last.ckpt" --k "$k" --select oracle; done
-for s in 3 5 10 20 40; do ev "steps-$s" --ckpt "$OUT/trajdiff/last.ckpt" --k 10 --steps "$s"; done
+# Table 5: best-of-K (K = 1 is the single-sample row above); the medoid of 10 as a labelled departure.
+for k in 3 5 10; do ev "oracle-k$k" --ckpt "$OUT/trajdiff/last.ckpt" --k "$k" --select oracle; done
+ev medoid-k10 --ckpt "$OUT/trajdiff/last.ckpt" --k 10 --select medoid
+for s in 3 5 10 20 40; do ev "steps-$s" --ckpt "$OUT/trajdiff/last.ckpt" --steps "$s"; done
 python3 "$(dirname "$0")/paper_tables.py" "$OUT"

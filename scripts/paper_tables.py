@@ -36,6 +36,7 @@ def table(title, rows, header="| planner | NC | DAC | TTC | Comf | EP | PDMS |")
 n = load("expert")
 scenes = n["scenes_scored"] if n else "?"
 print(f"test split: {scenes} scenes")
+print("One sample per scene (the paper's protocol) unless a row says otherwise.")
 table("Table 1", [("Constant velocity", "constant-velocity"), ("Ego-MLP (ego status only)", "ego-mlp"),
                   ("TrajDiff w/o TrajBEV", "no-trajbev"), ("TrajDiff", "trajdiff"),
                   ("PDM-Closed (privileged, map)", "pdm-closed"), ("Expert (logged future)", "expert")])
@@ -47,13 +48,18 @@ print("\n**Table 5** (best-of-K oracle)\n")
 print("| K | NC | DAC | TTC | EP | PDMS (± mean std of the K samples' PDMS) |")
 print("|---|---|---|---|---|---|")
 for k in (1, 3, 5, 10):
-    j = load(f"oracle-k{k}")
+    j = load("trajdiff" if k == 1 else f"oracle-k{k}")  # K = 1: the single-sample evaluation
     if j is None:
         print(f"| {k} | not run | | | | |")
         continue
     c = cols(j)
     print(f"| {k} | {c[0]:.1f} | {c[1]:.1f} | {c[2]:.1f} | {c[4]:.1f} | {c[5]:.1f} (±{j.get('mean_sample_pdms_std', 0):.3f}) |")
-print("\n**Table 6** (DDIM steps, K = 10)\n")
+j = load("medoid-k10")
+if j is not None:
+    c = cols(j)
+    print(f"\nMedoid of 10 samples (a departure from the paper's protocol): PDMS {c[5]:.1f}, NC {c[0]:.1f}, "
+          f"DAC {c[1]:.1f}, EP {c[4]:.1f}")
+print("\n**Table 6** (DDIM steps, one sample per scene)\n")
 print("| steps | NC | DAC | Comf | PDMS | plans/s (plan only, this CPU) | ms per plan |")
 print("|---|---|---|---|---|---|---|")
 for s in (3, 5, 10, 20, 40):

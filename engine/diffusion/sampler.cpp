@@ -33,6 +33,14 @@ void append(std::vector<float>& dst, const torch::Tensor& t) {
   dst.resize(n + c.numel());
   std::memcpy(dst.data() + n, c.data_ptr<float>(), c.numel() * sizeof(float));
 }
+// Sample i's generator seed under SampleOptions::perSampleNoise: splitmix64 of (seed, i), so the
+// streams of neighbouring samples and seeds are unrelated.
+uint64_t sampleSeed(uint64_t seed, int i) {
+  uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (uint64_t(i) + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
 }  // namespace
 
 std::vector<int> samplingTimesteps(const NoiseScheduler& sched, const SampleOptions& opt) {
@@ -53,7 +61,15 @@ SampleResult sample(const NoiseScheduler& sched, const TrajectoryNormalizer& nor
     throw Error("sampler: start step " + std::to_string(opt.startStep) + " outside [0, " +
                 std::to_string(S) + ")");
   auto gen = at::detail::createCPUGenerator(opt.seed);
-  auto noise = [&]() { return at::randn({opt.k, opt.numPoses, 3}, gen).to(opt.device); };
+  std::vector<at::Generator> sampleGens;
+  if (opt.perSampleNoise)
+    for (int i = 0; i < opt.k; ++i) sampleGens.push_back(at::detail::createCPUGenerator(sampleSeed(opt.seed, i)));
+  auto noise = [&]() {
+    if (!opt.perSampleNoise) return at::randn({opt.k, opt.numPoses, 3}, gen).to(opt.device);
+    std::vector<torch::Tensor> rows;
+    for (auto& g : sampleGens) rows.push_back(at::randn({1, opt.numPoses, 3}, g));
+    return torch::cat(rows, 0).to(opt.device);
+  };
 
   torch::Tensor x;
   if (opt.initial.defined()) {

@@ -24,6 +24,11 @@ struct SampleOptions {
   double eta = 0.0;
   int k = 1;
   uint64_t seed = 0;
+  // false: one generator seeded `seed` draws the noise of all K samples at once (the K = 10 draw does
+  // not start with the K = 1 draw). true: sample i draws its own noise from a generator seeded by
+  // (seed, i), so sample i is the same whatever K is, and a K = 1 plan is sample 0 of a K = 10 plan
+  // (the evaluation protocol: one sample per scene, the best of K drawn around it).
+  bool perSampleNoise = false;
   double clipSample = 0.0;  // clamp predicted x0 to ±clip (normalised); 0 = off
   int numPoses = 8;
   bool recordTrace = true;

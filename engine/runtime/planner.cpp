@@ -172,6 +172,7 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
   opt.eta = req.eta >= 0 ? req.eta : cfg.diffusion.eta;
   opt.k = req.k;
   opt.seed = req.seed;
+  opt.perSampleNoise = req.perSampleNoise;
   opt.clipSample = cfg.diffusion.clipSample;
   opt.numPoses = cfg.numPoses;
   opt.device = dev;

@@ -27,6 +27,9 @@ struct PlanRequest {
   int steps = -1;          // DDIM steps; -1: the config's default
   double eta = -1.0;       // -1: the config's default
   uint64_t seed = 0;
+  // Each sample draws its noise from its own generator (seed, i): sample i does not depend on K, so
+  // a K = 1 plan is sample 0 of a K = 10 plan with the same seed (diffusion::SampleOptions).
+  bool perSampleNoise = false;
   std::string sampler = "ddim";  // ddim | ddpm
   bool captureAttention = false;
   // "fp32" (default) or "bf16": the backbone as a bf16 copy and every packed-GEMM product with bf16
@@ -48,7 +51,7 @@ struct AttentionMap {
 struct PlanResult {
   int k = 0, numPoses = 0;
   std::vector<float> trajectories;  // [K][T_f][3] metres, ego frame
-  int chosen = 0;                   // index of the chosen plan (the medoid of the K samples)
+  int chosen = 0;                   // index of the medoid of the K samples (the studio's highlighted plan)
   diffusion::StepTrace trace;
   int heatmapSize = 0;              // 0 when the model has no heatmap branch
   std::vector<float> heatmap;       // sigmoid of the predicted heatmap, [x-cell][y-cell]

@@ -302,38 +302,86 @@ TEST_F(CliEval, CheckpointPlanner) {
   EXPECT_EQ(nlohmann::json::parse(slurp(bf + "a.json"))["ckpt"]["precision"], "bf16");
 }
 
-TEST_F(CliEval, OracleSelectionIsBestOfK) {
-  // Best-of-K scores every sample and keeps the best: per scene at least the chosen sample's score, and
-  // with K = 1 exactly it; the JSON carries the K samples' spread.
+TEST_F(CliEval, SingleSampleProtocolAndSelections) {
+  // The default protocol: one sample per scene (K = 1), its noise seeded from the scene's token. The same
+  // token plans the same sample whatever the scene's place in the list (split test vs split all, where
+  // the test scenes come after the train ones) and whatever K (sample 0 of a K = 4 plan). Best-of-K is
+  // at least the single sample and the medoid per scene.
   const auto cfg = model::loadModelConfig("tiny");
   torch::manual_seed(3);
   model::TrajDiff net(cfg);
   const std::string ckpt = workDir() + "/tiny_oracle.ckpt";
   runtime::saveCheckpoint(ckpt, *net, cfg, {});
-  const std::string base = "eval --data " + dataDir() + " --split test --ckpt " + ckpt + " --steps 2 --limit 4 --quiet ";
-  auto scores = [](const std::string& csv) {
-    std::vector<double> v;
+  const std::string base = "eval --data " + dataDir() + " --ckpt " + ckpt + " --steps 2 --seed 4 --quiet ";
+  const std::string test = base + "--split test --limit 4 ";
+  auto scores = [](const std::string& csv) {  // token -> PDMS
+    std::map<std::string, double> v;
     const auto rows = csvLines(csv);
-    for (size_t i = 1; i < rows.size(); ++i) v.push_back(scoreOf(rows[i]));
+    for (size_t i = 1; i < rows.size(); ++i) v[rows[i].substr(0, rows[i].find(','))] = scoreOf(rows[i]);
     return v;
   };
-  const std::string d = workDir() + "/oracle";
-  ASSERT_EQ(trajdiff(base + "--k 4 --csv " + d + "_chosen.csv").rc, 0);
-  const CmdResult o = trajdiff(base + "--k 4 --select oracle --csv " + d + "_k4.csv --json " + d + "_k4.json");
+  auto rowsByToken = [](const std::string& csv) {
+    std::map<std::string, std::string> v;
+    const auto rows = csvLines(csv);
+    for (size_t i = 1; i < rows.size(); ++i) v[rows[i].substr(0, rows[i].find(','))] = rows[i];
+    return v;
+  };
+  const std::string d = workDir() + "/protocol";
+  const CmdResult one = trajdiff(test + "--csv " + d + "_single.csv --json " + d + "_single.json");
+  ASSERT_EQ(one.rc, 0) << one.err;
+  EXPECT_NE(one.out.find("select single (K = 1): one sample per scene"), std::string::npos) << one.out;
+  const auto js = nlohmann::json::parse(slurp(d + "_single.json"));
+  EXPECT_EQ(js["ckpt"]["select"], "single");
+  EXPECT_EQ(js["ckpt"]["k"], 1);
+  EXPECT_FALSE(js.contains("mean_sample_pdms_std"));
+  const auto single = rowsByToken(d + "_single.csv");
+  ASSERT_EQ(single.size(), 4u);
+
+  // Split "all" puts these scenes at other positions: every row the same.
+  ASSERT_EQ(trajdiff(base + "--split all --csv " + d + "_all.csv").rc, 0);
+  const auto all = rowsByToken(d + "_all.csv");
+  for (const auto& [token, row] : single) {
+    ASSERT_TRUE(all.count(token)) << token;
+    EXPECT_EQ(all.at(token), row) << "scene " << token << " planned another sample at another list position";
+  }
+  // Another --seed: other samples (at least one scene scores differently, or the seed were ignored).
+  ASSERT_EQ(trajdiff(base + "--seed 5 --split test --limit 4 --csv " + d + "_seed5.csv").rc, 0);
+  const auto seed5 = rowsByToken(d + "_seed5.csv");
+  bool anyDiffers = false;
+  for (const auto& [token, row] : single) anyDiffers |= seed5.at(token) != row;
+  EXPECT_TRUE(anyDiffers);
+
+  // K = 4: every sample scored; single (sample 0) as in the K = 1 run, oracle >= single and >= medoid.
+  const CmdResult o = trajdiff(test + "--k 4 --select oracle --csv " + d + "_oracle.csv --json " + d + "_oracle.json");
   ASSERT_EQ(o.rc, 0) << o.err;
-  const auto chosen = scores(d + "_chosen.csv"), best = scores(d + "_k4.csv");
-  ASSERT_EQ(chosen.size(), 4u);
+  EXPECT_NE(o.out.find("a departure from the paper's single-sample protocol"), std::string::npos) << o.out;
+  ASSERT_EQ(trajdiff(test + "--k 4 --select medoid --csv " + d + "_medoid.csv").rc, 0);
+  const auto oneScores = scores(d + "_single.csv"), best = scores(d + "_oracle.csv"), medoid = scores(d + "_medoid.csv");
   ASSERT_EQ(best.size(), 4u);
-  for (size_t i = 0; i < best.size(); ++i) EXPECT_GE(best[i], chosen[i] - 1e-12) << "scene " << i;
-  const auto j = nlohmann::json::parse(slurp(d + "_k4.json"));
+  ASSERT_EQ(medoid.size(), 4u);
+  for (const auto& [token, sc] : oneScores) {
+    EXPECT_GE(best.at(token), sc - 1e-12) << "scene " << token;
+    EXPECT_GE(best.at(token), medoid.at(token) - 1e-12) << "scene " << token;
+  }
+  const auto j = nlohmann::json::parse(slurp(d + "_oracle.json"));
   EXPECT_EQ(j["ckpt"]["select"], "oracle");
+  EXPECT_EQ(j["ckpt"]["k"], 4);
   EXPECT_GE(j["mean_sample_pdms_std"].get<double>(), 0.0);
   EXPECT_GT(j["ckpt"]["plans_per_second"].get<double>(), 0.0);
-  ASSERT_EQ(trajdiff(base + "--k 1 --select oracle --csv " + d + "_k1.csv --json " + d + "_k1.json").rc, 0);
-  ASSERT_EQ(trajdiff(base + "--k 1 --csv " + d + "_k1c.csv").rc, 0);
-  EXPECT_EQ(scores(d + "_k1.csv"), scores(d + "_k1c.csv"));
-  EXPECT_EQ(nlohmann::json::parse(slurp(d + "_k1.json"))["mean_sample_pdms_std"].get<double>(), 0.0);
-  EXPECT_EQ(trajdiff(base + "--select best").rc, 2);
+  const auto& sel = j["selections"];
+  ASSERT_TRUE(sel.contains("single") && sel.contains("medoid") && sel.contains("oracle")) << sel.dump();
+  // Sample 0 of the K = 4 draw is the K = 1 sample: the same mean score.
+  EXPECT_NEAR(sel["single"]["overall"]["score"].get<double>(), js["summary"]["overall"]["score"].get<double>(), 1e-9);
+  EXPECT_NEAR(sel["oracle"]["overall"]["score"].get<double>(), j["summary"]["overall"]["score"].get<double>(), 1e-12);
+  EXPECT_GE(sel["oracle"]["overall"]["score"].get<double>(), sel["single"]["overall"]["score"].get<double>() - 1e-12);
+
+  EXPECT_EQ(trajdiff(test + "--select best").rc, 2);
+  const CmdResult renamed = trajdiff(test + "--select chosen --csv " + d + "_x.csv");
+  EXPECT_EQ(renamed.rc, 2);
+  EXPECT_NE(renamed.err.find("--select medoid"), std::string::npos) << renamed.err;
+  const CmdResult k1 = trajdiff(test + "--select oracle --k 1 --csv " + d + "_x.csv");
+  EXPECT_EQ(k1.rc, 2);
+  EXPECT_NE(k1.err.find("needs --k >= 2"), std::string::npos) << k1.err;
   EXPECT_EQ(trajdiff("eval --data " + dataDir() + " --split test --planner expert --select oracle --csv " + d + "_x.csv").rc, 2);
 }
 
