@@ -37,9 +37,11 @@ void applyAblation(const std::string& name, engine::model::ModelConfig& cfg, dou
   else if (name == "no-ego-bev") cfg.useEgoBev = false;
   else if (name == "no-bev-cross-attn") cfg.useBevCrossAttn = false;
   else if (name == "const-radius") cfg.target.constantSigma = constSigma;
+  else if (name == "no-ego-status-condition") cfg.egoStatusCondition = false;
   else
     throw engine::UsageError("--ablation '" + name +
-                             "' is not one of no-trajbev, no-ego-bev, no-bev-cross-attn, const-radius");
+                             "' is not one of no-trajbev, no-ego-bev, no-bev-cross-attn, const-radius, "
+                             "no-ego-status-condition");
 }
 
 std::string joinCommand(int argc, char** argv) {
@@ -66,8 +68,9 @@ int64_t getInt64(const Args& a, const std::string& name, int64_t def) {
 }
 }  // namespace
 
-// The trainer's per-epoch validation PDMS: the checkpoint's chosen plan (K samples) on the first
-// `scenes` scenes of the validation split.
+// The trainer's per-epoch validation PDMS on the first `scenes` scenes of the validation split, by the
+// evaluation protocol (one sample per scene, seeded from its token); with K > 1 also the medoid and
+// best-of-K of the same samples.
 train::ValidationScorer validationScorer(const std::string& dataDir, const std::string& split, int k,
                                          const std::string& device) {
   return [=](const std::string& ckpt, int scenes) {
@@ -80,10 +83,15 @@ train::ValidationScorer validationScorer(const std::string& dataDir, const std::
     job.request = &req;
     job.limit = size_t(scenes);
     job.progress = false;
-    const EvalSummary s = summarize(runEval(job).rows);
+    const EvalOutcome out = runEval(job);
+    const EvalSummary s = summarize(out.rows);
     const auto& m = s.overall.means;
-    return nlohmann::json{{"pdms", m[6]}, {"nc", m[0]}, {"dac", m[1]}, {"ttc", m[3]},
-                          {"ep", m[4]},   {"comfort", m[5]}, {"scenes", s.overall.scenes}};
+    nlohmann::json j{{"pdms", m[6]}, {"nc", m[0]}, {"dac", m[1]}, {"ttc", m[3]},
+                     {"ep", m[4]},   {"comfort", m[5]}, {"scenes", s.overall.scenes}};
+    for (const char* other : {"medoid", "oracle"})
+      if (out.bySelection.count(other))
+        j[std::string("pdms_") + other] = summarize(out.bySelection.at(other)).overall.means[kScoreColumn];
+    return j;
   };
 }
 
@@ -105,15 +113,19 @@ int cmdTrain(int argc, char** argv) {
            "  --save-minutes M (10)  … and at least every M minutes (0 = not by time)\n"
            "  --log-every N (10)  --val-split val|none  --val-batches N (0 = whole split)  --seed S (0)\n"
            "  --device cpu|cuda  --workers N (2)  --threads N (one per core)  --resume  --quiet\n"
-           "  --val-pdms N (0)  each epoch, PDMS of the chosen plan on the first N validation scenes\n"
-           "      --val-k K (10) samples per plan for it\n"
+           "  --val-pdms N (0)  each epoch, PDMS on the first N validation scenes, one sample per scene\n"
+           "      --val-k K (1) samples per plan for it (K > 1: also the medoid's and the best-of-K PDMS)\n"
            "distributed data parallel (c10d Gloo; docs/training.md):\n"
            "  --nproc N   start N ranks on this machine (--batch stays the global batch, split evenly;\n"
            "              each rank gets --threads max(1, cores/N) unless --threads is given)\n"
            "  torchrun-style: with RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT set in the environment this\n"
            "              process is that rank (one per machine or per core; same command on every one)\n"
-           "  --variant trajdiff|ego_mlp  --ablation no-trajbev|no-ego-bev|no-bev-cross-attn|const-radius\n"
-           "      (repeatable)  --const-sigma M (2.0, for const-radius)\n"
+           "  --variant trajdiff|ego_mlp  --ablation no-trajbev|no-ego-bev|no-bev-cross-attn|const-radius|\n"
+           "      no-ego-status-condition (repeatable)  --const-sigma M (2.0, for const-radius)\n"
+           "loss (Eqs. 12-14; default: the config's target section, docs/model.md \"Losses\"):\n"
+           "  --focal-reduction sum|mean|positives  --w-bev W1  --w-diff W2\n"
+           "  --init FILE  a torchvision/timm ResNet state_dict (torch.save) for the image encoder of a new\n"
+           "      run; matched, missing and unexpected tensors are reported and written to RUN/init.json\n"
            "  --cache DIR|none (default DATA/.cache/<preset>)\n"
            "  data scaling (docs/model.md): --resample P  --resample-shift S (0.5)  --resample-lateral M (0.5)\n"
            "      --resample-heading RAD (0.05)  --noise-inject P  --noise-sigma M (0.5)\n"
@@ -124,7 +136,7 @@ int cmdTrain(int argc, char** argv) {
                   "max-steps", "save-every", "save-minutes", "log-every", "val-split", "val-batches", "seed", "device", "workers", "threads",
                   "resume", "quiet", "variant", "ablation", "const-sigma", "cache", "resample", "resample-shift",
                   "resample-lateral", "resample-heading", "noise-inject", "noise-sigma", "val-pdms", "val-k", "nproc",
-                  "help", "h"});
+                  "focal-reduction", "w-bev", "w-diff", "init", "help", "h"});
   const int nproc = args.getInt("nproc", 1);
   if (nproc < 1 || nproc > 256) throw engine::UsageError("--nproc must be in [1, 256]");
   engine::train::DistributedOptions dopt;
@@ -169,6 +181,12 @@ int cmdTrain(int argc, char** argv) {
       applyAblation(a, o.model, constSigma);
       o.ablations.push_back(a);
     }
+    auto& t = o.model.target;
+    t.focalReduction = args.getChoice("focal-reduction", {"sum", "mean", "positives"}, t.focalReduction);
+    t.wBev = args.getDouble("w-bev", t.wBev);
+    t.wDiff = args.getDouble("w-diff", t.wDiff);
+    if (!(t.wBev >= 0) || !(t.wDiff > 0)) throw engine::UsageError("--w-bev must be >= 0 and --w-diff > 0");
+    o.initFile = args.get("init", "");
     if (!o.ablations.empty() || o.model.variant != "trajdiff") {
       std::string name = o.model.name;
       if (o.model.variant != "trajdiff") name += "+" + o.model.variant;
@@ -202,12 +220,15 @@ int cmdTrain(int argc, char** argv) {
   o.augment.noiseProb = args.getDouble("noise-inject", 0.0);
   o.augment.noiseSigma = args.getDouble("noise-sigma", o.augment.noiseSigma);
   o.valPdms = args.getInt("val-pdms", 0);
-  const int valK = args.getInt("val-k", 10);
+  const int valK = args.getInt("val-k", 1);
   if (valK < 1) throw engine::UsageError("--val-k must be >= 1");
   o.commandLine = joinCommand(argc, argv);
-  if (o.resume && haveRun && (args.has("config") || args.has("variant") || args.has("ablation")))
-    std::cerr << "trajdiff train: --resume uses the model config saved in " << train::lastCheckpointPath(o.outDir)
-              << "; --config/--variant/--ablation are ignored\n";
+  if (o.resume && haveRun &&
+      (args.has("config") || args.has("variant") || args.has("ablation") || args.has("focal-reduction") ||
+       args.has("w-bev") || args.has("w-diff") || args.has("init")))
+    std::cerr << "trajdiff train: --resume uses the model config and weights saved in "
+              << train::lastCheckpointPath(o.outDir)
+              << "; --config/--variant/--ablation/--focal-reduction/--w-bev/--w-diff/--init are ignored\n";
 
   g_stop.store(false);
   o.stop = &g_stop;

@@ -100,7 +100,7 @@ void to_json(json& j, const ModelConfig& c) {
            {"qformer_queries", c.qformerQueries}, {"qformer_layers", c.qformerLayers},
            {"dit_depth", c.ditDepth}, {"num_poses", c.numPoses},
            {"use_trajbev", c.useTrajBev}, {"use_ego_bev", c.useEgoBev},
-           {"use_bev_cross_attn", c.useBevCrossAttn},
+           {"use_bev_cross_attn", c.useBevCrossAttn}, {"ego_status_condition", c.egoStatusCondition},
            {"diffusion", {{"train_steps", d.trainSteps}, {"schedule", d.schedule},
                           {"beta_start", d.betaStart}, {"beta_end", d.betaEnd},
                           {"sample_steps", d.sampleSteps}, {"eta", d.eta},
@@ -108,7 +108,8 @@ void to_json(json& j, const ModelConfig& c) {
            {"norm", {{"x", {n.xLo, n.xHi}}, {"y", {n.yLo, n.yHi}}, {"heading", {n.hLo, n.hHi}}}},
            {"target", {{"gamma", t.gamma}, {"sigma_min", t.sigmaMin},
                        {"constant_sigma", t.constantSigma}, {"focal_alpha", t.focalAlpha},
-                       {"focal_gamma", t.focalGamma}, {"w_bev", t.wBev}, {"w_diff", t.wDiff}}}};
+                       {"focal_gamma", t.focalGamma}, {"w_bev", t.wBev}, {"w_diff", t.wDiff},
+                       {"focal_reduction", t.focalReduction}}}};
 }
 
 void from_json(const json& j, ModelConfig& c) {
@@ -135,6 +136,8 @@ void from_json(const json& j, ModelConfig& c) {
   get(j, "use_trajbev", c.useTrajBev, s);
   get(j, "use_ego_bev", c.useEgoBev, s);
   get(j, "use_bev_cross_attn", c.useBevCrossAttn, s);
+  c.egoStatusCondition = false;  // absent: a config from before the switch (see config.hpp)
+  get(j, "ego_status_condition", c.egoStatusCondition, s);
   s.insert("backbone");
   if (j.contains("backbone")) {
     const json& b = j.at("backbone");
@@ -200,6 +203,7 @@ void from_json(const json& j, ModelConfig& c) {
     checkUnknown(n, sn, "norm.");
   }
   s.insert("target");
+  c.target.focalReduction = "positives";  // absent: a config from before the choice (see config.hpp)
   if (j.contains("target")) {
     const json& t = j.at("target");
     if (!t.is_object()) throw Error("config: field 'target' must be an object");
@@ -212,6 +216,7 @@ void from_json(const json& j, ModelConfig& c) {
     get(t, "focal_gamma", o.focalGamma, st, "target.");
     get(t, "w_bev", o.wBev, st, "target.");
     get(t, "w_diff", o.wDiff, st, "target.");
+    get(t, "focal_reduction", o.focalReduction, st, "target.");
     checkUnknown(t, st, "target.");
   }
   checkUnknown(j, s, "");
@@ -311,6 +316,8 @@ void ModelConfig::validate() const {
   real("target.focal_gamma", t.focalGamma, 0.0, 100.0);
   real("target.w_bev", t.wBev, 0.0, 1e6);
   real("target.w_diff", t.wDiff, 0.0, 1e6);
+  if (t.focalReduction != "sum" && t.focalReduction != "mean" && t.focalReduction != "positives")
+    fail("target.focal_reduction", "= '" + t.focalReduction + "' must be sum, mean or positives");
 }
 
 std::string assetsDir() {

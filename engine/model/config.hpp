@@ -42,6 +42,11 @@ struct TargetConfig {
   double constantSigma = 0.0; // > 0: constant-radius mode (Table 4 ablation), sigma = constantSigma
   double focalAlpha = 2.0, focalGamma = 4.0;  // CornerNet
   double wBev = 200.0, wDiff = 10.0;          // ω1, ω2
+  // How Eq. 12's per-cell terms are reduced (docs/model.md "Losses"): "sum" (over the grid, as Eq. 12
+  // writes, mean over the batch), "mean" (over grid cells and batch), "positives" (summed, divided by
+  // the batch's number of positive cells: CornerNet's). A config file without the key reads
+  // "positives" (the runs before the choice), the presets set theirs.
+  std::string focalReduction = "mean";
 };
 
 struct ModelConfig {
@@ -70,6 +75,12 @@ struct ModelConfig {
   bool useTrajBev = true;       // false: no heatmap branch, TrajBEV = F_bev, diffusion loss only
   bool useEgoBev = true;        // false: no G_EB, ego query = learnable query + F_ego
   bool useBevCrossAttn = true;  // false: no Q-former and no BEV cross-attention in the DiT blocks
+  // true: the condition's ego query also carries F_ego directly, Q̂_ego = G_EB(Q_ego, F_traj) + F_ego, so
+  // the adaLN condition C = F_t + Q̂_ego (Eq. 7) sees the ego status itself, not only what G_EB's
+  // attention keeps of its one key/value token among the H·W + 1 (docs/model.md "Ego status").
+  // A config file without the key reads false (checkpoints written before it plan as they did); the
+  // presets and configs built in code have it on.
+  bool egoStatusCondition = true;
 
   DiffusionConfig diffusion;
   NormalizationConfig norm;

@@ -155,6 +155,9 @@ DitCondition TbDitImpl::condition(const torch::Tensor& trajBev, const torch::Ten
     // Eq. 6: Q̂_ego = G_EB(Q_ego, F_traj) (F_ego rides along as one more key/value token).
     for (auto& l : *ego_bev) q = l->as<EgoBevLayer>()->forward(q, memory, ctx);
     out.ego = q.squeeze(1);
+    // The ego status straight into the condition as well (ModelConfig::egoStatusCondition): a stopped
+    // ego's zero speed then modulates every block, instead of one token among H·W + 1 to attend to.
+    if (cfg.egoStatusCondition) out.ego = out.ego + ego;
   } else {
     out.ego = q.squeeze(1) + ego;  // ablation: the ego status enters the condition directly
   }

@@ -1,7 +1,7 @@
 # engine/train: heatmap targets, losses, data scaling, the feature cache + loader, the trainer and
 # data-parallel training (c10d Gloo).
 add_library(td_engine_train STATIC heatmap_target.cpp losses.cpp augment.cpp data_loader.cpp trainer.cpp
-            distributed.cpp)
+            distributed.cpp pretrained_init.cpp)
 td_target_defaults(td_engine_train)
 target_include_directories(td_engine_train PUBLIC ${PROJECT_SOURCE_DIR})
 # td_engine_runtime (checkpoints) links td_engine_train too: a cycle CMake allows between static libraries.

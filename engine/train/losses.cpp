@@ -1,10 +1,19 @@
 // Loss implementations.
 #include "engine/train/losses.hpp"
 
+#include "engine/core/error.hpp"
+
 namespace td::engine::train {
 
+FocalReduction focalReduction(const std::string& name) {
+  if (name == "sum") return FocalReduction::Sum;
+  if (name == "mean") return FocalReduction::Mean;
+  if (name == "positives") return FocalReduction::Positives;
+  throw Error("focal reduction must be sum, mean or positives, got '" + name + "'");
+}
+
 torch::Tensor gaussianFocalLoss(const torch::Tensor& logits, const torch::Tensor& target, double alpha,
-                                double gamma, double normalizer) {
+                                double gamma, double normalizer, FocalReduction reduction) {
   TORCH_CHECK(logits.sizes() == target.sizes(), "focal loss: logits ", logits.sizes(),
               " and target ", target.sizes(), " differ");
   auto p = torch::sigmoid(logits).clamp(1e-4, 1 - 1e-4);
@@ -12,9 +21,17 @@ torch::Tensor gaussianFocalLoss(const torch::Tensor& logits, const torch::Tensor
   auto neg = 1.0 - pos;
   auto posLoss = torch::log(p) * torch::pow(1 - p, alpha) * pos;
   auto negLoss = torch::log(1 - p) * torch::pow(p, alpha) * torch::pow(1 - target, gamma) * neg;
-  if (normalizer > 0) return -(posLoss.sum() + negLoss.sum()) / normalizer;
-  auto numPos = pos.sum().clamp_min(1.0);
-  return -(posLoss.sum() + negLoss.sum()) / numPos;
+  auto total = -(posLoss.sum() + negLoss.sum());
+  switch (reduction) {
+    case FocalReduction::Sum:
+      return total / double(logits.size(0));
+    case FocalReduction::Mean:
+      return total / double(logits.numel());
+    case FocalReduction::Positives:
+      break;
+  }
+  if (normalizer > 0) return total / normalizer;
+  return total / pos.sum().clamp_min(1.0);
 }
 
 double focalPositives(const torch::Tensor& target) { return target.ge(1.0 - 1e-6).sum().item<double>(); }
@@ -39,14 +56,23 @@ LossTerms trajDiffLoss(model::TrajDiff& net, const diffusion::NoiseScheduler& sc
   LossTerms L;
   L.diffusion = torch::mse_loss(pred, eps);  // Eq. 13
   if (enc.heatmap_logits.defined()) {
+    const FocalReduction reduction = focalReduction(cfg.target.focalReduction);
     double normalizer = 0.0;  // one process: this batch's positive count
-    if (shard && shard->world > 1)
+    if (reduction == FocalReduction::Positives && shard && shard->world > 1)
       normalizer = std::max(1.0, shard->sumOverRanks(focalPositives(b.heatmap))) / double(shard->world);
     L.bev = gaussianFocalLoss(enc.heatmap_logits, b.heatmap, cfg.target.focalAlpha, cfg.target.focalGamma,
-                              normalizer);
+                              normalizer, reduction);
     L.total = cfg.target.wBev * L.bev + cfg.target.wDiff * L.diffusion;  // Eq. 14
+    if (reduction == FocalReduction::Positives) {
+      L.bevPerPositive = L.bev.detach();
+    } else {
+      torch::NoGradGuard ng;
+      L.bevPerPositive = gaussianFocalLoss(enc.heatmap_logits.detach(), b.heatmap, cfg.target.focalAlpha,
+                                           cfg.target.focalGamma, normalizer, FocalReduction::Positives);
+    }
   } else {
     L.bev = torch::zeros({}, pred.options());
+    L.bevPerPositive = L.bev;
     L.total = cfg.target.wDiff * L.diffusion;
   }
   return L;

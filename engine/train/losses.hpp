@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <functional>
+#include <string>
 
 #include "engine/diffusion/normalization.hpp"
 #include "engine/diffusion/scheduler.hpp"
@@ -11,11 +12,21 @@
 
 namespace td::engine::train {
 
-// Eq. 12 on logits [B, 1, H, W] vs target in [0, 1]; normalised by the number of positives (cells
-// with target == 1), summed over the batch. Probabilities are clamped to [1e-4, 1 - 1e-4].
-// normalizer > 0 replaces the positive count (data-parallel training: the global count / world).
+// How the per-cell focal terms of Eq. 12 are reduced to one number (TargetConfig::focalReduction).
+enum class FocalReduction {
+  Sum,        // Σ over the grid, as Eq. 12 writes it, then the mean over the batch
+  Mean,       // the mean over every cell of the batch (H·W·B terms)
+  Positives,  // Σ over grid and batch divided by the number of positive cells (CornerNet)
+};
+// "sum" | "mean" | "positives"; throws td::engine::Error otherwise.
+FocalReduction focalReduction(const std::string& name);
+
+// Eq. 12 on logits [B, 1, H, W] vs target in [0, 1]. Probabilities are clamped to [1e-4, 1 - 1e-4].
+// Positives: normalizer > 0 replaces the positive count (data-parallel training: the global count /
+// world); the other reductions are per-sample means, so the ranks' mean is the global one by itself.
 torch::Tensor gaussianFocalLoss(const torch::Tensor& logits, const torch::Tensor& target,
-                                double alpha = 2.0, double gamma = 4.0, double normalizer = 0.0);
+                                double alpha = 2.0, double gamma = 4.0, double normalizer = 0.0,
+                                FocalReduction reduction = FocalReduction::Positives);
 // Cells with target == 1 (the focal loss's positives).
 double focalPositives(const torch::Tensor& target);
 
@@ -26,7 +37,10 @@ struct TrainBatch {
 };
 
 struct LossTerms {
-  torch::Tensor total, bev, diffusion;
+  torch::Tensor total, bev, diffusion;  // total = ω1·bev + ω2·diffusion (Eq. 14)
+  // The focal loss per positive cell (FocalReduction::Positives) whatever the training reduction, no
+  // gradient: the heatmap's quality on one scale across runs (validation logs it).
+  torch::Tensor bevPerPositive;
 };
 
 // This rank's slice of a data-parallel step: the (t, ε) draws are made for the whole global batch on

@@ -25,6 +25,7 @@
 #include "engine/runtime/checkpoint.hpp"
 #include "engine/train/data_loader.hpp"
 #include "engine/train/losses.hpp"
+#include "engine/train/pretrained_init.hpp"
 
 namespace td::engine::train {
 namespace fs = std::filesystem;
@@ -32,6 +33,10 @@ namespace fs = std::filesystem;
 namespace {
 constexpr const char* kStateFormat = "trajdiff-train-state-v2";  // a data-only tensor archive
 constexpr const char* kLegacyStateFormat = "trajdiff-train-state-v1";  // LibTorch archive (before the link)
+// A training step's phases as train.jsonl names them (mean ms per step over the log interval).
+constexpr int kPhases = 6;
+constexpr const char* kPhaseNames[kPhases] = {"ms_data", "ms_forward", "ms_backward", "ms_grad_shares",
+                                              "ms_allreduce", "ms_optimizer"};
 using Clock = std::chrono::steady_clock;
 
 double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
@@ -62,6 +67,7 @@ nlohmann::json optionsJson(const TrainOptions& o) {
           {"workers", o.workers},
           {"threads", o.threads},
           {"device", o.device},
+          {"init", o.initFile},
           {"world", o.dist ? o.dist->world() : 1},
           {"augment",
            {{"resample_p", o.augment.resampleProb},
@@ -158,7 +164,21 @@ struct Trainer::Impl {
     opt.augment.validate();
   }
 
-  void buildModel() {
+  // A new run's --init: ImageNet weights for the image encoder (before rank 0's weights are broadcast).
+  nlohmann::json initReport;
+  void applyInit() {
+    if (opt.initFile.empty()) return;
+    if (!net) throw UsageError("--init loads an image encoder: it applies to --variant trajdiff only");
+    const InitReport r = loadImageEncoderInit(opt.initFile, *net->backbone->image_encoder);
+    TD_INFO("--init " << opt.initFile << ": " << describe(r));
+    initReport = {{"file", r.file},
+                  {"matched", r.matched},
+                  {"missing", r.missing},
+                  {"unexpected", r.unexpected},
+                  {"encoder_tensors", r.encoderTensors}};
+  }
+
+  void buildModel(bool fresh = false) {
     opt.model.validate();
     torch::manual_seed(opt.seed);  // the initial weights depend on the seed only
     if (opt.model.variant == "ego_mlp") {
@@ -166,6 +186,7 @@ struct Trainer::Impl {
       mlp->to(device);
     } else {
       net = model::TrajDiff(opt.model);
+      if (fresh) applyInit();
       net->to(device);
     }
     sched = std::make_unique<diffusion::NoiseScheduler>(opt.model.diffusion);
@@ -461,6 +482,7 @@ struct Trainer::Impl {
     if (!writer()) return;
     nlohmann::json cfg = {{"model", opt.model}, {"train", optionsJson(opt)}, {"dataset", datasetId}};
     writeFileAtomic(runFile("config.json"), cfg.dump(2) + "\n");
+    if (!initReport.is_null()) writeFileAtomic(runFile("init.json"), initReport.dump(2) + "\n");
     std::string cmd;
     if (opt.resume && fs::exists(runFile("command.txt"))) cmd = readFile(runFile("command.txt"));
     cmd += (opt.commandLine.empty() ? std::string("(library call)") : opt.commandLine) + "\n";
@@ -470,8 +492,24 @@ struct Trainer::Impl {
   // ---- one step ----
   struct StepResult {
     double loss = 0, bev = 0, diffusion = 0, gradNorm = 0, lr = 0;
+    // measureShares: the L2 norms of the gradients of ω1·L_bev and ω2·L_diff (Eq. 14's two terms), before
+    // clipping, over all parameters and over the parameters both reach (the backbone, the status
+    // encoder and the heatmap branch; the DiT gets L_diff only). Several ranks: the mean of the ranks'.
+    bool shares = false;
+    double gradBev = 0, gradDiff = 0, gradBevShared = 0, gradDiffShared = 0;
+    // Where the step's time went, seconds: forward (inputs to the device, the loss), backward, the
+    // gradient-share pass, the all-reduce (several ranks), clipping + the AdamW step.
+    double tForward = 0, tBackward = 0, tShares = 0, tAllReduce = 0, tOptim = 0;
   };
-  StepResult trainStep(const TrainBatch& cpu, bool& stopAll) {
+  // The split costs one more backward pass through the focal term's graph, so it runs on logged steps
+  // only; the update itself is the same either way (total.backward() as usual).
+  StepResult trainStep(const TrainBatch& cpu, bool& stopAll, bool measureShares) {
+    auto tic = Clock::now();
+    auto lap = [&tic]() {
+      const double dt = secondsSince(tic);
+      tic = Clock::now();
+      return dt;
+    };
     if (world > 1) {
       // Dropout masks: a fresh, rank-distinct stream per step (so resume needs no per-rank state).
       at::Generator def = at::detail::getDefaultCPUGenerator();
@@ -486,6 +524,8 @@ struct Trainer::Impl {
     optim->zero_grad();
     StepResult r;
     torch::Tensor total;
+    auto params = module().parameters();
+    std::vector<torch::Tensor> gradBev;  // per parameter; undefined where the focal term does not reach
     if (net) {
       LossShard shard;
       shard.world = world;
@@ -496,32 +536,62 @@ struct Trainer::Impl {
       total = L.total;
       r.bev = L.bev.item<double>();
       r.diffusion = L.diffusion.item<double>();
+      r.tForward = lap();
+      if (measureShares && L.bev.requires_grad())
+        gradBev = torch::autograd::grad({L.bev * net->cfg.target.wBev}, params, {}, /*retain_graph=*/true,
+                                        /*create_graph=*/false, /*allow_unused=*/true);
+      r.tShares = lap();
     } else {
       total = torch::l1_loss(mlp(b.inputs.status), b.trajectory);  // Ego-MLP: L1 on the poses
+      r.tForward = lap();
     }
     total.backward();
     r.loss = total.item<double>();
-    auto params = module().parameters();
+    r.tBackward = lap();
+    if (!gradBev.empty()) {
+      // This rank's gradients before the all-reduce: total = ω1·∇L_bev + ω2·∇L_diff.
+      double bev2 = 0, diff2 = 0, bevShared2 = 0, diffShared2 = 0;
+      for (size_t i = 0; i < params.size(); ++i) {
+        const auto& g = params[i].grad();
+        if (!g.defined()) continue;
+        if (gradBev[i].defined()) {
+          const double b2 = gradBev[i].pow(2).sum().item<double>(), d2 = (g - gradBev[i]).pow(2).sum().item<double>();
+          bev2 += b2, bevShared2 += b2, diff2 += d2, diffShared2 += d2;
+        } else {
+          diff2 += g.pow(2).sum().item<double>();
+        }
+      }
+      r.shares = true;
+      r.gradBev = std::sqrt(bev2), r.gradDiff = std::sqrt(diff2);
+      r.gradBevShared = std::sqrt(bevShared2), r.gradDiffShared = std::sqrt(diffShared2);
+      r.tShares += lap();
+    }
+    lap();
     if (sync) sync(params);
     if (world > 1) {
-      // One flat all-reduce: the gradients, the step's losses (logged as global means) and the stop flag.
+      // One flat all-reduce: the gradients, the step's losses (logged as global means), the stop flag and
+      // (on logged steps, on every rank alike) the gradient norms of the two loss terms.
       std::vector<double> scalars{r.loss, r.bev, r.diffusion, stopAll ? 1.0 : 0.0};
+      if (r.shares) scalars.insert(scalars.end(), {r.gradBev, r.gradDiff, r.gradBevShared, r.gradDiffShared});
       opt.dist->averageGradients(params, scalars);
       r.loss = scalars[0], r.bev = scalars[1], r.diffusion = scalars[2];
       stopAll = scalars[3] > 0;
+      if (r.shares) r.gradBev = scalars[4], r.gradDiff = scalars[5], r.gradBevShared = scalars[6], r.gradDiffShared = scalars[7];
     }
+    r.tAllReduce = lap();
     r.gradNorm = torch::nn::utils::clip_grad_norm_(
         params, opt.clipNorm > 0 ? opt.clipNorm : std::numeric_limits<double>::infinity());
     r.lr = learningRate(step, opt.lr, opt.warmupSteps, totalSteps());
     for (auto& group : optim->param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(r.lr);
     optim->step();
+    r.tOptim = lap();
     return r;
   }
 
   int64_t totalSteps() const { return int64_t(opt.epochs) * loader->batchesPerEpoch(); }
 
   struct ValResult {
-    double loss = 0, bev = 0, diffusion = 0;
+    double loss = 0, bev = 0, diffusion = 0, bevPerPositive = 0;
     int64_t scenes = 0;
   };
   ValResult validate() {
@@ -550,14 +620,16 @@ struct Trainer::Impl {
       if (net) {
         auto L = trajDiffLoss(net, *sched, *norm, b, gen);
         v.loss += n * L.total.item<double>(), v.bev += n * L.bev.item<double>(),
-            v.diffusion += n * L.diffusion.item<double>();
+            v.diffusion += n * L.diffusion.item<double>(), v.bevPerPositive += n * L.bevPerPositive.item<double>();
       } else {
         v.loss += n * torch::l1_loss(mlp(b.inputs.status), b.trajectory).item<double>();
       }
       v.scenes += int64_t(n);
       ++batches;
     }
-    if (v.scenes > 0) v.loss /= double(v.scenes), v.bev /= double(v.scenes), v.diffusion /= double(v.scenes);
+    if (v.scenes > 0)
+      v.loss /= double(v.scenes), v.bev /= double(v.scenes), v.diffusion /= double(v.scenes),
+          v.bevPerPositive /= double(v.scenes);
     return v;
   }
 
@@ -605,6 +677,7 @@ struct Trainer::Impl {
     ProgressBar bar(stopAt, "train", opt.progress && writer());
     bar.update(step);
     double sumLoss = 0, sumBev = 0, sumDiff = 0, intervalTime = 0, runTime = 0;
+    double phaseTime[kPhases] = {};
     int64_t intervalSteps = 0, intervalSamples = 0, runSamples = 0;
     bool interrupted = false;
     TD_INFO("training " << opt.model.name << " (" << opt.model.variant << ") on " << trainStore->size()
@@ -617,14 +690,18 @@ struct Trainer::Impl {
         if (step >= stopAt) break;
         const auto t0 = Clock::now();
         if (!loader->next(batch)) break;
+        const double tData = secondsSince(t0);
         bool stopNow = opt.stop && opt.stop->load();
-        const StepResult r = trainStep(batch, stopNow);
+        const bool logStep = (step + 1) % opt.logEvery == 0 || step + 1 == stopAt;
+        const StepResult r = trainStep(batch, stopNow, logStep);
         const double dt = secondsSince(t0);
         ++step, ++batchInEpoch;
         const int64_t n = batch.trajectory.size(0) * world;  // samples over all ranks
         intervalTime += dt, runTime += dt, elapsed += dt;
         intervalSamples += n, runSamples += n, ++intervalSteps;
         sumLoss += r.loss, sumBev += r.bev, sumDiff += r.diffusion;
+        const double phases[kPhases] = {tData, r.tForward, r.tBackward, r.tShares, r.tAllReduce, r.tOptim};
+        for (int i = 0; i < kPhases; ++i) phaseTime[i] += phases[i];
         s.lastLoss = r.loss;
         if (!std::isfinite(r.loss)) throw Error("training diverged: loss is " + std::to_string(r.loss) +
                                                 " at step " + std::to_string(step) + " (lower --lr?)");
@@ -639,6 +716,17 @@ struct Trainer::Impl {
                               {"samples_per_s", intervalTime > 0 ? double(intervalSamples) / intervalTime : 0.0},
                               {"grad_norm", r.gradNorm},
                               {"time", elapsed}};
+          // Mean milliseconds per step of each phase over the interval (the rest of "time" is logging,
+          // validation and checkpoints).
+          for (int i = 0; i < kPhases; ++i) j[kPhaseNames[i]] = 1000.0 * phaseTime[i] / k, phaseTime[i] = 0;
+          if (r.shares) {
+            // This step's split of the gradient between Eq. 14's terms (norms before clipping).
+            auto share = [](double a, double b) { return a + b > 0 ? a / (a + b) : 0.0; };
+            j["grad_norm_bev"] = r.gradBev, j["grad_norm_diffusion"] = r.gradDiff;
+            j["grad_share_bev"] = share(r.gradBev, r.gradDiff);
+            j["grad_norm_bev_shared"] = r.gradBevShared, j["grad_norm_diffusion_shared"] = r.gradDiffShared;
+            j["grad_share_bev_shared"] = share(r.gradBevShared, r.gradDiffShared);
+          }
           appendLog(j);
           sumLoss = sumBev = sumDiff = intervalTime = 0;
           intervalSteps = intervalSamples = 0;
@@ -664,6 +752,7 @@ struct Trainer::Impl {
         if (v.scenes > 0) {
           nlohmann::json j = {{"step", step},         {"epoch", double(epoch + 1)}, {"val_loss", v.loss},
                               {"val_loss_bev", v.bev}, {"val_loss_diffusion", v.diffusion},
+                              {"val_focal_per_positive", v.bevPerPositive},
                               {"val_scenes", v.scenes}, {"time", elapsed}};
           appendLog(j);
           if (v.loss < bestVal) {
@@ -709,7 +798,7 @@ Trainer::Trainer(TrainOptions opt) : m(std::make_unique<Impl>()) {
     if (haveRun) throw UsageError(o.outDir + " already holds a run (last.ckpt); pass --resume or use a new --out");
     if (o.resume) TD_WARN("--resume: no " << lastCheckpointPath(o.outDir) << " yet, starting a new run");
     o.resume = false;
-    m->buildModel();
+    m->buildModel(/*fresh=*/true);
   }
   m->openData();
   // Installed last: a constructor that throws leaves no reducer behind pointing at its group.

@@ -45,6 +45,9 @@ struct TrainOptions {
   int workers = 2, prefetch = 4;
   int threads = 0;            // intra-op threads; 0: LibTorch's default
   std::string device = "cpu";
+  // A torchvision / timm ResNet state_dict (torch.save) for the image encoder of a new run (`--init`):
+  // its matched, missing and unexpected tensors go to RUN/init.json and the log. Not used on resume.
+  std::string initFile;
   bool resume = false;
   bool progress = true;       // progress bar on stderr
   AugmentConfig augment;

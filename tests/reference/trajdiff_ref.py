@@ -28,6 +28,7 @@ _DEFAULTS = {
     "heatmap_downsample": 4, "heatmap_layers": 2, "heads": 8, "ffn_mult": 4, "ego_bev_layers": 2,
     "qformer_queries": 64, "qformer_layers": 2, "dit_depth": 6, "num_poses": 8,
     "use_trajbev": True, "use_ego_bev": True, "use_bev_cross_attn": True,
+    "ego_status_condition": False,  # absent from a config file: off (config.cpp)
 }
 _BACKBONE_DEFAULTS = {
     "channels": [64, 128, 256, 512], "blocks": [3, 4, 6, 3], "stem": 64, "gpt_layers": 2,
@@ -417,6 +418,8 @@ class TbDit(nn.Module):
             for layer in self.ego_bev:  # Eq. 6
                 q = layer(q, memory)
             ego_q = q.squeeze(1)
+            if cfg.ego_status_condition:  # F_ego into the condition as well
+                ego_q = ego_q + ego
         else:
             ego_q = q.squeeze(1) + ego
         qbev = None

@@ -1,7 +1,12 @@
 # End-to-end tests of `trajdiff train` (datasets come from `trajdiff gen`, which needs the renderers):
 # the CLI (files, resume, Ctrl-C, flags, bad usage) and data-parallel training (c10d Gloo, 2 ranks).
 if(TARGET trajdiff AND TARGET td_renderers)
-  add_test(NAME test_app_train COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_train_cli.sh $<TARGET_FILE:trajdiff>)
+  set(td_train_python ${TD_TORCH_PYTHON})
+  if(NOT td_train_python)
+    set(td_train_python /usr/bin/python3)
+  endif()
+  add_test(NAME test_app_train COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_train_cli.sh $<TARGET_FILE:trajdiff>
+           ${td_train_python})
   set_tests_properties(test_app_train PROPERTIES LABELS "app" TIMEOUT 300 ENVIRONMENT "OMP_NUM_THREADS=1")
   if(TD_TORCH_PYTHON)
     add_test(NAME test_app_train_durability

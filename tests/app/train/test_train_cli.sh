@@ -3,6 +3,7 @@
 # (SIGINT saves and exits 0), ablation/variant flags and bad usage (exit 2).
 set -euo pipefail
 TD="$1"
+PY="${2:-/usr/bin/python3}"  # a Python with torch, for the --init state_dicts
 W=$(mktemp -d)
 trap 'rm -rf "$W"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
@@ -27,6 +28,11 @@ for f in last.ckpt last.state train.jsonl config.json command.txt; do
 done
 [ "$(grep -c '"loss"' "$W/run/train.jsonl")" = 3 ] || fail "expected 3 training log lines"
 grep -q '"samples_per_s"' "$W/run/train.jsonl" || fail "no samples_per_s in the log"
+# Every logged step carries the two loss terms' gradient norms and shares, and the step's phase times.
+[ "$(grep -c '"grad_share_bev"' "$W/run/train.jsonl")" = 3 ] || fail "expected grad_share_bev on 3 log lines"
+grep -q '"grad_norm_diffusion_shared"' "$W/run/train.jsonl" || fail "no grad_norm_diffusion_shared"
+grep -q '"ms_backward"' "$W/run/train.jsonl" || fail "no ms_backward phase time"
+grep -q '"focal_reduction": *"mean"' "$W/run/config.json" || fail "the tiny preset's focal reduction is not mean"
 grep -q "trajdiff train --config tiny" "$W/run/command.txt" || fail "command.txt lacks the command"
 [ -d "$W/ds/.cache/tiny" ] || fail "no feature cache in DATA/.cache/tiny"
 
@@ -63,6 +69,38 @@ grep -q interrupted "$W/out3.txt" || fail "no 'interrupted' message"
 [ -s "$W/int/last.ckpt" ] && [ -s "$W/int/last.state" ] || fail "SIGINT did not save last.*"
 grep -q '"use_ego_bev": *false' "$W/int/config.json" || fail "ablation not in config.json"
 
+# Loss options land in the run's model config.
+"$TD" train "${common[@]}" --out "$W/loss" --max-steps 1 --focal-reduction sum --w-bev 3.5 --w-diff 20 \
+  --ablation no-ego-status-condition >/dev/null
+grep -q '"focal_reduction": *"sum"' "$W/loss/config.json" || fail "--focal-reduction not recorded"
+grep -q '"w_bev": *3.5' "$W/loss/config.json" || fail "--w-bev not recorded"
+grep -q '"ego_status_condition": *false' "$W/loss/config.json" || fail "no-ego-status-condition not recorded"
+set +e
+"$TD" train "${common[@]}" --out "$W/x" --focal-reduction median >/dev/null 2>&1; rc=$?
+[ $rc = 2 ] || fail "--focal-reduction median should exit 2, got $rc"
+set -e
+
+# --init: torchvision-named ResNet weights (tiny's widths) into the image encoder, reported in init.json;
+# ResNet34 shapes into the tiny encoder: exit 1 naming the file and the tensor.
+MK="$(dirname "$0")/../../engine/train/make_resnet_state_dict.py"
+"$PY" "$MK" "$W/r_tiny.pt" --channels 8,16,32,64 --stem 8 --blocks 1,1,1,1
+"$TD" train "${common[@]}" --out "$W/init" --max-steps 1 --init "$W/r_tiny.pt" >"$W/out_init.txt" 2>&1 \
+  || { cat "$W/out_init.txt" >&2; fail "train --init failed"; }
+[ -s "$W/init/init.json" ] || fail "no RUN/init.json"
+"$PY" - "$W/init/init.json" <<'PYEOF' || fail "init.json does not report 72 matched, 0 missing, fc.* unexpected"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert len(j["matched"]) == 72 == j["encoder_tensors"], j
+assert j["missing"] == [] and sorted(j["unexpected"]) == ["fc.bias", "fc.weight"], j
+PYEOF
+grep -q "matched 72 of the image encoder's 72 tensors" "$W/out_init.txt" || fail "no --init report on stderr"
+"$PY" "$MK" "$W/r34.pt" --drop layer  # ResNet34's stem (64 channels) and fc
+set +e
+"$TD" train "${common[@]}" --out "$W/init34" --max-steps 1 --init "$W/r34.pt" >"$W/out_init34.txt" 2>&1; rc=$?
+set -e
+[ $rc = 1 ] || fail "--init with ResNet34 shapes into tiny should exit 1, got $rc"
+grep -q "r34.pt.*conv1.weight' has shape \[64, 3, 7, 7\]" "$W/out_init34.txt" || { cat "$W/out_init34.txt" >&2; fail "no shape message"; }
+
 # The Ego-MLP baseline trains with the same command.
 "$TD" train "${common[@]}" --out "$W/mlp" --variant ego_mlp --epochs 2 >/dev/null
 grep -q '"variant": *"ego_mlp"' "$W/mlp/config.json" || fail "ego_mlp variant not recorded"
@@ -71,6 +109,7 @@ grep -q '"variant": *"ego_mlp"' "$W/mlp/config.json" || fail "ego_mlp variant no
 "$TD" train "${common[@]}" --out "$W/vp" --epochs 2 --val-pdms 3 --val-k 2 >/dev/null
 [ "$(grep -c '"val_pdms"' "$W/vp/train.jsonl")" = 2 ] || fail "expected 2 val_pdms lines"
 grep -q '"val_pdms".*"val_scenes":3' "$W/vp/train.jsonl" || fail "val_pdms did not score 3 scenes"
+grep -q '"val_pdms_oracle"' "$W/vp/train.jsonl" || fail "--val-k 2 did not log the best-of-K PDMS"
 [ ! -e "$W/vp/.val_pdms.ckpt" ] || fail "the temporary validation checkpoint was left behind"
 
 # Two ranks (--nproc 2): Ctrl-C to the launcher stops both ranks at the same step, saves and exits 0.

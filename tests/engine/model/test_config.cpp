@@ -43,3 +43,39 @@ TEST(Config, PaperPresetHasPaperSize) {
   EXPECT_GT(br["backbone.image_encoder"], 20'000'000);
   EXPECT_GT(br["backbone.lidar_encoder"], 20'000'000);
 }
+
+TEST(Config, FieldsAddedLaterReadAsBeforeWhenAbsent) {
+  // A config written before ego_status_condition and target.focal_reduction existed (every checkpoint
+  // of earlier runs, the demo's) reads them as the behaviour it was trained with; the presets and
+  // configs built in code have the new behaviour.
+  nlohmann::json old = model::loadModelConfig("small");
+  old.erase("ego_status_condition");
+  old["target"].erase("focal_reduction");
+  const auto c = old.get<model::ModelConfig>();
+  EXPECT_FALSE(c.egoStatusCondition);
+  EXPECT_EQ(c.target.focalReduction, "positives");
+  nlohmann::json noTarget = old;
+  noTarget.erase("target");
+  EXPECT_EQ(noTarget.get<model::ModelConfig>().target.focalReduction, "positives");
+  for (const char* name : {"paper", "small", "tiny"}) {
+    const auto p = model::loadModelConfig(name);
+    EXPECT_TRUE(p.egoStatusCondition) << name;
+    EXPECT_EQ(p.target.focalReduction, "mean") << name;
+  }
+  const model::ModelConfig code;
+  EXPECT_TRUE(code.egoStatusCondition);
+  EXPECT_EQ(code.target.focalReduction, "mean");
+  auto bad = model::loadModelConfig("tiny");
+  bad.target.focalReduction = "median";
+  EXPECT_THROW(bad.validate(), Error);
+}
+
+TEST(Config, EgoStatusConditionAddsNoParameters) {
+  // The switch changes the condition's sum, not the module tree: both load the same checkpoints.
+  auto on = model::loadModelConfig("tiny"), off = on;
+  off.egoStatusCondition = false;
+  std::vector<std::string> a, b;
+  for (const auto& p : model::TrajDiff(on)->named_parameters()) a.push_back(p.key());
+  for (const auto& p : model::TrajDiff(off)->named_parameters()) b.push_back(p.key());
+  EXPECT_EQ(a, b);
+}
