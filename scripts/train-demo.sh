@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# The demo recipe: trains the `small` TrajDiff to a plateau on a 2-core machine (about 3 hours of
+# training steps), writes its validation curve and scores it on a test split generated with a seed it
+# never trained on, by the paper's protocol (one sample per scene).
+#
+#   bash scripts/train-demo.sh [OUT]          (default OUT = runs/demo; BUILD=build, TD=$BUILD/app/trajdiff)
+#
+# Every step is resumable: run the same command again after Ctrl-C, SIGTERM, a reboot or the end of a
+# session and it continues where it stopped (finished datasets are kept, `train --resume` continues the
+# run bit-exactly from its last saved step, finished evaluations are skipped). Knobs (environment):
+#   LOGS (800) training-set logs, SEED (17) its generation seed, TEST_SEED (1017) the held-out test set's,
+#   TEST_LOGS (48), EPOCHS (12), BATCH (32), LR (6e-4), WARMUP (300), NPROC (2), VAL_PDMS (96) scenes
+#   scored each epoch, CKPT_EVERY (500) steps, SMOKE=1 (a few minutes: 6 logs, 2 epochs, to check the
+#   recipe end to end).
+# Outputs in OUT: data/ (train/val/test splits), test-data/ (fresh seed), run/ (train.jsonl, last.ckpt,
+# best.ckpt, step_N.ckpt, command.txt), run/val_curve.csv (one line per epoch), eval/*.json|csv.
+set -euo pipefail
+OUT="${1:-runs/demo}"
+BUILD="${BUILD:-build}"
+TD="${TD:-$BUILD/app/trajdiff}"
+HERE="$(cd "$(dirname "$0")" && pwd)"
+PY="${PYTHON:-python3}"
+LOGS="${LOGS:-800}" SEED="${SEED:-17}" TEST_SEED="${TEST_SEED:-1017}" TEST_LOGS="${TEST_LOGS:-48}"
+EPOCHS="${EPOCHS:-12}" BATCH="${BATCH:-32}" LR="${LR:-6e-4}" WARMUP="${WARMUP:-300}" NPROC="${NPROC:-2}"
+VAL_PDMS="${VAL_PDMS:-96}" CKPT_EVERY="${CKPT_EVERY:-500}"
+if [ "${SMOKE:-0}" = 1 ]; then
+  LOGS=6 TEST_LOGS=2 EPOCHS=2 WARMUP=5 VAL_PDMS=8 CKPT_EVERY=0
+fi
+[ -x "$TD" ] || { echo "train-demo: no trajdiff binary at $TD (build first, or set TD=...)" >&2; exit 2; }
+mkdir -p "$OUT/eval"
+
+# 1. Data: the training world (train / val / test splits by log) and a held-out test world with a fresh
+#    seed. `gen` keeps finished logs, so an interrupted generation continues.
+"$TD" gen --out "$OUT/data" --logs "$LOGS" --seed "$SEED" --config small --quiet
+"$TD" gen --out "$OUT/test-data" --logs "$TEST_LOGS" --seed "$TEST_SEED" --config small --split-ratios 0,0,1 --quiet
+
+# 2. Training: 2 ranks (c10d Gloo, one thread each: the fastest launch on 2 cores, docs/results.md),
+#    global batch 32, AdamW at the paper's 6e-4 with warm-up and cosine decay over all epochs, the
+#    presets' loss (docs/model.md "Losses"), validation loss every epoch on 16 batches and the
+#    single-sample PDMS of VAL_PDMS validation scenes. --resume starts a new run when there is none.
+"$TD" train --config small --data "$OUT/data" --out "$OUT/run" --nproc "$NPROC" --epochs "$EPOCHS" \
+  --batch "$BATCH" --lr "$LR" --warmup "$WARMUP" --workers 1 --val-batches 16 --val-pdms "$VAL_PDMS" \
+  --ckpt-every "$CKPT_EVERY" --log-every 20 --seed 0 --resume
+
+# The Ego-MLP baseline (ego status only) on the same data: the shortcut TrajDiff has to beat.
+"$TD" train --config small --variant ego_mlp --data "$OUT/data" --out "$OUT/ego-mlp" --epochs "$EPOCHS" \
+  --batch "$BATCH" --lr 1e-3 --warmup 50 --workers 1 --val-batches 16 --seed 0 --quiet --resume > /dev/null
+
+# 3. The validation curve: one CSV line per epoch (losses and validation PDMS), and a text plot.
+"$PY" - "$OUT/run/train.jsonl" "$OUT/run/val_curve.csv" <<'PYEOF'
+import json, os, sys
+src, dst = sys.argv[1], sys.argv[2]
+epochs = {}
+for line in open(src):
+    line = line.strip()
+    if not line:
+        continue
+    j = json.loads(line)
+    if "val_loss" in j or "val_pdms" in j:
+        epochs.setdefault(int(round(j["epoch"])), {}).update(j)
+cols = ["epoch", "step", "time", "val_loss", "val_loss_bev", "val_loss_diffusion", "val_focal_per_positive",
+        "val_pdms", "val_nc", "val_dac", "val_ep"]
+with open(dst + ".tmp", "w") as f:
+    f.write(",".join(cols) + "\n")
+    for e in sorted(epochs):
+        f.write(",".join(str(epochs[e].get(c, "")) for c in cols) + "\n")
+os.replace(dst + ".tmp", dst)
+print(f"validation curve: {dst}")
+for e in sorted(epochs):
+    j = epochs[e]
+    pd = j.get("val_pdms")
+    bar = "#" * int(round(40 * pd)) if pd is not None else ""
+    print(f"  epoch {e:3d}  step {j.get('step', 0):6d}  L_diff {j.get('val_loss_diffusion', float('nan')):.4f}"
+          f"  focal/pos {j.get('val_focal_per_positive', float('nan')):.3f}  PDMS {pd if pd is not None else float('nan'):.3f} {bar}")
+PYEOF
+
+# 4. Held-out evaluation, one sample per scene; best-of-10 and the samples' spread as Table 5 does;
+#    the baselines on the same scenes; the stationary-ego subset (scripts/eval_subsets.py).
+ev() {  # name, eval flags...
+  local name=$1; shift
+  [ -f "$OUT/eval/$name.json" ] || "$TD" eval --data "$OUT/test-data" --split test --quiet \
+    --csv "$OUT/eval/$name.csv" --json "$OUT/eval/$name.json" "$@" > "$OUT/eval/$name.txt"
+  head -3 "$OUT/eval/$name.txt" | tail -2
+}
+ev trajdiff --ckpt "$OUT/run/last.ckpt"
+ev trajdiff-k10 --ckpt "$OUT/run/last.ckpt" --k 10 --select oracle
+ev ego-mlp --ckpt "$OUT/ego-mlp/last.ckpt"
+ev expert --planner expert
+ev constant-velocity --planner constant-velocity
+ev pdm-closed --planner pdm-closed
+"$PY" "$HERE/eval_subsets.py" --data "$OUT/test-data" --json "$OUT/eval/subsets.json" \
+  "$OUT/eval/trajdiff.csv" "$OUT/eval/ego-mlp.csv" "$OUT/eval/constant-velocity.csv" "$OUT/eval/pdm-closed.csv"
