@@ -57,6 +57,37 @@ TEST(Planner, DeterministicAndComplete) {
   EXPECT_EQ(d.trajectories, a.trajectories);
 }
 
+TEST(Planner, PerSampleNoiseMakesSampleIIndependentOfK) {
+  // The evaluation protocol's draw: sample i of a K-sample plan is the same for every K, so a K = 1 plan
+  // is sample 0 of a K = 5 plan (DDIM eta 0 and eta 1, whose every step draws noise too).
+  auto cfg = model::loadModelConfig("tiny");
+  auto p = runtime::Planner::fromConfig(cfg, 5);
+  for (double eta : {0.0, 1.0}) {
+    runtime::PlanRequest req;
+    req.seed = 42;
+    req.steps = 4;
+    req.eta = eta;
+    req.perSampleNoise = true;
+    req.k = 1;
+    const auto one = p->plan(input(cfg), req);
+    req.k = 5;
+    const auto five = p->plan(input(cfg), req);
+    req.k = 3;
+    const auto three = p->plan(input(cfg), req);
+    const size_t n = size_t(cfg.numPoses) * 3;
+    for (size_t i = 0; i < n; ++i) {
+      EXPECT_NEAR(five.trajectories[i], one.trajectories[i], 1e-5) << "eta " << eta << " value " << i;
+      EXPECT_NEAR(five.trajectories[2 * n + i], three.trajectories[2 * n + i], 1e-5) << "eta " << eta;
+    }
+    // The samples still differ from each other, and from the shared-generator draw.
+    EXPECT_NE(std::vector<float>(five.trajectories.begin(), five.trajectories.begin() + n),
+              std::vector<float>(five.trajectories.begin() + n, five.trajectories.begin() + 2 * n));
+    req.perSampleNoise = false;
+    const auto shared = p->plan(input(cfg), req);
+    EXPECT_NE(shared.trajectories, three.trajectories);
+  }
+}
+
 TEST(Planner, BadInputsAreClearErrors) {
   auto cfg = model::loadModelConfig("tiny");
   auto p = runtime::Planner::fromConfig(cfg, 5);

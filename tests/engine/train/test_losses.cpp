@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "engine/core/error.hpp"
 #include "engine/train/losses.hpp"
 
 using namespace td::engine;
@@ -29,6 +30,36 @@ TEST(Losses, FocalLossThreeByThreeHandComputed) {
   EXPECT_THROW(train::gaussianFocalLoss(logits, gt.view({1, 9})), c10::Error);
 }
 
+TEST(Losses, FocalReductions) {
+  // The same 3×3 case: the per-cell terms sum to S = 0.0153716; one positive, 9 cells.
+  auto gt = torch::tensor({0.f, .5f, 0.f, .5f, 1.f, .5f, 0.f, .5f, 0.f}).view({1, 1, 3, 3});
+  auto p = torch::tensor({.1f, .2f, .1f, .2f, .8f, .2f, .1f, .2f, .1f}).view({1, 1, 3, 3});
+  auto logits = torch::log(p / (1 - p));
+  const double S = 0.0089257420 + 0.0042144208 + 0.0022314355;
+  using R = train::FocalReduction;
+  auto focal = [&](const torch::Tensor& l, const torch::Tensor& g, R r) {
+    return train::gaussianFocalLoss(l, g, 2.0, 4.0, 0.0, r).item<double>();
+  };
+  EXPECT_NEAR(focal(logits, gt, R::Sum), S, 1e-7);            // Eq. 12 as written: the sum over the grid
+  EXPECT_NEAR(focal(logits, gt, R::Mean), S / 9, 1e-8);       // per cell
+  EXPECT_NEAR(focal(logits, gt, R::Positives), S / 1, 1e-7);  // per positive
+  // Two scenes, the second with its peak target lowered to 0.9 (no positive; its cells sum to S2):
+  // sum -> (S + S2) / 2 per scene, mean -> (S + S2) / 18, positives -> (S + S2) / 1.
+  const double S2 = -(4 * 0.01 * std::log(0.9) + 4 * 0.04 * std::pow(0.55, 4) * std::log(0.8) +
+                      0.64 * std::pow(0.1, 4) * std::log(0.2));
+  auto l2 = logits.repeat({2, 1, 1, 1});
+  auto g2 = torch::cat({gt, gt * 0.9}, 0);
+  EXPECT_NEAR(focal(l2, g2, R::Sum), (S + S2) / 2, 1e-7);
+  EXPECT_NEAR(focal(l2, g2, R::Mean), (S + S2) / 18, 1e-8);
+  EXPECT_NEAR(focal(l2, g2, R::Positives), S + S2, 1e-7);
+  // A data-parallel normaliser replaces the positive count only.
+  EXPECT_NEAR(train::gaussianFocalLoss(l2, g2, 2.0, 4.0, 4.0, R::Positives).item<double>(), (S + S2) / 4, 1e-7);
+  EXPECT_NEAR(train::gaussianFocalLoss(l2, g2, 2.0, 4.0, 4.0, R::Mean).item<double>(), (S + S2) / 18, 1e-8);
+  EXPECT_EQ(train::focalReduction("sum"), R::Sum);
+  EXPECT_EQ(train::focalReduction("positives"), R::Positives);
+  EXPECT_THROW(train::focalReduction("per-pixel"), Error);
+}
+
 TEST(Losses, TotalIsWeightedSumAndGradientsFlow) {
   torch::manual_seed(0);
   auto cfg = model::loadModelConfig("tiny");
@@ -44,6 +75,12 @@ TEST(Losses, TotalIsWeightedSumAndGradientsFlow) {
   auto gen = at::detail::createCPUGenerator(7);
   auto L = train::trajDiffLoss(net, sched, norm, b, gen);
   EXPECT_NEAR(L.total.item<double>(), 200 * L.bev.item<double>() + 10 * L.diffusion.item<double>(), 1e-3);
+  // The preset's mean-over-the-grid focal loss, and the per-positive figure logged beside it (one
+  // positive in scene 0, none in scene 1: the sum over both scenes' cells).
+  ASSERT_EQ(cfg.target.focalReduction, "mean");
+  const double cells = 2.0 * cfg.bevSize * cfg.bevSize;
+  EXPECT_NEAR(L.bevPerPositive.item<double>(), L.bev.item<double>() * cells, 1e-4 * L.bevPerPositive.item<double>());
+  EXPECT_FALSE(L.bevPerPositive.requires_grad());
   // An untrained DiT predicts ε = 0, so the diffusion loss is E[ε²] ≈ 1 over 48 values.
   EXPECT_NEAR(L.diffusion.item<double>(), 1.0, 0.5);
   L.total.backward();
