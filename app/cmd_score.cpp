@@ -11,6 +11,7 @@
 #include "engine/data/dataset.hpp"
 #include "engine/eval/from_scene.hpp"
 #include "engine/eval/pdm_score.hpp"
+#include "engine/eval/score_scene.hpp"
 #include "engine/eval/trajectory.hpp"
 
 namespace td::app {
@@ -84,8 +85,8 @@ int cmdScore(int argc, char** argv) {
   if (idx < 0)
     throw engine::InputError(dir, "no scene with token '" + token + "' in split " + split);
   const data::Scene& scene = set.scene(static_cast<size_t>(idx));
-  const eval::MetricCache cache = eval::buildMetricCache(eval::pdmSceneFromScene(scene));
-  const eval::PdmResult r = eval::scoreTrajectory(cache, poses, trajFile);
+  const auto cache = eval::sceneMetricCache(scene);
+  const eval::PdmResult r = eval::scoreTrajectory(*cache, poses, trajFile);
   const std::array<double, kNumMetricColumns> metrics = {r.noAtFaultCollision,
                                                          r.drivableAreaCompliance,
                                                          r.drivingDirectionCompliance,

@@ -16,6 +16,7 @@
 #include "engine/eval/from_scene.hpp"
 #include "engine/eval/pdm_closed.hpp"
 #include "engine/eval/pdm_score.hpp"
+#include "engine/eval/score_scene.hpp"
 #include "engine/eval/trajectory.hpp"
 #include "engine/runtime/plan_input.hpp"
 #include "engine/runtime/planner.hpp"
@@ -106,17 +107,17 @@ EvalOutcome runEval(const EvalJob& job) {
     try {
       const data::SceneFeatures features = sensors.load(sit->second);
       sensorStage = false;
-      const eval::MetricCache cache = eval::buildMetricCache(eval::pdmSceneFromScene(scene));
+      const std::shared_ptr<const eval::MetricCache> cache = eval::sceneMetricCache(scene);
       std::vector<Pose2> poses;
       switch (kind) {
         case PlannerKind::Expert:
           poses = eval::expertPoses(scene);
           break;
         case PlannerKind::ConstantVelocity:
-          poses = eval::constantVelocityPoses(cache.ego);
+          poses = eval::constantVelocityPoses(cache->ego);
           break;
         case PlannerKind::PdmClosed:
-          poses = eval::posesFromStates(cache.ego, cache.pdmClosed.states);
+          poses = eval::posesFromStates(cache->ego, cache->pdmClosed.states);
           break;
         case PlannerKind::Checkpoint: {
           engine::runtime::PlanRequest r = *job.request;
@@ -129,14 +130,9 @@ EvalOutcome runEval(const EvalJob& job) {
           if (plan.numPoses != eval::kNumTrajectoryPoses)
             throw ModelMismatch("the model plans " + std::to_string(plan.numPoses) + " poses, the PDM score needs " +
                                 std::to_string(eval::kNumTrajectoryPoses));
-          auto samplePoses = [&](int k) {
-            std::vector<Pose2> ps;
-            const float* t = plan.trajectory(k);
-            for (int p = 0; p < plan.numPoses; ++p) ps.emplace_back(t[3 * p], t[3 * p + 1], t[3 * p + 2]);
-            return ps;
-          };
           if (plan.k == 1) {
-            const EvalRow row = rowOf(scene, eval::scoreTrajectory(cache, samplePoses(0), job.plannerName + " plan"));
+            const auto sample0 = eval::posesFromFlat(plan.trajectory(0), plan.numPoses);
+            const EvalRow row = rowOf(scene, eval::scoreTrajectory(*cache, sample0, job.plannerName + " plan"));
             out.bySelection["single"].push_back(row);
             out.rows.push_back(row);
             bar.advance();
@@ -144,12 +140,12 @@ EvalOutcome runEval(const EvalJob& job) {
           }
           // K > 1: every sample scored; single = sample 0, medoid = PlanResult.chosen, oracle = the best
           // (the first of equal bests); the spread of the K scores is recorded.
-          std::vector<eval::PdmResult> scored;
+          const std::vector<eval::PdmResult> scored = eval::scoreTrajectories(
+              *cache, plan.trajectories.data(), plan.k, plan.numPoses, job.plannerName + " plan");
           double sum = 0, sum2 = 0;
           int best = 0;
           for (int k = 0; k < plan.k; ++k) {
-            scored.push_back(eval::scoreTrajectory(cache, samplePoses(k), job.plannerName + " sample"));
-            const double sc = scored.back().score;
+            const double sc = scored[size_t(k)].score;
             sum += sc, sum2 += sc * sc;
             if (sc > scored[size_t(best)].score) best = k;
           }
@@ -164,7 +160,7 @@ EvalOutcome runEval(const EvalJob& job) {
           continue;
         }
       }
-      out.rows.push_back(rowOf(scene, eval::scoreTrajectory(cache, poses, job.plannerName + " plan")));
+      out.rows.push_back(rowOf(scene, eval::scoreTrajectory(*cache, poses, job.plannerName + " plan")));
       bar.advance();
     } catch (const ModelMismatch&) {
       throw;

@@ -6,6 +6,7 @@ add_library(td_engine_eval STATIC
   pdm_closed.cpp
   pdm_scene.cpp
   pdm_score.cpp
+  score_scene.cpp
   scorer.cpp
   simulator.cpp
   traffic_lights.cpp
