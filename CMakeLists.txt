@@ -26,7 +26,7 @@ td_find_torch_python(TD_TORCH_PYTHON)
 
 add_subdirectory(engine)
 if(TD_BUILD_GUI)
-  foreach(dir renderers panels)
+  foreach(dir renderers studio panels)
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
       add_subdirectory(${dir})
     endif()

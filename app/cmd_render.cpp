@@ -8,13 +8,56 @@
 #include "app/commands.hpp"
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/error.hpp"
+#include "engine/core/log.hpp"
 #include "renderers/figure/figure.hpp"
+#include "renderers/figure/figure_render.hpp"
+#include "studio/scene_service.hpp"
 
 namespace td::app {
 using namespace td::engine;
 namespace fig = td::render::figure;
 
 namespace {
+// Runs a recipe: the studio core loads the models and scenes and plans (and scores) each scene,
+// the renderers draw it off screen; writes the PNG(s) / the MP4 and returns their paths.
+std::vector<std::string> runRecipe(const fig::Recipe& r) {
+  const td::studio::RecipePlanner planner(r);
+  const auto& tokens = planner.tokens();
+  td::render::imgui::OffscreenImGui renderer(r.figure.width, r.figure.height);
+  std::vector<std::string> written;
+  std::unique_ptr<fig::VideoWriter> video;
+  if (!r.video.empty())
+    video = std::make_unique<fig::VideoWriter>(r.video, r.figure.width, r.figure.height, r.fps);
+  const bool batch = tokens.size() > 1;
+  for (size_t ti = 0; ti < tokens.size(); ++ti) {
+    const auto f = planner.plan(ti);
+    if (!r.out.empty()) {
+      const td::render::Image8 img = fig::renderFigure(renderer, r.figure, f.scene, f.runs);
+      const std::string path = fig::batchPath(r.out, tokens[ti], batch);
+      td::render::writePng(path, img);
+      written.push_back(path);
+      TD_INFO("render: wrote " << path);
+    }
+    if (video) {
+      if (r.videoMode == "steps") {
+        fig::FigureOptions o = r.figure;
+        for (int s = 0; s <= f.runs.front().plan.trace.numSteps; ++s) {
+          o.step = s;
+          video->add(fig::renderFigure(renderer, o, f.scene, f.runs));
+        }
+      } else {
+        video->add(fig::renderFigure(renderer, r.figure, f.scene, f.runs));
+      }
+    }
+  }
+  if (video) {
+    video->close();
+    written.push_back(r.video);
+    TD_INFO("render: wrote " << r.video << " (" << video->frames() << " frames)");
+  }
+  return written;
+}
+
 const char* kHelp =
     "usage: trajdiff render (--ckpt A [--ckpt B ...] | --random-init CONFIG) --data DIR\n"
     "                       (--token T [--token T2 ...] | --worst N --eval-csv FILE [--eval-column "
@@ -25,7 +68,7 @@ const char* kHelp =
     "4]]\n"
     "                       [--size WxH] [--step S] [--k K] [--seed N] [--steps S] [--eta E]\n"
     "                       [--color-by sample|step|score] [--annotations] [--colormap viridis]\n"
-    "                       [--bev-span M] [--attn-module M --attn-layer L --attn-head H|-1\n"
+    "                       [--bev-span M] [--show-x0] [--attn-module M --attn-layer L --attn-head H|-1\n"
     "                        --attn-query Q --attn-step S | --rollout]\n"
     "                       [--recipe FILE.json] [--save-recipe FILE.json] [--init-seed N]\n"
     "  Renders views of scenes off screen (OSMesa, no display) and writes PNG / MP4.\n"
@@ -56,7 +99,7 @@ std::vector<std::string> splitCommas(const std::vector<std::string>& vals) {
 }  // namespace
 
 int cmdRender(int argc, char** argv) {
-  Args args(argc, argv, 1, {"annotations", "rollout"});
+  Args args(argc, argv, 1, {"annotations", "rollout", "show-x0"});
   if (args.help()) {
     std::cout << kHelp;
     return 0;
@@ -67,7 +110,7 @@ int cmdRender(int argc, char** argv) {
                   "k",           "seed",        "steps",       "eta",         "color-by",
                   "annotations", "colormap",    "bev-span",    "attn-module", "attn-layer",
                   "attn-head",   "attn-query",  "attn-step",   "rollout",     "recipe",
-                  "save-recipe"});
+                  "save-recipe", "show-x0"});
   fig::Recipe r;
   if (args.has("recipe")) {
     const std::string file = args.get("recipe");
@@ -119,13 +162,16 @@ int cmdRender(int argc, char** argv) {
   if (args.has("annotations")) r.figure.annotations = true;
   if (args.has("colormap"))
     r.figure.style.sequential = td::render::parseColormap(args.get("colormap"));
-  if (args.has("bev-span")) r.figure.bevSpan = float(args.getDouble("bev-span", 64));
-  if (args.has("attn-module")) r.figure.attentionModule = args.get("attn-module");
-  if (args.has("attn-layer")) r.figure.attentionLayer = args.getInt("attn-layer", 0);
-  if (args.has("attn-head")) r.figure.attentionHead = args.getInt("attn-head", -1);
-  if (args.has("attn-query")) r.figure.attentionQuery = args.getInt("attn-query", 0);
-  if (args.has("attn-step")) r.figure.attentionStep = args.getInt("attn-step", -1);
-  if (args.has("rollout")) r.figure.rollout = true;
+  if (args.has("bev-span"))
+    r.figure.bev.span = float(args.getDouble("bev-span", fig::kDefaultBevCamera.span));
+  auto& at = r.figure.attention;
+  if (args.has("attn-module")) at.module = args.get("attn-module");
+  if (args.has("attn-layer")) at.layer = args.getInt("attn-layer", 0);
+  if (args.has("attn-head")) at.head = args.getInt("attn-head", -1);
+  if (args.has("attn-query")) at.query = args.getInt("attn-query", 0);
+  if (args.has("attn-step")) at.step = args.getInt("attn-step", -1);
+  if (args.has("rollout")) at.rollout = true;
+  if (args.has("show-x0")) r.figure.showX0 = true;
   if (!r.video.empty() && !(r.fps > 0 && r.fps <= 240))  // OpenCV would print its own assertion text
     throw UsageError("--fps must be in (0, 240], got " + std::to_string(r.fps));
   if (r.figure.width < 16 || r.figure.height < 16 || r.figure.width > 16384 ||
@@ -133,7 +179,7 @@ int cmdRender(int argc, char** argv) {
     throw UsageError("--size must be between 16x16 and 16384x16384");
   if (args.has("save-recipe"))
     writeFileAtomic(args.get("save-recipe"), fig::recipeToJson(r).dump(2) + "\n");
-  for (const auto& path : fig::runRecipe(r)) std::cout << path << "\n";
+  for (const auto& path : runRecipe(r)) std::cout << path << "\n";
   return 0;
 }
 

@@ -79,7 +79,8 @@ int cmdStudio(int argc, char** argv) {
   }
   o.session.runs = args.getAll("run");
   if (args.has("k")) o.session.params.k = args.getInt("k", 10);
-  if (o.session.params.k < 1 || o.session.params.k > 64) throw UsageError("--k must be 1..64");
+  if (o.session.params.k < 1 || o.session.params.k > td::studio::kMaxSamples)
+    throw UsageError("--k must be 1.." + std::to_string(td::studio::kMaxSamples));
   if (args.has("seed")) o.session.params.seed = uint64_t(args.getInt("seed", 0));
   if (args.has("steps")) o.session.params.steps = args.getInt("steps", -1);
   if (args.has("eta")) o.session.params.eta = args.getDouble("eta", -1);

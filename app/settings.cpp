@@ -36,6 +36,8 @@ json settingsToJson(const StudioSettings& s) {
   j["panels"] = s.panelsOpen;
   j["window"] = {s.windowWidth, s.windowHeight};
   j["color_by"] = s.colorBy;
+  j["recent"] = json::array();
+  for (const auto& r : s.recent) j["recent"].push_back({{"kind", r.kind}, {"path", r.path}});
   return j;
 }
 
@@ -65,10 +67,14 @@ StudioSettings settingsFromJson(const json& j, const std::string& file) {
       s.windowHeight = w[1];
     }
     if (j.contains("color_by")) s.colorBy = j.at("color_by").get<std::string>();
+    if (j.contains("recent"))
+      for (const auto& r : j.at("recent"))
+        s.recent.push_back({r.at("kind").get<std::string>(), r.at("path").get<std::string>()});
   } catch (const json::exception& e) {
     throw InputError(file, std::string("bad settings: ") + e.what());
   }
-  if (s.params.k < 1 || s.params.k > 64) throw InputError(file, field("params.k") + " must be 1..64");
+  if (s.params.k < 1 || s.params.k > td::studio::kMaxSamples)
+    throw InputError(file, field("params.k") + " must be 1.." + std::to_string(td::studio::kMaxSamples));
   const auto& precisions = engine::runtime::precisionNames();
   if (std::find(precisions.begin(), precisions.end(), s.params.precision) == precisions.end())
     throw InputError(file, field("params.precision") + " must be fp32 or bf16");

@@ -5,9 +5,13 @@
 #include <string>
 #include <vector>
 
-#include "app/session.hpp"
+#include <nlohmann/json.hpp>
+
+#include "studio/view_state.hpp"
 
 namespace td::app {
+
+using td::studio::PlanParams;
 
 struct StudioSettings {
   std::string dataDir;
@@ -16,6 +20,7 @@ struct StudioSettings {
   std::map<std::string, bool> panelsOpen;  // panel name -> open
   int windowWidth = 1600, windowHeight = 900;
   std::string colorBy = "sample";
+  std::vector<td::studio::RecentFile> recent;  // File > Open's recent list, most recent first
 };
 
 // The settings folder: $TD_STUDIO_CONFIG_DIR, else $XDG_CONFIG_HOME/trajdiff, else

@@ -16,42 +16,39 @@
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/error.hpp"
 #include "engine/core/log.hpp"
+#include "panels/file_browser.hpp"
 #include "panels/layout.hpp"
 #include "panels/probe.hpp"
 #include "renderers/figure/figure.hpp"
+#include "renderers/figure/figure_render.hpp"
 #include "renderers/gl/gl_api.hpp"
 #include "renderers/imgui/imgui_gl3.hpp"
 
 namespace td::app {
 
 namespace R = td::render;
+namespace fig = td::render::figure;
+namespace cmd = td::studio::cmd;
 using td::engine::Error;
+using td::studio::ExportRequest;
 
 struct StudioApp::Gl {
   std::unique_ptr<R::gl::GlContext> context;
   ImGuiContext* imgui = nullptr;
   bool glfwBackend = false;
   std::unique_ptr<R::imgui::GlTexture> camera;
-  const R::figure::SceneVisual* cameraScene = nullptr;
+  const fig::SceneVisual* cameraScene = nullptr;
 };
 
 namespace {
-// ImGui 1.86 polls key state once per frame, so a press and release inside one slow frame (llvmpipe,
-// a busy machine) is lost. GLFW's key callback sees every press: navigation keys go through this queue
-// and are applied one per frame. ImGui's GLFW backend chains to this callback (installed before it).
-std::mutex g_keyMutex;
-std::deque<int> g_keyQueue;
-void queueKey(GLFWwindow*, int key, int, int action, int) {
-  if (action != GLFW_PRESS && action != GLFW_REPEAT) return;
-  std::lock_guard<std::mutex> lock(g_keyMutex);
-  if (g_keyQueue.size() < 64) g_keyQueue.push_back(key);
+// GLFW's key and character callbacks queue every event (app/studio_input.hpp); ImGui's own key and
+// char callbacks are replaced by these (its mouse, scroll and focus callbacks stay).
+InputQueue* g_input = nullptr;
+void onKey(GLFWwindow*, int key, int, int action, int mods) {
+  if (g_input) g_input->pushKey(key, action != GLFW_RELEASE, mods, action == GLFW_REPEAT);
 }
-std::optional<int> popKey() {
-  std::lock_guard<std::mutex> lock(g_keyMutex);
-  if (g_keyQueue.empty()) return std::nullopt;
-  int k = g_keyQueue.front();
-  g_keyQueue.pop_front();
-  return k;
+void onChar(GLFWwindow*, unsigned c) {
+  if (g_input) g_input->pushChar(c);
 }
 
 using Clock = std::chrono::steady_clock;
@@ -92,25 +89,30 @@ StudioApp::StudioApp(StudioOptions o) : m_options(std::move(o)), m_gl(std::make_
   m_gl->glfwBackend = m_gl->context->kind() == R::gl::ContextKind::kGlfw;
   if (m_gl->glfwBackend) {
     auto* win = static_cast<GLFWwindow*>(m_gl->context->nativeWindow());
-    glfwSetKeyCallback(win, queueKey);  // before ImGui's backend, which chains to it
     ImGui_ImplGlfw_InitForOpenGL(win, true);
-  }
-  else
+    g_input = &m_input;
+    glfwSetKeyCallback(win, onKey);  // replaces ImGui's, which would set key state directly
+    glfwSetCharCallback(win, onChar);
+  } else {
     setGlfwKeyMap(io);
+  }
   if (!R::imgui::gl3Init("#version 330 core"))
     throw Error("ImGui OpenGL3 backend failed to initialise");
   ImGui::StyleColorsDark();
 
-  m_session = std::make_unique<Session>(m_options.session);
-  m_session->exportHook = [this](const ExportRequest& r) { startExport(r); };
-  m_session->exportCancelHook = [this] {
-    if (m_export) m_export->cancel();
-  };
+  Session::Options so = m_options.session;
+  so.recent = m_settings.recent;
+  try {
+    so.view.coloring = R::parseSampleColoring(m_settings.colorBy);
+  } catch (const std::exception&) {
+    TD_WARN("studio: settings colour '" << m_settings.colorBy << "' is not sample, step or score");
+  }
+  m_session = std::make_unique<Session>(so);
   m_panels = td::panels::makePanels();
+  m_browser = std::make_unique<td::panels::FileBrowser>();
   for (auto& p : m_panels)
     if (auto it = m_settings.panelsOpen.find(p->name()); it != m_settings.panelsOpen.end())
       p->open = it->second;
-  m_ctx.coloring = R::parseSampleColoring(m_settings.colorBy);
   if (!m_options.script.empty())
     m_script = ScriptDriver::parse(td::engine::readFile(m_options.script), m_options.script);
 }
@@ -130,6 +132,7 @@ StudioApp::~StudioApp() {
   m_panels.clear();  // their render caches hold GL textures of this context
   R::imgui::gl3Shutdown();
   if (m_gl->glfwBackend) ImGui_ImplGlfw_Shutdown();
+  if (g_input == &m_input) g_input = nullptr;
   ImGui::DestroyContext(m_gl->imgui);
 }
 
@@ -147,12 +150,13 @@ void StudioApp::saveState() {
   s.dataDir = m_session->dataDir();
   s.checkpoints.clear();
   for (const auto& m : m_session->models()) s.checkpoints.push_back(m.source);
-  s.params = m_session->params();
+  s.params = m_session->defaults().logged();  // what-if inputs are never persisted
   for (const auto& p : m_panels) s.panelsOpen[p->name()] = p->open;
   s.windowWidth = m_gl->context->width();
   s.windowHeight = m_gl->context->height();
   const char* colorings[] = {"sample", "step", "score"};
-  s.colorBy = colorings[int(m_ctx.coloring)];
+  s.colorBy = colorings[int(m_session->view().coloring)];
+  s.recent = m_session->recent();
   ImGui::SetCurrentContext(m_gl->imgui);
   saveImGuiLayout(m_options.settingsDir);
   saveSettings(m_options.settingsDir, s);
@@ -177,6 +181,13 @@ nlohmann::json StudioApp::stateJson() const {
   j["eta"] = s.params().eta;
   j["precision"] = s.params().precision;
   j["command"] = s.params().command;
+  j["speed"] = s.params().speed;
+  j["default_command"] = s.defaults().command;
+  j["whatif_edits"] = s.whatIfEdits();
+  j["whatif_scene_only"] = s.whatIfScopedToScene();
+  j["waiting_for"] = s.waitingFor();
+  j["coloring"] = int(s.view().coloring);
+  j["bev_camera"] = {s.view().bev.centreX, s.view().bev.centreY, s.view().bev.span};
   j["errors"] = s.errors();
   j["cached_plans"] = s.cachedPlans();
   j["eval_done"] = s.evalDone();
@@ -211,31 +222,83 @@ nlohmann::json StudioApp::stateJson() const {
   return j;
 }
 
+fig::FigureOptions StudioApp::figureOfScreen(const ExportRequest& r) const {
+  const Session& s = *m_session;
+  fig::FigureOptions fo;
+  fo.views = r.views.empty() ? std::vector<std::string>{"bev"} : r.views;
+  fo.width = r.width > 0 ? r.width : m_gl->context->width();
+  fo.height = r.height > 0 ? r.height : m_gl->context->height();
+  fo.step = s.step() >= s.numSteps() ? -1 : s.step();
+  const auto& v = s.view();
+  fo.bev = v.bev;
+  fo.annotations = v.annotations;
+  fo.coloring = v.coloring;
+  fo.attention = v.attention;
+  fo.showX0 = v.showX0;
+  fo.style = m_ctx.style;
+  if (const int m = s.firstPlanModel(); m >= 0) {
+    // What the panels show: score colouring only where the samples were scored, the attention map
+    // of the step on screen.
+    const auto& run = *s.plan(m)->run;
+    fo.coloring = fig::effectiveColoring(run, s.step(), v.coloring);
+    fo.attention = fig::attentionAtStep(v.attention, run, s.step());
+  }
+  return fo;
+}
+
 void StudioApp::startExport(const ExportRequest& r) {
   const Session& s = *m_session;
   if (!s.scene()) throw Error("export: no scene loaded");
+  if (r.kind == ExportRequest::Kind::kRecipe) return saveRecipe(r);
   ExportTask t;
   t.path = r.path;
-  t.video = r.video;
+  t.video = r.kind == ExportRequest::Kind::kVideo;
   t.fps = r.fps;
   t.scene = s.scene();
   for (int m = 0; m < int(s.models().size()); ++m)
     if (const auto* p = s.plan(m); p && p->run) t.runs.push_back(p->run);
   if (t.runs.empty()) throw Error("export: no plan to export yet");
-  R::figure::FigureOptions& fo = t.options;
-  fo.views = r.views;
-  fo.width = m_options.width;
-  fo.height = m_options.height;
-  fo.step = s.step() >= s.numSteps() ? -1 : s.step();
-  fo.coloring = m_ctx.coloring == R::SampleColoring::kScore ? R::SampleColoring::kSample
-                                                            : m_ctx.coloring;
-  fo.annotations = m_ctx.annotations;
-  fo.bevSpan = m_ctx.bevSpan;
-  fo.bevCentreX = m_ctx.bevCentreX;
-  fo.bevCentreY = m_ctx.bevCentreY;
-  R::figure::expandViews(fo.views);  // an unknown view fails here, on the UI thread
+  t.options = figureOfScreen(r);
+  fig::expandViews(t.options.views);  // an unknown view fails here, on the UI thread
   if (!m_export) m_export = std::make_unique<ExportThread>(m_gate);
   m_export->start(std::move(t));
+}
+
+void StudioApp::saveRecipe(const ExportRequest& req) const {
+  const Session& s = *m_session;
+  const auto* row = s.currentRow();
+  if (!row) throw Error("save recipe: no scene selected");
+  fig::Recipe r;
+  r.data = s.dataDir();
+  r.tokens = {row->token};
+  for (const auto& m : s.models()) {
+    if (!m.usable()) continue;
+    const std::string cfg = td::studio::randomInitConfig(m.source);
+    if (!cfg.empty())
+      r.randomInit = cfg;
+    else
+      r.checkpoints.push_back(m.source);
+  }
+  if (!r.randomInit.empty() && !r.checkpoints.empty())
+    throw Error("save recipe: a recipe holds either checkpoints or one random-init model");
+  if (!s.whatIfEdits().empty() && (s.params().command >= 0 || s.params().speed >= 0))
+    throw Error("save recipe: recipes replan from the log's inputs; reset the what-if command / "
+                "speed first (the PNG and MP4 exports keep them)");
+  r.initSeed = m_options.session.initSeed;
+  r.figure = figureOfScreen(req);
+  fig::expandViews(r.figure.views);
+  r.k = s.params().k;
+  r.steps = s.params().steps;
+  r.eta = s.params().eta;
+  r.seed = s.params().seed;
+  r.out = std::filesystem::path(req.path).replace_extension(".png").string();
+  td::engine::writeFileAtomic(req.path, fig::recipeToJson(r).dump(2) + "\n");
+}
+
+void StudioApp::resize(int width, int height) {
+  std::lock_guard<FrameGate> hold(m_gate);
+  m_gl->context->makeCurrent();
+  m_gl->context->resize(width, height);
 }
 
 void StudioApp::updateCameraTexture() {
@@ -247,44 +310,35 @@ void StudioApp::updateCameraTexture() {
   m_ctx.cameraTexture = m_gl->camera ? m_gl->camera->id() : nullptr;
 }
 
-void StudioApp::handleShortcuts() {
+void StudioApp::handleShortcuts(const std::vector<InputEvent>& events) {
+  // From the events this frame delivered (every tap counts), never from polled key state. While a
+  // text field has the keyboard (as of the last frame), keys and characters belong to it.
   const ImGuiIO& io = ImGui::GetIO();
-  if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Q, false)) m_quit = true;
-  for (ImWchar c : io.InputQueueCharacters)
-    if (c == '?' && !io.WantTextInput) m_intents.toggleHelp = true;
-  if (io.WantTextInput) {  // typing: navigation keys belong to the text field
-    if (m_gl->glfwBackend)
-      while (popKey()) {
-      }
-    return;
-  }
-  if (m_gl->glfwBackend) {  // every press counts, one per frame (see queueKey)
-    if (auto k = popKey()) {
-      switch (*k) {
-        case GLFW_KEY_LEFT: m_intents.sceneDelta = -1; break;
-        case GLFW_KEY_RIGHT: m_intents.sceneDelta = 1; break;
-        case GLFW_KEY_UP: m_intents.stepDelta = 1; break;
-        case GLFW_KEY_DOWN: m_intents.stepDelta = -1; break;
-        case GLFW_KEY_HOME: m_intents.setStep = 0; break;
-        case GLFW_KEY_END: m_intents.setStep = 1 << 20; break;
-        case GLFW_KEY_SPACE: m_intents.togglePlay = true; break;
-        case GLFW_KEY_ESCAPE: m_intents.cancelAll = true; break;
-        case GLFW_KEY_F1: m_intents.toggleHelp = true; break;
-        default: break;
-      }
+  for (const InputEvent& e : events) {
+    if (e.type == InputEvent::Type::kChar) {
+      if (e.codepoint == '?' && !io.WantTextInput) m_commands.push(cmd::ToggleHelp{});
+      continue;
     }
-    return;
+    if (!e.down) continue;
+    if (e.key == GLFW_KEY_Q && (e.mods & GLFW_MOD_CONTROL)) m_quit = true;
+    if (io.WantTextInput) continue;
+    switch (e.key) {
+      case GLFW_KEY_LEFT: m_commands.push(cmd::StepScene{-1}); break;
+      case GLFW_KEY_RIGHT: m_commands.push(cmd::StepScene{1}); break;
+      case GLFW_KEY_UP: m_commands.push(cmd::StepBy{1}); break;
+      case GLFW_KEY_DOWN: m_commands.push(cmd::StepBy{-1}); break;
+      case GLFW_KEY_HOME: m_commands.push(cmd::SetStep{0}); break;
+      case GLFW_KEY_END: m_commands.push(cmd::SetStep{1 << 20}); break;
+      case GLFW_KEY_SPACE:
+        if (!e.repeat) m_commands.push(cmd::TogglePlay{});
+        break;
+      case GLFW_KEY_ESCAPE: m_commands.push(cmd::CancelAll{}); break;
+      case GLFW_KEY_F1:
+        if (!e.repeat) m_commands.push(cmd::ToggleHelp{});
+        break;
+      default: break;
+    }
   }
-  auto pressed = [](ImGuiKey k) { return ImGui::IsKeyPressed(ImGui::GetKeyIndex(k), true); };
-  if (pressed(ImGuiKey_LeftArrow)) m_intents.sceneDelta = -1;
-  if (pressed(ImGuiKey_RightArrow)) m_intents.sceneDelta = 1;
-  if (pressed(ImGuiKey_UpArrow)) m_intents.stepDelta = 1;
-  if (pressed(ImGuiKey_DownArrow)) m_intents.stepDelta = -1;
-  if (pressed(ImGuiKey_Home)) m_intents.setStep = 0;
-  if (pressed(ImGuiKey_End)) m_intents.setStep = 1 << 20;
-  if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Space), false)) m_intents.togglePlay = true;
-  if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Escape), false)) m_intents.cancelAll = true;
-  if (ImGui::IsKeyPressed(GLFW_KEY_F1, false)) m_intents.toggleHelp = true;
 }
 
 bool StudioApp::frame() {
@@ -305,8 +359,17 @@ bool StudioApp::frame() {
     for (const auto& [path, error] : m_export->takeFinished()) m_session->exportFinished(path, error);
     m_session->setExportStatus(m_export->status());
   }
-  // Frame start: the previous frame's intents.
-  m_session->beginFrame(m_intents, dt);
+  // Frame start: the previous frame's commands, then what they asked of the app.
+  m_session->beginFrame(m_commands, dt);
+  for (const auto& request : m_session->takeExportRequests()) {
+    try {
+      startExport(request);
+      if (request.kind == ExportRequest::Kind::kRecipe) m_session->exportFinished(request.path, "");
+    } catch (const std::exception& e) {
+      m_session->reportError(e.what());
+    }
+  }
+  if (m_session->takeExportCancel() && m_export) m_export->cancel();
   if (m_export) m_session->setExportStatus(m_export->status());  // one started just now shows
   updateCameraTexture();
   const auto tSession = Clock::now();
@@ -329,6 +392,9 @@ bool StudioApp::frame() {
         shotThisFrame = true;
       };
       hooks.quit = [this] { m_quit = true; };
+      hooks.key = [this](int key, bool down, int mods) { m_input.pushKey(key, down, mods); };
+      hooks.character = [this](unsigned c) { m_input.pushChar(c); };
+      hooks.pendingInput = [this] { return m_input.pending(); };
       m_script->beforeFrame(io, hooks);
     } catch (const std::exception& e) {
       m_scriptError = e.what();
@@ -338,22 +404,40 @@ bool StudioApp::frame() {
     }
   }
   (void)shotThisFrame;
+  const std::vector<InputEvent> events = m_input.deliver(io);
   R::imgui::gl3NewFrame();
   ImGui::NewFrame();
-  handleShortcuts();
-  bool quit = false;
-  td::panels::drawMenuBar(m_panels, *m_session, m_intents, quit);
+  td::panels::beginLayoutFrame();
+  handleShortcuts(events);
+  td::panels::MenuActions actions;
+  td::panels::drawMenuBar(m_panels, *m_session, m_commands, *m_browser, actions);
+  m_browser->draw(*m_session, m_commands);
   for (auto& p : m_panels) {
     if (!p->open) continue;
     const auto tp = Clock::now();
-    p->draw(*m_session, m_intents, m_ctx);
+    p->draw(*m_session, m_commands, m_ctx);
     prof.panels.emplace_back(p->name(), msBetween(tp, Clock::now()));
   }
   td::panels::drawStatusBar(*m_session, m_ctx);
-  td::panels::drawErrors(*m_session, m_intents);
-  td::panels::drawHelp(*m_session, m_intents);
-  if (quit) m_quit = true;
+  td::panels::drawWhatIfBanner(*m_session, m_commands);
+  td::panels::drawErrors(*m_session, m_commands);
+  td::panels::drawHelp(*m_session, m_commands);
+  if (actions.quit) m_quit = true;
+  if (actions.resetLayout) td::panels::requestLayoutReset();
   ImGui::Render();
+  // A saved layout (imgui.ini) is checked once its windows exist: one that puts a panel off
+  // screen or tiles on top of each other is replaced by the tiling layout.
+  if (m_layoutChecks > 0 && --m_layoutChecks == 0) {
+    std::map<std::string, R::Rect> rects;
+    for (const auto& p : m_panels)
+      if (const ImGuiWindow* w = ImGui::FindWindowByName(p->name()); w && p->open && w->Active)
+        rects[p->name()] = {w->Pos.x, w->Pos.y, w->Size.x, w->Size.y};
+    if (!td::panels::layoutValid(rects, io.DisplaySize, td::panels::menuBarHeight(),
+                                 td::panels::statusBarHeight())) {
+      TD_WARN("studio: the saved window layout does not fit this display; using the tiling layout");
+      td::panels::requestLayoutReset();
+    }
+  }
   const auto tBuild = Clock::now();
   prof.build = msBetween(tSession, tBuild);
   prof.vertices = ImGui::GetDrawData()->TotalVtxCount;

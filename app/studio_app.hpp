@@ -1,20 +1,29 @@
 // The studio application: a GL context (GLFW window or OSMesa off screen), ImGui on our GL loader,
-// the Session, the panels and the frame loop (intents of frame n applied at the start of n+1),
-// scripted input, screenshots, settings persistence.
+// the studio Session, the panels and the frame loop (commands of frame n applied at the start of
+// n+1), exports, scripted input, screenshots, settings persistence. app/ wires the studio core
+// (studio/), the panels and the renderers together.
 #pragma once
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include "app/session.hpp"
 #include "app/settings.hpp"
+#include "app/studio_input.hpp"
 #include "app/studio_export.hpp"
 #include "app/studio_script.hpp"
 #include "panels/panel.hpp"
 #include "renderers/color/png_io.hpp"
+#include "studio/session.hpp"
+
+namespace td::panels {
+class FileBrowser;
+}
 
 namespace td::app {
+
+using td::studio::CommandQueue;
+using td::studio::Session;
 
 struct StudioOptions {
   Session::Options session;
@@ -61,6 +70,10 @@ class StudioApp {
   Session& session() { return *m_session; }
   td::panels::PanelContext& context() { return m_ctx; }
   std::vector<std::unique_ptr<td::panels::Panel>>& panels() { return m_panels; }
+  td::panels::FileBrowser& fileBrowser() { return *m_browser; }
+  // Resizes the window (GLFW) or the off-screen framebuffer (OSMesa); the layout reflows on the
+  // next frame.
+  void resize(int width, int height);
   // The next rendered frame is written to `path` as PNG.
   void requestScreenshot(const std::string& path) { m_shots.push_back(path); }
   // Pixels of the last rendered frame (RGB).
@@ -68,8 +81,10 @@ class StudioApp {
   void keepLastFrame(bool keep) { m_keepFrame = keep; }
   double lastFrameMs() const { return m_lastFrameMs; }
   const FrameProfile& lastProfile() const { return m_profile; }
-  // Intents applied at the start of the next frame (benchmarks and tests add their own).
-  Intents& pendingIntents() { return m_intents; }
+  // Commands applied at the start of the next frame (benchmarks and tests add their own).
+  CommandQueue& commands() { return m_commands; }
+  // Key and character events, as GLFW's callbacks queue them (tests push taps here).
+  InputQueue& input() { return m_input; }
   // Tests: waits (between frames) until no export runs or waits; false on timeout.
   bool waitExports(double seconds) const { return !m_export || m_export->waitIdle(seconds); }
   // The session state, plus each open window's rectangle ("windows": {title: [x, y, w, h]}) and
@@ -79,9 +94,12 @@ class StudioApp {
   std::string glRenderer() const;  // GL_RENDERER of the window's context (e.g. llvmpipe)
 
  private:
-  void handleShortcuts();
+  void handleShortcuts(const std::vector<InputEvent>& events);
   void updateCameraTexture();
-  void startExport(const ExportRequest& request);
+  void startExport(const td::studio::ExportRequest& request);
+  void saveRecipe(const td::studio::ExportRequest& request) const;
+  // The figure options that draw what the screen shows now (views from `request`).
+  td::render::figure::FigureOptions figureOfScreen(const td::studio::ExportRequest& request) const;
   void saveState();
 
   StudioOptions m_options;
@@ -92,8 +110,11 @@ class StudioApp {
   std::unique_ptr<ExportThread> m_export;  // made on the first export
   std::unique_ptr<Session> m_session;
   std::vector<std::unique_ptr<td::panels::Panel>> m_panels;
+  std::unique_ptr<td::panels::FileBrowser> m_browser;
   td::panels::PanelContext m_ctx;
-  Intents m_intents;
+  CommandQueue m_commands;
+  InputQueue m_input;
+  int m_layoutChecks = 2;  // frames after start whose windows are checked against the layout
   std::optional<ScriptDriver> m_script;
   std::vector<std::string> m_shots;
   td::render::Image8 m_lastFrame;

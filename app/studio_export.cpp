@@ -11,6 +11,7 @@
 
 #include "engine/core/error.hpp"
 #include "engine/core/log.hpp"
+#include "renderers/figure/figure_render.hpp"
 #include "renderers/gl/gl_api.hpp"
 #include "renderers/imgui/imgui_gl3.hpp"
 

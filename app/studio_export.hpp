@@ -15,10 +15,12 @@
 #include <utility>
 #include <vector>
 
-#include "app/session.hpp"
 #include "renderers/figure/figure.hpp"
+#include "studio/view_state.hpp"
 
 namespace td::app {
+
+using td::studio::ExportStatus;
 
 // A first-come-first-served lock (ticket lock): the UI thread holds it for one frame, the export
 // thread for one figure frame, so neither can starve the other.

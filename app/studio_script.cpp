@@ -79,8 +79,21 @@ ScriptDriver ScriptDriver::parse(const std::string& text, const std::string& fil
       if (k.rfind("ctrl+", 0) == 0) k = k.substr(5), c.value = 1;
       if (keyCode(k) < 0) throw bad("unknown key '" + rest + "'");
       c.arg = k;
+    } else if (c.op == "taps") {
+      std::istringstream ks(rest);
+      std::string k;
+      int count = 0;
+      while (ks >> k) {
+        if (keyCode(k) < 0) throw bad("unknown key '" + k + "'");
+        ++count;
+      }
+      if (count == 0) throw bad("taps needs key names");
+      c.arg = rest;
     } else if (c.op == "char") {
       if (rest.size() != 1) throw bad("char takes one character");
+      c.arg = rest;
+    } else if (c.op == "type") {
+      if (rest.empty()) throw bad("type needs text");
       c.arg = rest;
     } else if (c.op == "click" || c.op == "hover" || c.op == "screenshot" || c.op == "touch") {
       if (rest.empty()) throw bad(c.op + " needs an argument");
@@ -145,6 +158,8 @@ void ScriptDriver::beforeFrame(ImGuiIO& io, const Hooks& hooks) {
       if (m_wait-- > 0) return;
       next();
     } else if (c.op == "settle") {
+      // Keys still queued would act after the settle: let them reach the UI (one frame each).
+      if (m_phase == 0 && hooks.pendingInput && hooks.pendingInput() > 0) return;
       if (m_phase == 0) {
         if (hooks.settle && !hooks.settle(c.value))
           throw Error(m_file + ": line " + std::to_string(c.line) + ": worker still busy after " +
@@ -174,19 +189,30 @@ void ScriptDriver::beforeFrame(ImGuiIO& io, const Hooks& hooks) {
       next();
       return;
     } else if (c.op == "key") {
+      // Queued like GLFW's callbacks queue a tap: the app delivers press and release in turn.
       const int k = keyCode(c.arg);
-      if (m_phase == 0) {
-        io.KeysDown[k] = true;
-        io.KeyCtrl = c.value > 0;
-        m_phase = 1;
-        return;
-      }
-      io.KeysDown[k] = false;
-      io.KeyCtrl = false;
+      const bool ctrl = c.value > 0;
+      if (!hooks.key) throw Error(m_file + ": line " + std::to_string(c.line) + ": no keyboard");
+      if (ctrl) hooks.key(GLFW_KEY_LEFT_CONTROL, true, GLFW_MOD_CONTROL);
+      hooks.key(k, true, ctrl ? GLFW_MOD_CONTROL : 0);
+      hooks.key(k, false, ctrl ? GLFW_MOD_CONTROL : 0);
+      if (ctrl) hooks.key(GLFW_KEY_LEFT_CONTROL, false, 0);
       next();
       return;
-    } else if (c.op == "char") {
-      io.AddInputCharacter(static_cast<unsigned>(c.arg[0]));
+    } else if (c.op == "taps") {
+      if (!hooks.key) throw Error(m_file + ": line " + std::to_string(c.line) + ": no keyboard");
+      std::istringstream ks(c.arg);
+      std::string name;
+      while (ks >> name) {
+        hooks.key(keyCode(name), true, 0);
+        hooks.key(keyCode(name), false, 0);
+      }
+      next();
+      return;
+    } else if (c.op == "char" || c.op == "type") {
+      if (!hooks.character)
+        throw Error(m_file + ": line " + std::to_string(c.line) + ": no keyboard");
+      for (char ch : c.arg) hooks.character(static_cast<unsigned char>(ch));
       next();
       return;
     } else if (c.op == "hover") {

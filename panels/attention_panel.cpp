@@ -4,7 +4,6 @@
 #include <cmath>
 #include <set>
 
-#include "engine/core/error.hpp"
 #include "panels/canvas.hpp"
 #include "panels/layout.hpp"
 #include "panels/panel.hpp"
@@ -20,14 +19,13 @@ namespace R = td::render;
 namespace {
 class AttentionPanel : public Panel {
  public:
+  bool canvasWindow() const override { return true; }
   const char* name() const override { return "Attention"; }
-  void draw(const Session& s, Intents&, PanelContext& ctx) override {
-    setDefaultWindow(name());
-    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
-    const int m = firstPlanModel(s);
+  void drawContent(const Session& s, CommandQueue& q, const PanelContext& ctx) override {
+    const int m = s.firstPlanModel();
     if (m < 0 || !s.scene()) {
       ImGui::TextDisabled("no plan yet");
-      return endCanvasWindow();
+      return;
     }
     const auto& run = *s.plan(m)->run;
     const auto& maps = run.plan.attention;
@@ -37,96 +35,62 @@ class AttentionPanel : public Panel {
         modules.push_back(a.module);
     if (modules.empty()) {
       ImGui::TextDisabled("this plan captured no attention");
-      return endCanvasWindow();
+      return;
     }
-    m_module = std::min(m_module, int(modules.size()) - 1);
+    // The selection lives in the session's view settings (exports and recipes show the same map).
+    fig::AttentionSelection sel = s.view().attention;
+    if (std::find(modules.begin(), modules.end(), sel.module) == modules.end()) sel.module = modules[0];
+    const fig::AttentionSelection before = sel;
     ImGui::SetNextItemWidth(140);
-    if (ImGui::BeginCombo("module", modules[size_t(m_module)].c_str())) {
-      for (int i = 0; i < int(modules.size()); ++i)
-        if (ImGui::Selectable(modules[size_t(i)].c_str(), i == m_module)) m_module = i;
+    if (ImGui::BeginCombo("module", sel.module.c_str())) {
+      for (const auto& mod : modules)
+        if (ImGui::Selectable(mod.c_str(), mod == sel.module)) sel.module = mod;
       ImGui::EndCombo();
     }
     probe("module");
-    const std::string& mod = modules[size_t(m_module)];
     int layers = 0, heads = 1, queries = 1;
-    std::set<int> steps;
     for (const auto& a : maps)
-      if (a.module == mod) {
+      if (a.module == sel.module) {
         layers = std::max(layers, a.layer + 1);
         heads = std::max(heads, a.heads);
         queries = std::max(queries, a.queries);
-        if (a.step >= 0) steps.insert(a.step);
       }
     ImGui::SameLine();
     ImGui::SetNextItemWidth(80);
-    ImGui::SliderInt("layer", &m_layer, 0, std::max(0, layers - 1));
+    ImGui::SliderInt("layer", &sel.layer, 0, std::max(0, layers - 1));
     probe("layer");
-    ImGui::SetNextItemWidth(80);
-    ImGui::SliderInt("head (-1 mean)", &m_head, -1, heads - 1);
-    probe("head");
     ImGui::SameLine();
     ImGui::SetNextItemWidth(80);
-    ImGui::SliderInt("query", &m_query, 0, queries - 1);
+    ImGui::SliderInt("head", &sel.head, -1, heads - 1, sel.head < 0 ? "mean" : "%d");
+    probe("head");
+    ImGui::SetNextItemWidth(80);
+    ImGui::SliderInt("query", &sel.query, 0, queries - 1);
     probe("query");
     ImGui::SameLine();
-    ImGui::Checkbox("rollout", &m_rollout);
+    ImGui::Checkbox("rollout", &sel.rollout);
     probe("rollout");
-    // The DiT maps exist per denoising step: follow the timeline's step (clamped to what exists).
-    int step = -1;
-    if (!steps.empty()) step = std::min(s.step(), *steps.rbegin());
-    m_layer = std::clamp(m_layer, 0, std::max(0, layers - 1));
-    m_head = std::clamp(m_head, -1, heads - 1);
-    m_query = std::clamp(m_query, 0, queries - 1);
+    sel.layer = std::clamp(sel.layer, 0, std::max(0, layers - 1));
+    sel.head = std::clamp(sel.head, -1, heads - 1);
+    sel.query = std::clamp(sel.query, 0, queries - 1);
+    if (!(sel == before)) q.push(cmd::SetAttention{sel});
+    // Per-step maps (the DiT's) follow the timeline's step, clamped to what was captured.
+    sel = fig::attentionAtStep(sel, run, s.step());
     Canvas cv = beginCanvas("canvas");
-    R::AttentionView a;
-    a.bev = makeBevView(*s.scene(), run, s.step(), ctx, nullptr);
-    a.bev.title = "attention";
-    a.gridRange = s.scene()->lidarRange;
-    std::string error;
     try {
-      if (m_rollout) {
-        const auto* dit = R::findAttention(maps, "dit.cross", m_layer, step);
-        const auto* qf = R::findAttention(maps, "qformer.cross", 0, -1);
-        if (!dit || !qf) throw td::engine::Error("rollout needs dit.cross and qformer.cross maps");
-        a.weights = R::attentionRollout(*dit, *qf, std::min(m_query, dit->queries - 1));
-        a.label = "rollout dit.cross L" + std::to_string(m_layer) + " -> qformer.cross";
-      } else {
-        const auto* map = R::findAttention(maps, mod, m_layer, steps.empty() ? -1 : step);
-        if (!map) throw td::engine::Error("no map for this module/layer/step");
-        a.weights = R::attentionRow(*map, m_head, std::min(m_query, map->queries - 1));
-        a.label = mod + " L" + std::to_string(m_layer) +
-                  (map->step >= 0 ? " step " + std::to_string(map->step) : "") + " head " +
-                  (m_head < 0 ? std::string("mean") : std::to_string(m_head)) + " query " +
-                  std::to_string(m_query);
-      }
-      // A DiT memory is the BEV grid plus one ego token (see renderers/figure/figure.cpp).
-      int side = int(std::lround(std::sqrt(double(a.weights.size()))));
-      if (side * side != int(a.weights.size()) && !a.weights.empty()) {
-        a.label += "  (ego token " + R::formatValue(a.weights.back(), 3) + ")";
-        a.weights.pop_back();
-        side = int(std::lround(std::sqrt(double(a.weights.size()))));
-      }
-      if (side * side != int(a.weights.size()))
-        throw td::engine::Error("keys of " + mod + " are not a square BEV grid");
-      a.gridSide = side;
-      const std::string key = bevKey(*s.scene(), run, s.step(), ctx, nullptr) + "|" + a.label +
-                              "|" + (m_rollout ? "r" : "-");
+      const auto a = fig::attentionOf(*s.scene(), run, sel, sessionBev(s, run, s.step()));
+      const std::string key = bevKey(s, run, s.step(), ctx) + "|" + a.label;
       m_cache.draw(*cv.dl, cv.rect, key, [&](ImDrawList& dl, const R::Rect& r) {
         R::drawAttention(dl, r, a, ctx.style);
       });
     } catch (const std::exception& e) {
       R::drawText(*cv.dl, ctx.style, cv.rect.centre(), ctx.style.dimText, e.what(), {0.5f, 0.5f});
     }
-    endCanvasWindow();
   }
 
  private:
-  int m_module = 0, m_layer = 0, m_head = -1, m_query = 0;
-  bool m_rollout = false;
   RenderCache m_cache;
 };
 }  // namespace
-
 std::unique_ptr<Panel> makeAttentionPanel() {
   return std::make_unique<AttentionPanel>();
 }

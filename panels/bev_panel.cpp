@@ -15,76 +15,58 @@ namespace td::panels {
 
 namespace R = td::render;
 
-// Zoom/pan of a BEV camera from one canvas's mouse input (shared by the BEV-like panels).
-void bevNavigate(const Canvas& c, PanelContext& ctx) {
-  if (!c.hovered && !c.active) return;
-  const ImGuiIO& io = ImGui::GetIO();
-  const auto t = R::bevTransform(c.rect, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan);
-  if (c.active && ImGui::IsMouseDragging(ImGuiMouseButton_Right, 0.0f)) {
-    ctx.bevCentreX += io.MouseDelta.y / t.pixelsPerMetre;  // up on screen is +x
-    ctx.bevCentreY += io.MouseDelta.x / t.pixelsPerMetre;  // left on screen is +y
-  }
-  if (c.hovered && io.MouseWheel != 0) {
-    // Keep the point under the cursor fixed while the span changes.
-    const float mx = ctx.bevCentreX - (c.mouse.y - t.centrePx.y) / t.pixelsPerMetre;
-    const float my = ctx.bevCentreY - (c.mouse.x - t.centrePx.x) / t.pixelsPerMetre;
-    const float f = std::pow(0.85f, io.MouseWheel);
-    ctx.bevSpan = std::clamp(ctx.bevSpan * f, 4.0f, 400.0f);
-    ctx.bevCentreX = mx - (mx - ctx.bevCentreX) * f;
-    ctx.bevCentreY = my - (my - ctx.bevCentreY) * f;
-  }
-}
-
-// Ego-frame coordinates of a pixel in a BEV canvas.
-ImVec2 bevPoint(const Canvas& c, const PanelContext& ctx) {
-  const auto t = R::bevTransform(c.rect, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan);
-  return {ctx.bevCentreX - (c.mouse.y - t.centrePx.y) / t.pixelsPerMetre,
-          ctx.bevCentreY - (c.mouse.x - t.centrePx.x) / t.pixelsPerMetre};
-}
-
 namespace {
 class BevPanel : public Panel {
  public:
+  bool canvasWindow() const override { return true; }
   const char* name() const override { return "BEV"; }
-  void draw(const Session& s, Intents& in, PanelContext& ctx) override {
-    setDefaultWindow(name());
-    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
+  void drawContent(const Session& s, CommandQueue& q, const PanelContext& ctx) override {
+    const auto& view = s.view();
     const char* colorings[] = {"by sample", "by step", "by score"};
-    int c = int(ctx.coloring);
+    int c = int(view.coloring);
     ImGui::SetNextItemWidth(100);
-    if (ImGui::Combo("colour", &c, colorings, 3)) ctx.coloring = R::SampleColoring(c);
+    if (ImGui::Combo("colour", &c, colorings, 3)) q.push(cmd::SetColoring{R::SampleColoring(c)});
     probe("colour");
-    ImGui::SameLine();
-    ImGui::Checkbox("annotations (eval only)", &ctx.annotations);
+    sameLineIfFits("annotations (eval only)");
+    bool ann = view.annotations;
+    if (ImGui::Checkbox("annotations (eval only)", &ann)) q.push(cmd::SetAnnotations{ann});
     probe("annotations");
-    ImGui::SameLine();
-    if (ImGui::SmallButton("reset view")) ctx.bevCentreX = 12, ctx.bevCentreY = 0, ctx.bevSpan = 64;
+    sameLineIfFits("x0 pred");
+    bool x0 = view.showX0;
+    if (ImGui::Checkbox("x0 pred", &x0)) q.push(cmd::SetShowX0{x0});
+    probe("x0");
+    sameLineIfFits("reset view");
+    if (ImGui::SmallButton("reset view")) q.push(cmd::SetBevCamera{fig::kDefaultBevCamera});
     probe("reset");
-    const int m = firstPlanModel(s);
+    const int m = s.firstPlanModel();
     Canvas cv = beginCanvas("canvas");
     if (!s.scene() || m < 0) {
-      R::drawText(*cv.dl, ctx.style, cv.rect.centre(), ctx.style.dimText,
-                  s.sceneError().empty() ? "planning ..." : s.sceneError(), {0.5f, 0.5f});
-      return endCanvasWindow();
+      const std::string wait = !s.sceneError().empty() ? s.sceneError() : s.waitingFor();
+      R::drawText(*cv.dl, ctx.style, cv.rect.centre(), ctx.style.dimText, wait, {0.5f, 0.5f});
+      return;
     }
-    bevNavigate(cv, ctx);
-    const auto* entry = s.plan(m);
-    const auto bev = makeBevView(*s.scene(), *entry->run, s.step(), ctx, entry->scores.get());
-    m_cache.draw(*cv.dl, cv.rect,
-                 bevKey(*s.scene(), *entry->run, s.step(), ctx, entry->scores.get()),
+    fig::BevCamera cam = view.bev;
+    if (bevNavigate(cv, cam)) q.push(cmd::SetBevCamera{cam});
+    const auto& run = *s.plan(m)->run;
+    const auto bev = sessionBev(s, run, s.step());
+    m_cache.draw(*cv.dl, cv.rect, bevKey(s, run, s.step(), ctx),
                  [&](ImDrawList& dl, const R::Rect& r) { R::drawBev(dl, r, bev, ctx.style); });
+    if (view.showX0) fig::drawX0(*cv.dl, cv.rect, bev, run, s.step());
     const auto& layer = bev.layers.back();
     drawHighlight(*cv.dl, cv.rect, bev, layer, s.highlightedSample());
     if (cv.hovered) {
-      const ImVec2 p = bevPoint(cv, ctx);
+      const ImVec2 p = bevPoint(cv, view.bev);
       const int near = nearestSample(layer, p.x, p.y, 1.5f);
       std::string text = "x " + R::formatValue(p.x, 3) + " m  y " + R::formatValue(p.y, 3) + " m";
       if (near >= 0) text += "  sample " + std::to_string(near);
-      R::drawText(*cv.dl, ctx.style, {cv.rect.x + 6, cv.rect.y + cv.rect.h - 20}, ctx.style.text,
-                  text);
-      if (cv.clicked) in.highlightSample = near;
+      // Top right, on a backing box: the scale bar and legend own the bottom and top-left.
+      const ImVec2 sz = R::textSize(ctx.style, text);
+      const ImVec2 at{cv.rect.x + cv.rect.w - sz.x - 10, cv.rect.y + cv.rect.h - sz.y - 30};
+      cv.dl->AddRectFilled({at.x - 4, at.y - 2}, {at.x + sz.x + 4, at.y + sz.y + 2},
+                           R::withAlpha(ctx.style.panel, 220));
+      R::drawText(*cv.dl, ctx.style, at, ctx.style.text, text);
+      if (cv.clicked) q.push(cmd::Highlight{near});
     }
-    endCanvasWindow();
   }
 
  private:

@@ -13,27 +13,26 @@ namespace R = td::render;
 namespace {
 class CameraPanel : public Panel {
  public:
+  bool canvasWindow() const override { return true; }
   const char* name() const override { return "Cameras"; }
-  void draw(const Session& s, Intents&, PanelContext& ctx) override {
-    setDefaultWindow(name());
-    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
+  void drawContent(const Session& s, CommandQueue&, const PanelContext& ctx) override {
     Canvas cv = beginCanvas("canvas");
-    const int m = firstPlanModel(s);
+    const int m = s.firstPlanModel();
     if (!s.scene() || m < 0) {
       R::drawText(*cv.dl, ctx.style, cv.rect.centre(), ctx.style.dimText, "no plan yet",
                   {0.5f, 0.5f});
-      return endCanvasWindow();
+      return;
     }
     const auto& run = *s.plan(m)->run;
     const std::string key = s.scene()->token + "@" + keyOf(s.scene().get()) + "|" + run.name + "@" +
                             keyOf(&run) + "|" + std::to_string(s.step()) + "|" +
-                            std::to_string(s.highlightedSample()) + "|" + keyOf(ctx.cameraTexture) +
+                            std::to_string(s.highlightedSample()) + (s.view().showX0 ? "|x0" : "") + "|" + keyOf(ctx.cameraTexture) +
                             "|" + keyOf(ctx.style.fontScale);
     m_cache.draw(*cv.dl, cv.rect, key, [&](ImDrawList& dl, const R::Rect& r) {
-      R::drawCameras(dl, r, makeCameraView(*s.scene(), run, s.step(), ctx, s.highlightedSample()),
+      R::drawCameras(dl, r, fig::camerasOf(*s.scene(), run, s.step(), ctx.cameraTexture, ctx.style,
+                                     s.highlightedSample(), s.view().showX0),
                      ctx.style);
     });
-    endCanvasWindow();
   }
 
  private:

@@ -108,10 +108,39 @@ void endCanvasWindow() {
   ImGui::End();
 }
 
-int firstPlanModel(const td::app::Session& s) {
-  for (int m = 0; m < int(s.models().size()); ++m)
-    if (s.plan(m) && s.plan(m)->run) return m;
-  return -1;
+void sameLineIfFits(const char* label, bool first) {
+  if (first) return;
+  const ImGuiStyle& st = ImGui::GetStyle();
+  const float w = ImGui::GetFrameHeight() + st.ItemInnerSpacing.x + ImGui::CalcTextSize(label, nullptr, true).x;
+  const float right = ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x;
+  ImGui::SameLine();
+  if (ImGui::GetCursorScreenPos().x + w > right) ImGui::NewLine();
+}
+
+bool bevNavigate(const Canvas& c, td::render::figure::BevCamera& cam) {
+  if (!c.hovered && !c.active) return false;
+  const ImGuiIO& io = ImGui::GetIO();
+  const auto t = td::render::bevTransform(c.rect, cam.centreX, cam.centreY, cam.span);
+  const auto before = cam;
+  if (c.active && ImGui::IsMouseDragging(ImGuiMouseButton_Right, 0.0f)) {
+    cam.centreX += io.MouseDelta.y / t.pixelsPerMetre;  // up on screen is +x
+    cam.centreY += io.MouseDelta.x / t.pixelsPerMetre;  // left on screen is +y
+  }
+  if (c.hovered && io.MouseWheel != 0) {
+    // Keep the point under the cursor fixed while the span changes.
+    const ImVec2 m = bevPoint(c, cam);
+    const float f = std::pow(0.85f, io.MouseWheel);
+    cam.span = std::clamp(cam.span * f, 4.0f, 400.0f);
+    cam.centreX = m.x - (m.x - cam.centreX) * f;
+    cam.centreY = m.y - (m.y - cam.centreY) * f;
+  }
+  return !(cam == before);
+}
+
+ImVec2 bevPoint(const Canvas& c, const td::render::figure::BevCamera& cam) {
+  const auto t = td::render::bevTransform(c.rect, cam.centreX, cam.centreY, cam.span);
+  return {cam.centreX - (c.mouse.y - t.centrePx.y) / t.pixelsPerMetre,
+          cam.centreY - (c.mouse.x - t.centrePx.x) / t.pixelsPerMetre};
 }
 
 }  // namespace td::panels

@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "app/session.hpp"
+#include "renderers/figure/figure.hpp"
 #include "renderers/views/view_common.hpp"
 
 namespace td::panels {
@@ -28,7 +28,14 @@ void endCanvasWindow();
 // Inside a canvas window: `r` (screen pixels) is painted opaquely this frame.
 void markOpaque(const td::render::Rect& r);
 
-// The first usable plan's model slot (-1 if none).
-int firstPlanModel(const td::app::Session& s);
+// Before a checkbox labelled `label`: ImGui::SameLine() when it still fits on the current row,
+// else nothing (the checkbox wraps to the next row instead of running past the window's edge).
+void sameLineIfFits(const char* label, bool first = false);
+
+// Zoom/pan of a BEV camera from one canvas's mouse input (the wheel zooms about the cursor, a
+// right-drag pans); returns true when `camera` changed. Shared by every BEV-like panel.
+bool bevNavigate(const Canvas& c, td::render::figure::BevCamera& camera);
+// Ego-frame coordinates (x forward, y left) of the mouse in a BEV canvas.
+ImVec2 bevPoint(const Canvas& c, const td::render::figure::BevCamera& camera);
 
 }  // namespace td::panels

@@ -1,7 +1,9 @@
 // The always-on parts of the studio window: menu bar (panel toggles), status bar (worker progress,
 // plan latency, frame time), error banner and the help overlay listing the shortcuts.
+#include <filesystem>
 #include <string>
 
+#include "panels/file_browser.hpp"
 #include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
@@ -21,20 +23,42 @@ const std::vector<Shortcut> kShortcuts = {
     {"Ctrl+Q", "quit (layout and settings are saved)"},
 };
 
-void drawMenuBar(std::vector<std::unique_ptr<Panel>>& panels, const Session& s, Intents& in,
-                 bool& quit) {
+void drawMenuBar(std::vector<std::unique_ptr<Panel>>& panels, const Session& s, CommandQueue& q,
+                 FileBrowser& browser, MenuActions& actions) {
   if (!ImGui::BeginMainMenuBar()) return;
   if (ImGui::BeginMenu("File")) {
-    if (ImGui::MenuItem("Evaluate all scenes")) in.startEval = true;
-    if (ImGui::MenuItem("Cancel work", "Esc")) in.cancelAll = true;
-    if (ImGui::MenuItem("Quit", "Ctrl+Q")) quit = true;
+    // Each browser starts where the last thing of its kind was (or the dataset's folder).
+    auto startOf = [&](const char* kind) {
+      for (const auto& r : s.recent())
+        if (r.kind == kind) return std::filesystem::path(r.path).parent_path().string();
+      return s.dataDir().empty() ? std::string() : std::filesystem::path(s.dataDir()).parent_path().string();
+    };
+    if (ImGui::MenuItem("Open dataset...")) browser.open(FileBrowser::Kind::kDataset, startOf("dataset"));
+    if (ImGui::MenuItem("Open checkpoint..."))
+      browser.open(FileBrowser::Kind::kCheckpoint, startOf("checkpoint"));
+    if (ImGui::MenuItem("Open run...")) browser.open(FileBrowser::Kind::kRun, startOf("run"));
+    if (ImGui::BeginMenu("Recent", !s.recent().empty())) {
+      for (const auto& r : s.recent()) {
+        if (!ImGui::MenuItem((r.kind + "  " + r.path).c_str())) continue;
+        if (r.kind == "dataset") q.push(cmd::OpenDataset{r.path});
+        if (r.kind == "checkpoint") q.push(cmd::LoadCheckpoint{r.path});
+        if (r.kind == "run") q.push(cmd::LoadRun{r.path});
+      }
+      ImGui::EndMenu();
+    }
+    ImGui::Separator();
+    if (ImGui::MenuItem("Evaluate all scenes")) q.push(cmd::StartEval{});
+    if (ImGui::MenuItem("Cancel work", "Esc")) q.push(cmd::CancelAll{});
+    if (ImGui::MenuItem("Quit", "Ctrl+Q")) actions.quit = true;
     ImGui::EndMenu();
   }
   if (ImGui::BeginMenu("View")) {
     for (auto& p : panels) ImGui::MenuItem(p->name(), nullptr, &p->open);
+    ImGui::Separator();
+    if (ImGui::MenuItem("Reset layout")) actions.resetLayout = true;
     ImGui::EndMenu();
   }
-  if (ImGui::MenuItem("Help (?)")) in.toggleHelp = true;
+  if (ImGui::MenuItem("Help (?)")) q.push(cmd::ToggleHelp{});
   probe("help");
   if (const auto* row = s.currentRow())
     ImGui::TextDisabled("  scene %d/%d  %s  %s  step %d/%d", s.sceneIndex() + 1,
@@ -66,10 +90,36 @@ void drawStatusBar(const Session& s, const PanelContext& ctx) {
     models += m.name + (m.loading ? " (loading)" : !m.error.empty() ? " (error)" : "") + "  ";
   ImGui::Text("%s| plan %.0f ms | frame %.1f ms | cache %zu", models.c_str(), s.lastPlanLatencyMs(),
               ctx.frameMs, s.cachedPlans());
+  if (const std::string wait = s.waitingFor(); !wait.empty()) {
+    ImGui::SameLine();
+    ImGui::TextDisabled("| %s", wait.c_str());
+  }
   ImGui::End();
 }
 
-void drawErrors(const Session& s, Intents& in) {
+void drawWhatIfBanner(const Session& s, CommandQueue& q) {
+  const auto edits = s.whatIfEdits();
+  if (edits.empty()) return;
+  std::string line;
+  for (const auto& e : edits) line += (line.empty() ? "" : ", ") + e;
+  const ImGuiIO& io = ImGui::GetIO();
+  ImGui::SetNextWindowPos({io.DisplaySize.x * 0.5f, menuBarHeight() + 4}, ImGuiCond_Always,
+                          {0.5f, 0});
+  ImGui::SetNextWindowBgAlpha(0.92f);
+  ImGui::PushStyleColor(ImGuiCol_WindowBg, IM_COL32(90, 70, 10, 240));
+  ImGui::Begin("##whatif", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoSavedSettings |
+                   ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoFocusOnAppearing);
+  ImGui::Text("What if (%s): %s", s.whatIfScopedToScene() ? "this scene" : "all scenes",
+              line.c_str());
+  ImGui::SameLine();
+  if (ImGui::SmallButton("Reset to logged")) q.push(cmd::ResetToLogged{!s.whatIfScopedToScene()});
+  probe("whatif-reset");
+  ImGui::End();
+  ImGui::PopStyleColor();
+}
+
+void drawErrors(const Session& s, CommandQueue& q) {
   if (s.errors().empty()) return;
   const ImGuiIO& io = ImGui::GetIO();
   ImGui::SetNextWindowPos({io.DisplaySize.x * 0.5f, 40}, ImGuiCond_Always, {0.5f, 0});
@@ -79,13 +129,13 @@ void drawErrors(const Session& s, Intents& in) {
                ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings |
                    ImGuiWindowFlags_AlwaysAutoResize);
   for (const auto& e : s.errors()) ImGui::TextWrapped("%s", e.c_str());
-  if (ImGui::Button("Dismiss")) in.dismissErrors = true;
+  if (ImGui::Button("Dismiss")) q.push(cmd::DismissErrors{});
   probe("dismiss");
   ImGui::End();
   ImGui::PopStyleColor();
 }
 
-void drawHelp(const Session& s, Intents& in) {
+void drawHelp(const Session& s, CommandQueue& q) {
   if (!s.helpVisible()) return;
   const ImGuiIO& io = ImGui::GetIO();
   ImGui::SetNextWindowPos({io.DisplaySize.x * 0.5f, io.DisplaySize.y * 0.5f}, ImGuiCond_Always,
@@ -105,7 +155,7 @@ void drawHelp(const Session& s, Intents& in) {
     ImGui::EndTable();
   }
   ImGui::End();
-  if (!open) in.toggleHelp = true;
+  if (!open) q.push(cmd::ToggleHelp{});
 }
 
 }  // namespace td::panels

@@ -11,21 +11,18 @@
 namespace td::panels {
 
 namespace R = td::render;
-void bevNavigate(const Canvas& c, PanelContext& ctx);
 
 namespace {
 class ComparePanel : public Panel {
  public:
   const char* name() const override { return "Compare"; }
-  void draw(const Session& s, Intents&, PanelContext& ctx) override {
-    setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+  void drawContent(const Session& s, CommandQueue& q, const PanelContext& ctx) override {
     std::vector<int> ready;
     for (int m = 0; m < int(s.models().size()); ++m)
       if (s.plan(m) && s.plan(m)->run) ready.push_back(m);
     if (s.models().size() < 2) {
       ImGui::TextWrapped("Load two or more checkpoints (--ckpt A --ckpt B) to compare them.");
-      return ImGui::End();
+      return;
     }
     ImGui::Checkbox("overlay in one BEV", &m_overlay);
     probe("overlay");
@@ -48,19 +45,20 @@ class ComparePanel : public Panel {
                     row->evals[1].scores.score - row->evals[0].scores.score);
       }
     }
-    if (ready.empty() || !s.scene()) return ImGui::End();
+    if (ready.empty() || !s.scene()) return;
     Canvas cv = beginCanvas("canvas");
-    bevNavigate(cv, ctx);
+    const auto& cam = s.view().bev;
+    if (fig::BevCamera c = cam; bevNavigate(cv, c)) q.push(cmd::SetBevCamera{c});
     if (m_overlay) {
-      auto base = makeBevView(*s.scene(), *s.plan(ready[0])->run, s.step(), ctx, nullptr);
+      auto base = sessionBev(s, *s.plan(ready[0])->run, s.step());
       base.layers.clear();
       base.chosen = -1;
       base.title = "overlay: one colour per checkpoint";
       // The scene layer only (no samples): one texture per scene and camera.
       m_cache.draw(*cv.dl, cv.rect,
-                   "overlay|" + bevKey(*s.scene(), *s.plan(ready[0])->run, 0, ctx, nullptr),
+                   "overlay|" + bevKey(s, *s.plan(ready[0])->run, 0, ctx),
                    [&](ImDrawList& dl, const R::Rect& r) { R::drawBev(dl, r, base, ctx.style); });
-      const auto t = R::bevTransform(cv.rect, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan);
+      const auto t = R::bevTransform(cv.rect, cam.centreX, cam.centreY, cam.span);
       std::vector<R::LegendEntry> legend;
       cv.dl->PushClipRect(cv.rect.min(), cv.rect.max(), true);
       for (size_t i = 0; i < ready.size(); ++i) {
@@ -80,15 +78,12 @@ class ComparePanel : public Panel {
       for (size_t i = 0; i < ready.size(); ++i) {
         const R::Rect r{cv.rect.x + w * float(i), cv.rect.y, w - 4, cv.rect.h};
         const auto* p = s.plan(ready[i]);
-        m_cache.draw(*cv.dl, r, bevKey(*s.scene(), *p->run, s.step(), ctx, p->scores.get()),
-                     [&](ImDrawList& dl, const R::Rect& q) {
-                       R::drawBev(dl, q,
-                                  makeBevView(*s.scene(), *p->run, s.step(), ctx, p->scores.get()),
-                                  ctx.style);
+        m_cache.draw(*cv.dl, r, bevKey(s, *p->run, s.step(), ctx),
+                     [&](ImDrawList& dl, const R::Rect& box) {
+                       R::drawBev(dl, box, sessionBev(s, *p->run, s.step()), ctx.style);
                      });
       }
     }
-    ImGui::End();
   }
 
  private:

@@ -19,22 +19,21 @@ namespace R = td::render;
 namespace {
 class DenoiseTimeline : public Panel {
  public:
+  bool canvasWindow() const override { return true; }
   const char* name() const override { return "Denoising timeline"; }
-  void draw(const Session& s, Intents& in, PanelContext& ctx) override {
-    setDefaultWindow(name());
-    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
+  void drawContent(const Session& s, CommandQueue& q, const PanelContext& ctx) override {
     const int n = s.numSteps();
-    if (ImGui::Button(s.playing() ? "Pause" : "Play")) in.togglePlay = true;
+    if (ImGui::Button(s.playing() ? "Pause" : "Play")) q.push(cmd::TogglePlay{});
     probe("play");
     ImGui::SameLine();
     int step = s.step();
     ImGui::SetNextItemWidth(-1);
-    if (ImGui::SliderInt("##step", &step, 0, std::max(n, 1), "step %d")) in.setStep = step;
+    if (ImGui::SliderInt("##step", &step, 0, std::max(n, 1), "step %d")) q.push(cmd::SetStep{step});
     probe("step");
-    const int m = firstPlanModel(s);
+    const int m = s.firstPlanModel();
     if (m < 0) {
       ImGui::TextDisabled("no plan yet");
-      return endCanvasWindow();
+      return;
     }
     const auto& run = *s.plan(m)->run;
     const auto& tr = run.plan.trace;
@@ -44,8 +43,10 @@ class DenoiseTimeline : public Panel {
     f.trace = tr;
     f.target = s.scene() ? s.scene()->target : R::Trajectory{};
     f.chosen = run.plan.chosen;
-    f.title = "filmstrip";
-    const std::string runKey = run.name + "@" + keyOf(&run) + "|" + keyOf(ctx.style.fontScale);
+    f.showX0 = s.view().showX0;
+    f.title = f.showX0 ? "filmstrip: x_t, x0 pred dashed" : "filmstrip: x_t";
+    const std::string runKey = run.name + "@" + keyOf(&run) + "|" + keyOf(ctx.style.fontScale) +
+                               (f.showX0 ? "|x0" : "");
     // The filmstrip shows every step at once: one texture per plan.
     m_strip.draw(*strip.dl, strip.rect, runKey,
                  [&](ImDrawList& dl, const R::Rect& r) { R::drawFilmstrip(dl, r, f, ctx.style); });
@@ -55,7 +56,7 @@ class DenoiseTimeline : public Panel {
       const float fw = strip.rect.w / float(frames.size());
       const int idx =
           std::clamp(int((strip.mouse.x - strip.rect.x) / fw), 0, int(frames.size()) - 1);
-      in.setStep = frames[size_t(idx)];
+      q.push(cmd::SetStep{frames[size_t(idx)]});
     }
     Canvas plot = beginCanvas("plot");
     const StepStats st = stepStats(tr);
@@ -69,10 +70,17 @@ class DenoiseTimeline : public Panel {
     }
     for (size_t i = 0; i < st.spread.size(); ++i)
       series[2].points.push_back({double(i), st.spread[i]});
+    if (!st.x0Move.empty()) {
+      // Where the denoiser is heading: how much its prediction of the clean trajectory still moves.
+      series.push_back({"x0 pred movement (m)", {}, IM_COL32(120, 230, 120, 255)});
+      for (size_t i = 0; i < st.x0Move.size(); ++i)
+        series.back().points.push_back({double(i + 1), st.x0Move[i]});
+    }
     PlotOptions po;
     po.title = "did the denoiser do anything?";
     po.xLabel = "step";
     po.cursorX = s.step();
+    po.yLabel[0] = "m";
     // Hovered, the plot follows the mouse (read-out): drawn straight; else one texture per step.
     if (plot.hovered)
       drawPlot(*plot.dl, plot.rect, series, po, ctx.style, plot.mouse);
@@ -81,7 +89,6 @@ class DenoiseTimeline : public Panel {
                   [&](ImDrawList& dl, const R::Rect& r) {
                     drawPlot(dl, r, series, po, ctx.style, ImVec2(-1e9f, -1e9f));
                   });
-    endCanvasWindow();
   }
 
  private:

@@ -4,6 +4,7 @@
 // `trajdiff render --recipe` redoes.
 #include <algorithm>
 
+#include "panels/canvas.hpp"
 #include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
@@ -23,9 +24,7 @@ std::string withExtension(const std::string& path, const std::string& ext) {
 class ExportPanel : public Panel {
  public:
   const char* name() const override { return "Export"; }
-  void draw(const Session& s, Intents& in, PanelContext&) override {
-    setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+  void drawContent(const Session& s, CommandQueue& q, const PanelContext&) override {
     const auto& names = td::render::figure::kViewNames;
     if (m_views.size() != names.size()) {
       m_views.assign(names.size(), false);
@@ -33,7 +32,7 @@ class ExportPanel : public Panel {
     }
     for (size_t i = 0; i < names.size(); ++i) {
       bool v = m_views[i];
-      if (i) ImGui::SameLine();
+      sameLineIfFits(names[i].c_str(), i == 0);
       ImGui::Checkbox(names[i].c_str(), &v);
       probe("view-" + names[i]);
       m_views[i] = v;
@@ -46,15 +45,13 @@ class ExportPanel : public Panel {
       if (m_views[i]) views.push_back(names[i]);
     const std::string out = m_out;
     if (ImGui::Button("Export PNG") && !out.empty()) {
-      in.exportPng = withExtension(out, ".png");
-      in.exportViews = views;
+      q.push(cmd::Export{{studio::ExportRequest::Kind::kPng, withExtension(out, ".png"), views, 0}});
     }
     probe("export");
     ImGui::SameLine();
     if (ImGui::Button("Export MP4") && !out.empty()) {
-      in.exportVideo = withExtension(out, ".mp4");
-      in.exportViews = views;
-      in.exportFps = m_fps;
+      q.push(cmd::Export{
+          {studio::ExportRequest::Kind::kVideo, withExtension(out, ".mp4"), views, double(m_fps)}});
     }
     probe("export-mp4");
     ImGui::SameLine();
@@ -64,8 +61,8 @@ class ExportPanel : public Panel {
     probe("fps");
     ImGui::SameLine();
     if (ImGui::Button("Save as recipe") && !out.empty()) {
-      in.saveRecipe = withExtension(out, ".json");
-      in.exportViews = views;
+      q.push(cmd::Export{
+          {studio::ExportRequest::Kind::kRecipe, withExtension(out, ".json"), views, 0}});
     }
     probe("recipe");
     const auto& st = s.exportStatus();
@@ -76,13 +73,12 @@ class ExportPanel : public Panel {
       ImGui::Text("%s  %d/%d%s", st.path.c_str(), st.done, st.total,
                   st.queued ? ("  (+" + std::to_string(st.queued) + " queued)").c_str() : "");
       ImGui::SameLine();
-      if (ImGui::SmallButton("Cancel")) in.cancelExport = true;
+      if (ImGui::SmallButton("Cancel")) q.push(cmd::CancelExport{});
       probe("cancel");
     } else if (!st.lastError.empty()) {
       ImGui::TextDisabled("last export: %s", st.lastError.c_str());
     }
     for (const auto& e : s.exported()) ImGui::TextDisabled("wrote %s", e.c_str());
-    ImGui::End();
   }
 
  private:

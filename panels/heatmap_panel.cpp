@@ -13,29 +13,12 @@ namespace td::panels {
 
 namespace R = td::render;
 
-// The cell (i = x-cell, j = y-cell) under `mouse` in a drawHeatmap of `r` with `panes` panes, or
-// false. Mirrors renderers/views/heatmap_view.cpp's layout: a title row, then equal panes whose
-// square grid sits left of the colour bar, x (forward) up and y (left) to the left.
+// The cell (i = x-cell, j = y-cell) under `mouse` in a drawHeatmap of `r`, or false: the grids are
+// where renderers/views/heatmap_view.cpp puts them (heatmapGrids), x (forward) up and y (left) to
+// the left.
 bool heatmapCellAt(const R::Rect& r, const R::HeatmapView& v, const R::Style& s, ImVec2 mouse,
                    int& ci, int& cj) {
-  if (v.size <= 0) return false;
-  double vmin, vmax;
-  R::heatmapRange(v, vmin, vmax);
-  const bool hasTarget = v.target.size() == v.predicted.size() && !v.target.empty();
-  const int panes = hasTarget ? 3 : 1;
-  const float head = R::textSize(s, "Ag").y + 10;
-  double dmax = 1e-9;
-  for (size_t i = 0; hasTarget && i < v.predicted.size(); ++i)
-    dmax = std::max(dmax, double(std::fabs(v.predicted[i] - v.target[i])));
-  const float barW =
-      std::max(R::colorBarWidth(s, R::ColorBar{s.sequential, vmin, vmax, "p"}),
-               R::colorBarWidth(s, R::ColorBar{s.diverging, -dmax, dmax, "pred - target"}));
-  const R::Rect body{r.x, r.y + head, r.w, r.h - head - (v.focalLoss >= 0 ? head : 0)};
-  const float paneW = body.w / panes;
-  for (int p = 0; p < panes; ++p) {
-    const R::Rect pane{body.x + p * paneW, body.y, paneW, body.h};
-    const R::Rect sq =
-        R::squareIn({pane.x + 6, pane.y + head, pane.w - barW - 18, pane.h - head - 6});
+  for (const R::Rect& sq : R::heatmapGrids(r, v, s)) {
     if (!sq.contains(mouse) || sq.w <= 0) continue;
     const int row = std::clamp(int((mouse.y - sq.y) / sq.h * v.size), 0, v.size - 1);
     const int col = std::clamp(int((mouse.x - sq.x) / sq.w * v.size), 0, v.size - 1);
@@ -49,13 +32,12 @@ bool heatmapCellAt(const R::Rect& r, const R::HeatmapView& v, const R::Style& s,
 namespace {
 class HeatmapPanel : public Panel {
  public:
+  bool canvasWindow() const override { return true; }
   const char* name() const override { return "Heatmaps"; }
-  void draw(const Session& s, Intents&, PanelContext& ctx) override {
-    setDefaultWindow(name());
-    if (!beginCanvasWindow(name(), &open)) return endCanvasWindow();
+  void drawContent(const Session& s, CommandQueue&, const PanelContext& ctx) override {
     Canvas cv = beginCanvas("canvas");
-    const int m = firstPlanModel(s);
-    if (m < 0) return endCanvasWindow();
+    const int m = s.firstPlanModel();
+    if (m < 0) return;
     const auto& run = *s.plan(m)->run;
     R::HeatmapView h;
     h.size = run.heatmapSize;
@@ -72,9 +54,14 @@ class HeatmapPanel : public Panel {
       std::string t = "cell (" + std::to_string(i) + ", " + std::to_string(j) + ")  predicted " +
                       R::formatValue(h.predicted[c], 3);
       if (c < h.target.size()) t += "  target " + R::formatValue(h.target[c], 3);
-      R::drawText(*cv.dl, ctx.style, {cv.mouse.x + 12, cv.mouse.y + 12}, ctx.style.text, t);
+      // On a backing box, kept inside the canvas (it would leave the window at the right edge).
+      const ImVec2 sz = R::textSize(ctx.style, t);
+      const ImVec2 at{std::min(cv.mouse.x + 12, cv.rect.x + cv.rect.w - sz.x - 6),
+                      std::min(cv.mouse.y + 12, cv.rect.y + cv.rect.h - sz.y - 4)};
+      cv.dl->AddRectFilled({at.x - 4, at.y - 2}, {at.x + sz.x + 4, at.y + sz.y + 2},
+                           R::withAlpha(ctx.style.panel, 235));
+      R::drawText(*cv.dl, ctx.style, at, ctx.style.text, t);
     }
-    endCanvasWindow();
   }
 
  private:

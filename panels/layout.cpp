@@ -49,13 +49,76 @@ std::map<std::string, R::Rect> defaultLayout(ImVec2 size, float menuH, float sta
   return L;
 }
 
-void setDefaultWindow(const char* name) {
+namespace {
+struct LayoutState {
+  const ImGuiContext* context = nullptr;  // the layout is per ImGui context (one per studio)
+  ImVec2 lastDisplay{-1, -1};
+  bool resetAsked = false;
+  bool reflow = false;  // this frame
+};
+LayoutState g_layout;
+
+bool tiled(const std::string& name) {
+  for (const char* t : {"Scene browser", "Metrics", "BEV", "Attention", "Cameras", "Heatmaps",
+                        "Denoising timeline"})
+    if (name == t) return true;
+  return false;
+}
+}  // namespace
+
+ImVec2 minimumPanelSize() {
+  return {std::max(32.0f, 4 * ImGui::GetFontSize()), ImGui::GetFrameHeight() * 2};
+}
+
+void beginLayoutFrame() {
+  const ImVec2 d = ImGui::GetIO().DisplaySize;
+  if (g_layout.context != ImGui::GetCurrentContext()) {
+    // A new studio: its first frame keeps a saved layout (imgui.ini) where it has one; the app
+    // checks it once the windows exist (layoutValid) and asks for a reset if it does not fit.
+    g_layout = LayoutState{};
+    g_layout.context = ImGui::GetCurrentContext();
+    g_layout.lastDisplay = d;
+  }
+  g_layout.reflow = g_layout.resetAsked || d.x != g_layout.lastDisplay.x || d.y != g_layout.lastDisplay.y;
+  g_layout.resetAsked = false;
+  g_layout.lastDisplay = d;
+}
+
+void requestLayoutReset() {
+  g_layout.resetAsked = true;
+}
+
+void placeWindow(const char* name) {
   const ImGuiIO& io = ImGui::GetIO();
   const auto L = defaultLayout(io.DisplaySize, menuBarHeight(), statusBarHeight());
   auto it = L.find(name);
   if (it == L.end()) return;
-  ImGui::SetNextWindowPos(it->second.min(), ImGuiCond_FirstUseEver);
-  ImGui::SetNextWindowSize({it->second.w, it->second.h}, ImGuiCond_FirstUseEver);
+  // A tile never grows past the work area; at tiny sizes (400x300) the tiles shrink to what fits
+  // and the minimum only keeps ImGui's own constraint sane.
+  const ImVec2 mn = minimumPanelSize();
+  const R::Rect r = it->second;
+  const ImGuiCond cond = g_layout.reflow ? ImGuiCond_Always : ImGuiCond_FirstUseEver;
+  ImGui::SetNextWindowPos(r.min(), cond);
+  ImGui::SetNextWindowSize({r.w, r.h}, cond);
+  ImGui::SetNextWindowSizeConstraints({std::min(mn.x, r.w), std::min(mn.y, r.h)},
+                                      {std::max(1.0f, io.DisplaySize.x), std::max(1.0f, io.DisplaySize.y)});
+}
+
+bool layoutValid(const std::map<std::string, R::Rect>& rects, ImVec2 display, float menuH,
+                 float statusH) {
+  const float top = std::ceil(menuH), bottom = std::floor(display.y - statusH);
+  for (const auto& [name, r] : rects) {
+    if (r.x < -1 || r.y < top - 1 || r.x + r.w > display.x + 1 || r.y + r.h > bottom + 1)
+      return false;
+    if (!tiled(name)) continue;
+    for (const auto& [other, q] : rects) {
+      if (other <= name || !tiled(other)) continue;
+      const float ox = std::min(r.x + r.w, q.x + q.w) - std::max(r.x, q.x);
+      const float oy = std::min(r.y + r.h, q.y + q.h) - std::max(r.y, q.y);
+      if (ox > 1 && oy > 1) return false;
+    }
+  }
+  return true;
 }
 
 }  // namespace td::panels

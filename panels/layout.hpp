@@ -1,8 +1,9 @@
-// The studio's default window layout, computed from the display size so that on first start (no
-// imgui.ini) every panel fits between the menu bar and the status bar without overlapping: three
-// columns (browser/metrics, BEV/attention, cameras/heatmaps/timeline); the panels that open on
-// demand (compare, what-if, training curves, export) float centred over the grid, cascaded,
-// inside the screen.
+// The studio's tiling layout, computed from the display size so that every panel fits between the
+// menu bar and the status bar without overlapping: three columns (browser/metrics, BEV/attention,
+// cameras/heatmaps/timeline); the panels that open on demand (compare, what-if, training curves,
+// export) float centred over the grid, cascaded, inside the screen. The windows reflow onto it
+// whenever the display size changes, on View > Reset layout, and when a saved layout (imgui.ini)
+// puts a window off screen or tiles on top of each other; in between the user may move them.
 #pragma once
 #include <imgui.h>
 
@@ -22,7 +23,18 @@ float statusBarHeight();
 std::map<std::string, td::render::Rect> defaultLayout(ImVec2 size, float menuHeight,
                                                       float statusHeight);
 
-// SetNextWindowPos/Size (first use only) from defaultLayout for the current display.
-void setDefaultWindow(const char* name);
+// Before a panel's Begin: its tile (or floating rectangle) for the current display, applied when
+// the layout reflows this frame (else only on the window's first use), with its minimum size.
+void placeWindow(const char* name);
+// Frame start, after ImGui::NewFrame: decides whether this frame reflows (display size changed
+// since the last frame, a reset was asked, or the last check found the layout broken).
+void beginLayoutFrame();
+void requestLayoutReset();
+// True when the windows `rects` (title -> rectangle; the tiled panels among them) all lie inside
+// the work area of `display` and no two tiled ones overlap by more than a pixel.
+bool layoutValid(const std::map<std::string, td::render::Rect>& rects, ImVec2 display,
+                 float menuHeight, float statusHeight);
+// The smallest size a tiled panel shrinks to (title bar plus one line).
+ImVec2 minimumPanelSize();
 
 }  // namespace td::panels

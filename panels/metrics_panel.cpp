@@ -10,9 +10,7 @@ namespace {
 class MetricsPanel : public Panel {
  public:
   const char* name() const override { return "Metrics"; }
-  void draw(const Session& s, Intents& in, PanelContext&) override {
-    setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+  void drawContent(const Session& s, CommandQueue& q, const PanelContext&) override {
     for (int m = 0; m < int(s.models().size()); ++m) {
       const auto* p = s.plan(m);
       if (!p || !p->run) continue;
@@ -27,22 +25,30 @@ class MetricsPanel : public Panel {
         ImGui::Text("chosen #%d PDMS %.3f   oracle #%d PDMS %.3f", chosen,
                     sc->samples[size_t(chosen)].score, sc->best,
                     sc->samples[size_t(sc->best)].score);
+      ImGui::TextDisabled("* chosen   ^ best-of-K oracle");
       const std::string table = "samples##" + std::to_string(m);
-      if (ImGui::BeginTable(table.c_str(), 8, ImGuiTableFlags_RowBg | ImGuiTableFlags_Borders)) {
-        for (const char* h : {"#", "PDMS", "NC", "DAC", "DDC", "TTC", "EP", "C"})
-          ImGui::TableSetupColumn(h);
+      if (ImGui::BeginTable(table.c_str(), 8,
+                            ImGuiTableFlags_RowBg | ImGuiTableFlags_Borders |
+                                ImGuiTableFlags_SizingStretchSame)) {
+        // Row labels stay short ("3 *", "0 ^": the line above says what the marks mean), so a
+        // narrow panel clips neither them nor the sub-scores.
+        ImGui::TableSetupColumn("#", ImGuiTableColumnFlags_WidthFixed,
+                                ImGui::CalcTextSize("31 *^").x);
+        for (const char* h : {"PDMS", "NC", "DAC", "DDC", "TTC", "EP", "C"})
+          ImGui::TableSetupColumn(h, ImGuiTableColumnFlags_WidthStretch);
         ImGui::TableHeadersRow();
         for (int i = 0; i < int(sc->samples.size()); ++i) {
           const auto& r = sc->samples[size_t(i)];
           ImGui::TableNextRow();
           ImGui::TableNextColumn();
           std::string label = std::to_string(i);
-          if (i == chosen) label += " chosen";
-          if (i == sc->best) label += " oracle";
+          if (i == chosen || i == sc->best) label += " ";
+          if (i == chosen) label += "*";
+          if (i == sc->best) label += "^";
           label += "##m" + std::to_string(m) + "s" + std::to_string(i);
           if (ImGui::Selectable(label.c_str(), i == s.highlightedSample(),
                                 ImGuiSelectableFlags_SpanAllColumns))
-            in.highlightSample = i == s.highlightedSample() ? -1 : i;
+            q.push(cmd::Highlight{i == s.highlightedSample() ? -1 : i});
           probe("sample" + std::to_string(i) + (m ? "@" + std::to_string(m) : ""));
           for (double v : {r.score, r.nc, r.dac, r.ddc, r.ttc, r.ep, r.comfort}) {
             ImGui::TableNextColumn();
@@ -52,7 +58,6 @@ class MetricsPanel : public Panel {
         ImGui::EndTable();
       }
     }
-    ImGui::End();
   }
 };
 }  // namespace

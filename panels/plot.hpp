@@ -1,5 +1,6 @@
-// A small multi-series line plot drawn into an ImDrawList (Debian has no ImPlot): axes with min/max
-// labels, a legend, an optional vertical cursor, and the value of the series under the mouse.
+// A small multi-series line plot drawn into an ImDrawList (Debian has no ImPlot): round ticks with
+// gridlines, one y axis per unit (left and right: a loss of ~400 and a PDMS in [0, 1] never share a
+// scale), a legend, an optional vertical cursor, and the value of the series under the mouse.
 #pragma once
 #include <imgui.h>
 
@@ -15,17 +16,22 @@ struct PlotSeries {
   std::string label;
   std::vector<std::pair<double, double>> points;  // (x, y), x ascending
   ImU32 color = IM_COL32(255, 255, 255, 255);
+  int axis = 0;  // 0: the left y axis, 1: the right one
 };
 
 struct PlotOptions {
   std::string title, xLabel;
   double cursorX = -1e300;  // draw a vertical line here when in range
-  bool logY = false;
+  bool logY = false;                  // the left axis on a log scale (the right one stays linear)
+  std::string yLabel[2];              // unit of each axis ("m", "loss", "PDMS")
 };
+
+// Round tick values covering [lo, hi], about `count` of them (1, 2 or 5 times a power of ten apart).
+std::vector<double> niceTicks(double lo, double hi, int count);
 
 // Data range over all series (y through log10 when logY); returns false when there is no point.
 bool plotRange(const std::vector<PlotSeries>& series, bool logY, double& x0, double& x1, double& y0,
-               double& y1);
+               double& y1, int axis = -1);  // axis -1: every series
 void drawPlot(ImDrawList& dl, const td::render::Rect& r, const std::vector<PlotSeries>& series,
               const PlotOptions& opt, const td::render::Style& style, ImVec2 mouse);
 

@@ -1,7 +1,21 @@
-// The panel registry: every panel of the studio, in menu order.
+// The panel registry: every panel of the studio, in menu order; and the base's window handling.
+#include "panels/canvas.hpp"
+#include "panels/layout.hpp"
 #include "panels/panel.hpp"
 
 namespace td::panels {
+
+void Panel::draw(const Session& s, CommandQueue& q, const PanelContext& ctx) {
+  if (!open) return;
+  placeWindow(name());
+  const bool canvas = canvasWindow();
+  const bool shown = canvas ? beginCanvasWindow(name(), &open) : ImGui::Begin(name(), &open);
+  if (shown) drawContent(s, q, ctx);
+  if (canvas)
+    endCanvasWindow();
+  else
+    ImGui::End();
+}
 
 std::unique_ptr<Panel> makeSceneBrowser();
 std::unique_ptr<Panel> makeBevPanel();

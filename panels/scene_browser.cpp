@@ -16,15 +16,13 @@ namespace {
 class SceneBrowser : public Panel {
  public:
   const char* name() const override { return "Scene browser"; }
-  void draw(const Session& s, Intents& in, PanelContext&) override {
-    setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
+  void drawContent(const Session& s, CommandQueue& q, const PanelContext&) override {
     const auto& rows = s.scenes();
     if (rows.empty()) {
-      ImGui::TextWrapped(
-          s.dataDir().empty() ? "No dataset: start with --data DIR." : "Loading %s ...",
-          s.dataDir().c_str());
-      return ImGui::End();
+      // Loading, or why not (a dataset that failed to open says so in the error banner).
+      const std::string wait = s.waitingFor();
+      ImGui::TextWrapped("%s", wait.empty() ? "No scenes (see the error above)." : wait.c_str());
+      return;
     }
     const char* splits[] = {"all", "train", "val", "test"};
     ImGui::SetNextItemWidth(70);
@@ -58,17 +56,17 @@ class SceneBrowser : public Panel {
     probe("sort");
 
     const auto order = sceneOrder(s.scenes(), m_filter);
-    if (order != s.visibleOrder()) in.visibleOrder = order;
+    if (order != s.visibleOrder()) q.push(cmd::SetVisibleOrder{order});
 
     const int evalDone = s.evalDone(), evalTotal = s.evalTotal();
     if (evalTotal > 0 && evalDone < evalTotal) {
       ImGui::ProgressBar(float(evalDone) / float(evalTotal), ImVec2(-60, 0),
                          (std::to_string(evalDone) + "/" + std::to_string(evalTotal)).c_str());
       ImGui::SameLine();
-      if (ImGui::Button("Cancel")) in.cancelEval = true;
+      if (ImGui::Button("Cancel")) q.push(cmd::CancelEval{});
       probe("cancel-eval");
     } else {
-      if (ImGui::Button("Evaluate all scenes")) in.startEval = true;
+      if (ImGui::Button("Evaluate all scenes")) q.push(cmd::StartEval{});
       probe("evaluate");
       if (evalTotal > 0) {
         ImGui::SameLine();
@@ -96,7 +94,7 @@ class SceneBrowser : public Panel {
           const std::string label = r.token.substr(0, 10) + "##scene" + std::to_string(i);
           if (ImGui::Selectable(label.c_str(), i == s.sceneIndex(),
                                 ImGuiSelectableFlags_SpanAllColumns))
-            in.selectScene = i;
+            q.push(cmd::SelectScene{i});
           probe("scene" + std::to_string(i));
           if (i == s.sceneIndex() && m_lastScene != i) ImGui::SetScrollHereY(0.5f);
           ImGui::TableNextColumn();
@@ -120,7 +118,6 @@ class SceneBrowser : public Panel {
       ImGui::EndTable();
     }
     m_lastScene = s.sceneIndex();
-    ImGui::End();
   }
 
  private:

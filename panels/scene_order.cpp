@@ -15,14 +15,14 @@ std::string lower(std::string s) {
   for (auto& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
   return s;
 }
-const td::app::SceneEval* evalOf(const td::app::SceneRow& r, int m) {
+const td::studio::SceneEval* evalOf(const td::studio::SceneRow& r, int m) {
   if (m >= int(r.evals.size()) || !r.evals[size_t(m)].done || !r.evals[size_t(m)].error.empty())
     return nullptr;
   return &r.evals[size_t(m)];
 }
 }  // namespace
 
-std::string failedSubScores(const td::app::SubScores& s) {
+std::string failedSubScores(const td::studio::SubScores& s) {
   std::string out;
   auto add = [&](bool failed, const char* n) {
     if (failed) out += out.empty() ? n : std::string(" ") + n;
@@ -34,7 +34,7 @@ std::string failedSubScores(const td::app::SubScores& s) {
   return out;
 }
 
-std::vector<int> sceneOrder(const std::vector<td::app::SceneRow>& rows, const SceneFilter& f) {
+std::vector<int> sceneOrder(const std::vector<td::studio::SceneRow>& rows, const SceneFilter& f) {
   static const char* kSplit[] = {"", "train", "val", "test"};
   const std::string needle = lower(f.search);
   std::vector<int> out;

@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "app/session.hpp"
+#include "studio/session.hpp"
 
 namespace td::panels {
 
@@ -21,8 +21,8 @@ struct SceneFilter {
 
 // Indices into `rows` that pass the filter, in sort order. Unscored scenes sort last, in dataset
 // order; ties keep dataset order (stable).
-std::vector<int> sceneOrder(const std::vector<td::app::SceneRow>& rows, const SceneFilter& f);
+std::vector<int> sceneOrder(const std::vector<td::studio::SceneRow>& rows, const SceneFilter& f);
 // "NC DAC" for the sub-scores that are 0 (NC 0.5 counts as failed too: a collision happened).
-std::string failedSubScores(const td::app::SubScores& s);
+std::string failedSubScores(const td::studio::SubScores& s);
 
 }  // namespace td::panels

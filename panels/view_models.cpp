@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "panels/render_cache.hpp"
+#include "studio/session.hpp"
 #include "renderers/views/filmstrip_view.hpp"
 
 namespace td::panels {
@@ -12,37 +13,19 @@ namespace td::panels {
 namespace R = td::render;
 namespace rt = td::engine::runtime;
 
-R::BevView makeBevView(const R::figure::SceneVisual& s, const R::figure::ModelRun& run, int step,
-                       const PanelContext& ctx, const td::app::SampleScores* scores) {
-  R::BevView b =
-      R::figure::sceneBev(s, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan, ctx.annotations);
-  const int n = run.plan.trace.numSteps;
-  step = std::clamp(step, 0, n);
-  b.numSteps = std::max(1, n);
-  b.coloring = ctx.coloring;
-  if (b.coloring == R::SampleColoring::kScore && (!scores || scores->samples.empty()))
-    b.coloring = R::SampleColoring::kSample;  // nothing scored: fall back to sample colours
-  if (b.coloring == R::SampleColoring::kStep)
-    for (int e = 0; e <= step; ++e) b.layers.push_back(layerAt(run.plan, e));
-  else
-    b.layers.push_back(layerAt(run.plan, step));
-  if (b.coloring == R::SampleColoring::kScore) {
-    for (const auto& sc : scores->samples) b.scores.push_back(float(sc.score));
-    b.scoreMin = 0;
-    b.scoreMax = 1;
-  }
-  b.chosen = step == n ? run.plan.chosen : -1;
-  b.title = "BEV  " + s.token + "  " + run.name + "  step " + std::to_string(step) + "/" +
-            std::to_string(n);
-  return b;
+R::BevView sessionBev(const Session& s, const fig::ModelRun& run, int step) {
+  const auto& v = s.view();
+  return fig::bevOf(*s.scene(), run, step, v.bev, fig::effectiveColoring(run, step, v.coloring),
+                    v.annotations);
 }
 
-std::string bevKey(const R::figure::SceneVisual& s, const R::figure::ModelRun& run, int step,
-                   const PanelContext& ctx, const void* scores) {
-  return s.token + "@" + keyOf(&s) + "|" + run.name + "@" + keyOf(&run) + "|" +
-         std::to_string(step) + "|" + std::to_string(int(ctx.coloring)) +
-         (ctx.annotations ? "a" : "-") + "|" + keyOf(ctx.bevCentreX) + "," + keyOf(ctx.bevCentreY) +
-         "," + keyOf(ctx.bevSpan) + "|" + keyOf(scores) + "|" + keyOf(ctx.style.fontScale);
+std::string bevKey(const Session& s, const fig::ModelRun& run, int step, const PanelContext& ctx) {
+  const auto& v = s.view();
+  return s.scene()->token + "@" + keyOf(s.scene().get()) + "|" + run.name + "@" + keyOf(&run) +
+         "|" + std::to_string(step) + "|" +
+         std::to_string(int(fig::effectiveColoring(run, step, v.coloring))) +
+         (v.annotations ? "a" : "-") + "|" + keyOf(v.bev.centreX) + "," + keyOf(v.bev.centreY) +
+         "," + keyOf(v.bev.span) + "|" + keyOf(ctx.style.fontScale);
 }
 
 void drawHighlight(ImDrawList& dl, const R::Rect& r, const R::BevView& v,
@@ -53,29 +36,6 @@ void drawHighlight(ImDrawList& dl, const R::Rect& r, const R::BevView& v,
   R::drawTrajectory(dl, t, layer.samples[size_t(highlight)], IM_COL32(255, 255, 0, 255), 4.0f, true,
                     true);
   dl.PopClipRect();
-}
-
-R::CameraView makeCameraView(const R::figure::SceneVisual& s, const R::figure::ModelRun& run,
-                             int step, const PanelContext& ctx, int highlight) {
-  R::CameraView c;
-  c.texture = ctx.cameraTexture;
-  c.imageWidth = s.camera.width;
-  c.imageHeight = s.camera.height;
-  c.layout = R::stitchLayout(s.calibration);
-  const int n = run.plan.trace.numSteps;
-  const R::SampleLayer L = layerAt(run.plan, step);
-  for (size_t k = 0; k < L.samples.size(); ++k)
-    c.trajectories.push_back(
-        {L.samples[k], R::categoricalColor(int(k), 170), 1.5f, k == 0 ? "samples" : ""});
-  c.trajectories.push_back({s.target, ctx.style.target, 3.0f, "target"});
-  if (step >= n && run.plan.chosen < int(L.samples.size()))
-    c.trajectories.push_back(
-        {L.samples[size_t(run.plan.chosen)], ctx.style.chosen, 3.0f, "chosen plan"});
-  if (highlight >= 0 && highlight < int(L.samples.size()))
-    c.trajectories.push_back(
-        {L.samples[size_t(highlight)], IM_COL32(255, 255, 0, 255), 3.5f, "highlighted"});
-  c.title = "front cameras  step " + std::to_string(std::min(step, n)) + "/" + std::to_string(n);
-  return c;
 }
 
 StepStats stepStats(const td::engine::diffusion::StepTrace& tr) {
@@ -96,6 +56,16 @@ StepStats stepStats(const td::engine::diffusion::StepTrace& tr) {
     st.meanMove.push_back(float(sum / (K * T)));
     st.maxMove.push_back(float(mx));
   }
+  if (tr.x0.size() >= size_t(S) * K * T * 3)
+    for (int s = 1; s < S; ++s) {
+      double sum = 0;
+      for (int k = 0; k < K; ++k) {
+        const float* a = tr.x0At(s - 1, k);
+        const float* b = tr.x0At(s, k);
+        for (int p = 0; p < T; ++p) sum += std::hypot(b[3 * p] - a[3 * p], b[3 * p + 1] - a[3 * p + 1]);
+      }
+      st.x0Move.push_back(float(sum / (K * T)));
+    }
   for (int s = 0; s <= S; ++s) {
     double sum = 0;
     int pairs = 0;

@@ -1,6 +1,7 @@
-// What-if panel: change the driving command, ego speed, seed, K, number of steps or eta and replan;
-// drag a waypoint of the highlighted sample at the current step and resume denoising from there
-// (PlanRequest.initialXt / startStep).
+// What-if panel: change the driving command, ego speed, seed, K, number of steps or eta and replan
+// the current scene (or, with "apply to all scenes", every scene and "Evaluate all"); "Reset to
+// logged" returns to the log's inputs; drag a waypoint of the highlighted sample at the current
+// step and resume denoising from there (PlanRequest.initialXt / startStep).
 #include <algorithm>
 #include <cmath>
 
@@ -14,17 +15,17 @@
 namespace td::panels {
 
 namespace R = td::render;
-void bevNavigate(const Canvas& c, PanelContext& ctx);
-ImVec2 bevPoint(const Canvas& c, const PanelContext& ctx);
 
 namespace {
 class WhatIfPanel : public Panel {
  public:
   const char* name() const override { return "What if"; }
-  void draw(const Session& s, Intents& in, PanelContext& ctx) override {
-    setDefaultWindow(name());
-    if (!ImGui::Begin(name(), &open)) return ImGui::End();
-    if (!m_synced || (!(m_edit == s.params()) && !m_dirty)) m_edit = s.params(), m_synced = true;
+  void drawContent(const Session& s, CommandQueue& q, const PanelContext& ctx) override {
+    // The form shows the current scene's parameters until the user edits it (then the edit stays
+    // until Replan or Reset); a new scene starts from its own parameters.
+    const std::string token = s.currentRow() ? s.currentRow()->token : "";
+    if (token != m_token) m_token = token, m_dirty = false;
+    if (!m_dirty) m_edit = s.params();
     const char* commands[] = {"logged", "left", "forward", "right", "unknown"};
     int cmd = m_edit.command + 1;
     ImGui::SetNextItemWidth(120);
@@ -51,7 +52,7 @@ class WhatIfPanel : public Panel {
     probe("seed");
     ImGui::SameLine();
     ImGui::SetNextItemWidth(100);
-    if (ImGui::SliderInt("K", &k, 1, 32)) m_edit.k = k, m_dirty = true;
+    if (ImGui::SliderInt("K", &k, 1, studio::kMaxSamples)) m_edit.k = k, m_dirty = true;
     probe("K");
     ImGui::SetNextItemWidth(100);
     if (ImGui::SliderInt("steps (-1 default)", &steps, -1, 50))
@@ -68,15 +69,30 @@ class WhatIfPanel : public Panel {
     if (ImGui::Checkbox("bf16 products", &bf16)) m_edit.precision = bf16 ? "bf16" : "fp32", m_dirty = true;
     probe("bf16");
     if (ImGui::Button("Replan")) {
-      in.params = m_edit;
+      q.push(cmd::SetParams{m_edit, m_allScenes});
       m_dirty = false;
     }
     probe("replan");
     ImGui::SameLine();
-    if (ImGui::Button("Reset")) m_edit = s.params(), m_dirty = false;
+    ImGui::Checkbox("apply to all scenes", &m_allScenes);
+    probe("all-scenes");
+    ImGui::SameLine();
+    if (ImGui::Button("Reset to logged")) {
+      q.push(cmd::ResetToLogged{m_allScenes});
+      m_dirty = false;
+    }
     probe("reset");
-    const int m = firstPlanModel(s);
-    if (m < 0 || !s.scene()) return ImGui::End();
+    const auto edits = s.whatIfEdits();
+    if (edits.empty()) {
+      ImGui::TextDisabled("showing the log's inputs");
+    } else {
+      std::string line;
+      for (const auto& e : edits) line += (line.empty() ? "" : ", ") + e;
+      ImGui::TextColored({1.0f, 0.8f, 0.3f, 1.0f}, "%s: %s",
+                         s.whatIfScopedToScene() ? "this scene" : "all scenes", line.c_str());
+    }
+    const int m = s.firstPlanModel();
+    if (m < 0 || !s.scene()) return;
     const auto& run = *s.plan(m)->run;
     const int sample = std::max(0, s.highlightedSample());
     ImGui::TextWrapped(
@@ -88,18 +104,19 @@ class WhatIfPanel : public Panel {
       ImGui::Text("resumed: sample %d waypoint %d at step %d -> (%.1f, %.1f)", e.sample, e.pose,
                   e.step, e.x, e.y);
       ImGui::SameLine();
-      if (ImGui::SmallButton("clear edit")) in.clearEdit = true;
+      if (ImGui::SmallButton("clear edit")) q.push(cmd::ClearEdit{});
       probe("clear-edit");
     }
     Canvas cv = beginCanvas("canvas");
     const int n = run.plan.trace.numSteps;
     const int step = std::min(s.step(), n);
-    auto bev = makeBevView(*s.scene(), run, step, ctx, nullptr);
-    m_cache.draw(*cv.dl, cv.rect, bevKey(*s.scene(), run, step, ctx, nullptr),
+    const auto bev = sessionBev(s, run, step);
+    m_cache.draw(*cv.dl, cv.rect, bevKey(s, run, step, ctx),
                  [&](ImDrawList& dl, const R::Rect& r) { R::drawBev(dl, r, bev, ctx.style); });
     const auto& layer = bev.layers.back();
-    if (sample >= int(layer.samples.size())) return ImGui::End();
-    const auto t = R::bevTransform(cv.rect, ctx.bevCentreX, ctx.bevCentreY, ctx.bevSpan);
+    if (sample >= int(layer.samples.size())) return;
+    const auto& cam = s.view().bev;
+    const auto t = R::bevTransform(cv.rect, cam.centreX, cam.centreY, cam.span);
     const auto& tr = layer.samples[size_t(sample)];
     drawHighlight(*cv.dl, cv.rect, bev, layer, sample);
     // Waypoint handles; a drag starts on one and ends with a resume intent.
@@ -123,27 +140,27 @@ class WhatIfPanel : public Panel {
       cv.dl->AddLine(a, cv.mouse, IM_COL32(255, 255, 0, 255), 2.0f);
       cv.dl->AddCircleFilled(cv.mouse, 5, IM_COL32(255, 255, 0, 255));
     } else if (m_dragPose >= 0) {
-      const ImVec2 p = bevPoint(cv, ctx);
-      td::app::WaypointEdit e;
+      const ImVec2 p = bevPoint(cv, cam);
+      studio::WaypointEdit e;
       e.step = step;
       e.sample = sample;
       e.pose = m_dragPose;
       e.x = p.x;
       e.y = p.y;
-      in.resume = std::make_pair(m, e);
+      q.push(cmd::Resume{m, e});
       m_dragPose = -1;
-    } else {
-      bevNavigate(cv, ctx);
+    } else if (fig::BevCamera c = cam; bevNavigate(cv, c)) {
+      q.push(cmd::SetBevCamera{c});
     }
     if (step >= n)
       R::drawText(*cv.dl, ctx.style, {cv.rect.x + 6, cv.rect.y + cv.rect.h - 20}, ctx.style.dimText,
                   "step back (up/down) to an intermediate step to drag a waypoint");
-    ImGui::End();
   }
 
  private:
-  td::app::PlanParams m_edit;
-  bool m_synced = false, m_dirty = false;
+  studio::PlanParams m_edit;
+  std::string m_token;
+  bool m_dirty = false, m_allScenes = false;
   int m_dragPose = -1;
   RenderCache m_cache;
 };

@@ -6,6 +6,7 @@ PKGS=(
   build-essential cmake ninja-build pkg-config git
   libtorch-dev libopenblas0-pthread libgloo-dev
   libopencv-dev libeigen3-dev nlohmann-json3-dev
+  libavcodec59 libx264-164
   libimgui-dev libglfw3-dev libosmesa6-dev libgl-dev libstb-dev
   libssl-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev

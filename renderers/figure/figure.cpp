@@ -1,4 +1,4 @@
-// Figure layout, drawing, off-screen rendering, recipes, batches and video export.
+// Figure layout, the shared view-model builders, drawing, recipes and batches.
 #include "renderers/figure/figure.hpp"
 
 #include <fcntl.h>
@@ -12,10 +12,7 @@
 #include <opencv2/videoio.hpp>
 #include <sstream>
 
-#include "engine/core/atomic_file.hpp"
 #include "engine/core/error.hpp"
-#include "engine/core/log.hpp"
-#include "engine/model/config.hpp"
 #include "renderers/views/attention_view.hpp"
 #include "renderers/views/camera_view.hpp"
 #include "renderers/views/filmstrip_view.hpp"
@@ -35,7 +32,7 @@ std::vector<std::string> expandViews(const std::vector<std::string>& views) {
   std::vector<std::string> out;
   for (const auto& v : views) {
     if (v == "panel-grid") {
-      for (const char* p : {"cameras", "bev+attention", "heatmap", "filmstrip"}) out.push_back(p);
+      for (const char* p : {"cameras", "bev+attention", "heatmap+filmstrip"}) out.push_back(p);
     } else if (std::find(kViewNames.begin(), kViewNames.end(), v) != kViewNames.end()) {
       out.push_back(v);
     } else {
@@ -50,6 +47,7 @@ std::vector<std::string> expandViews(const std::vector<std::string>& views) {
 
 namespace {
 double viewWeight(const std::string& v) {
+  if (v == "heatmap+filmstrip") return 1.2;  // side by side: the heatmaps get the row's height
   if (v == "heatmap") return 0.8;
   if (v == "filmstrip") return 0.7;
   return 1.6;  // bev, attention, bev+attention
@@ -88,6 +86,10 @@ std::vector<PanelRect> layoutFigure(const FigureOptions& opt, int columns, doubl
         out.push_back(
             {"attention", c,
              Rect{r.x + std::round(r.w / 2), r.y, r.w - std::round(r.w / 2), r.h}.inset(2)});
+      } else if (v == "heatmap+filmstrip") {
+        const float hw = std::round(r.w * 0.6f);
+        out.push_back({"heatmap", c, Rect{r.x, r.y, hw, r.h}.inset(2)});
+        out.push_back({"filmstrip", c, Rect{r.x + hw, r.y, r.w - hw, r.h}.inset(2)});
       } else {
         out.push_back({v, c, r.inset(2)});
       }
@@ -113,12 +115,11 @@ SampleLayer layerAt(const rt::PlanResult& p, int step) {
   return traceLayer(p.trace, std::max(0, step));
 }
 
-BevView sceneBev(const SceneVisual& s, double centreX, double centreY, double spanMetres,
-                 bool showAnnotations) {
+BevView sceneBev(const SceneVisual& s, const BevCamera& camera, bool showAnnotations) {
   BevView b;
-  b.centreX = centreX;
-  b.centreY = centreY;
-  b.spanMetres = spanMetres;
+  b.centreX = camera.centreX;
+  b.centreY = camera.centreY;
+  b.spanMetres = camera.span;
   b.lidarBins = s.lidarBins;
   b.lidarRange = s.lidarRange;
   b.lidar = s.lidar;
@@ -142,22 +143,31 @@ int shownStep(const FigureOptions& o, const rt::PlanResult& p) {
 }
 
 
-BevView makeBev(const FigureOptions& o, const SceneVisual& s, const ModelRun& run) {
-  BevView b = sceneBev(s, o.bevCentreX, o.bevCentreY, o.bevSpan, o.annotations);
-  b.coloring = o.coloring;
-  const int step = shownStep(o, run.plan);
+}  // namespace
+
+SampleColoring effectiveColoring(const ModelRun& run, int step, SampleColoring wanted) {
+  step = std::clamp(step, 0, finalStep(run.plan));
+  return wanted == SampleColoring::kScore && !run.scoredAt(step) ? SampleColoring::kSample : wanted;
+}
+
+BevView bevOf(const SceneVisual& s, const ModelRun& run, int step, const BevCamera& camera,
+              SampleColoring coloring, bool showAnnotations) {
+  BevView b = sceneBev(s, camera, showAnnotations);
+  b.coloring = coloring;
+  step = std::clamp(step, 0, finalStep(run.plan));
   b.numSteps = std::max(1, finalStep(run.plan));
-  if (o.coloring == SampleColoring::kStep)
+  if (coloring == SampleColoring::kStep)
     for (int e = 0; e <= step; ++e) b.layers.push_back(layerAt(run.plan, e));
   else
     b.layers.push_back(layerAt(run.plan, step));
-  if (o.coloring == SampleColoring::kScore) {
-    // The real NAVSIM PDM score of every drawn sample (at the final step: the K planned
-    // trajectories), against the scene's eval-only annotations; never a model input.
-    if (!s.pdm)
-      throw Error("scene '" + s.token +
-                  "': colouring by score needs its PDM scorer cache (SceneSource::pdmCache)");
-    b.scores = pdmScores(*s.pdm, b.layers.back().samples, run.name);
+  if (coloring == SampleColoring::kScore) {
+    // The real NAVSIM PDM score of every drawn sample at this step, against the scene's eval-only
+    // annotations (scored by the studio core); never a model input, never made up here.
+    if (!run.scoredAt(step))
+      throw Error("scene '" + s.token + "': colouring by score needs the PDM scores of " +
+                  run.name + " at step " + std::to_string(step) +
+                  (run.scoreError.empty() ? std::string() : " (" + run.scoreError + ")"));
+    b.scores = run.stepScores[size_t(step)];
     b.scoreMin = 0;
     b.scoreMax = 1;
     b.scoreLabel = "PDMS (eval only)";
@@ -167,30 +177,51 @@ BevView makeBev(const FigureOptions& o, const SceneVisual& s, const ModelRun& ru
   return b;
 }
 
-CameraView makeCameras(const FigureOptions& o, const SceneVisual& s, const ModelRun& run,
-                       ImTextureID tex) {
+CameraView camerasOf(const SceneVisual& s, const ModelRun& run, int step, ImTextureID tex,
+                     const Style& style, int highlight, bool showX0) {
   CameraView c;
   c.texture = tex;
   c.imageWidth = s.camera.width;
   c.imageHeight = s.camera.height;
   c.layout = stitchLayout(s.calibration);
-  const int step = shownStep(o, run.plan);
+  step = std::clamp(step, 0, finalStep(run.plan));
   const SampleLayer L = layerAt(run.plan, step);
   for (size_t k = 0; k < L.samples.size(); ++k)
     c.trajectories.push_back(
         {L.samples[k], categoricalColor(int(k), 170), 1.5f, k == 0 ? "samples" : ""});
-  c.trajectories.push_back({s.target, o.style.target, 3.0f, "target"});
+  const auto& tr = run.plan.trace;
+  if (showX0 && step < tr.numSteps &&
+      tr.x0.size() >= size_t(tr.numSteps) * tr.numSamples * tr.numPoses * 3)
+    for (int k = 0; k < tr.numSamples; ++k) {
+      const float* p = tr.x0At(step, k);
+      c.trajectories.push_back({Trajectory{std::vector<float>(p, p + size_t(tr.numPoses) * 3)},
+                                IM_COL32(255, 255, 255, 150), 1.0f, k == 0 ? "x0 pred" : ""});
+    }
+  c.trajectories.push_back({s.target, style.target, 3.0f, "target"});
   if (step == finalStep(run.plan) && run.plan.chosen < int(L.samples.size()))
     c.trajectories.push_back(
-        {L.samples[size_t(run.plan.chosen)], o.style.chosen, 3.0f, "chosen plan"});
+        {L.samples[size_t(run.plan.chosen)], style.chosen, 3.0f, "chosen plan"});
+  if (highlight >= 0 && highlight < int(L.samples.size()))
+    c.trajectories.push_back(
+        {L.samples[size_t(highlight)], IM_COL32(255, 255, 0, 255), 3.5f, "highlighted"});
   c.title =
       "front cameras  step " + std::to_string(step) + "/" + std::to_string(finalStep(run.plan));
   return c;
 }
 
-AttentionView makeAttention(const FigureOptions& o, const SceneVisual& s, const ModelRun& run) {
+AttentionSelection attentionAtStep(AttentionSelection sel, const ModelRun& run, int step) {
+  const std::string module = sel.rollout ? "dit.cross" : sel.module;
+  int last = -1;
+  for (const auto& m : run.plan.attention)
+    if (m.module == module && m.step >= 0) last = std::max(last, m.step);
+  if (last >= 0) sel.step = std::clamp(step, 0, last);
+  return sel;
+}
+
+AttentionView attentionOf(const SceneVisual& s, const ModelRun& run, const AttentionSelection& o,
+                          BevView bev) {
   AttentionView a;
-  a.bev = makeBev(o, s, run);
+  a.bev = std::move(bev);
   a.bev.title = "attention";
   a.gridRange = s.lidarRange;
   const auto& maps = run.plan.attention;
@@ -198,30 +229,32 @@ AttentionView makeAttention(const FigureOptions& o, const SceneVisual& s, const 
   for (const auto& m : maps)
     if (available.find(m.module + " ") == std::string::npos) available += m.module + " ";
   if (o.rollout) {
-    const auto* dit = findAttention(maps, "dit.cross", o.attentionLayer, o.attentionStep);
+    const auto* dit = findAttention(maps, "dit.cross", o.layer, o.step);
     const auto* qf = findAttention(maps, "qformer.cross", 0, -1);
     if (!dit || !qf)
       throw Error(
           "attention rollout needs dit.cross and qformer.cross captures (have: " + available + ")");
-    a.weights = attentionRollout(*dit, *qf, o.attentionQuery);
-    a.label = "rollout dit.cross L" + std::to_string(o.attentionLayer) + " step " +
+    a.weights = attentionRollout(*dit, *qf, std::min(o.query, dit->queries - 1));
+    a.label = "rollout dit.cross L" + std::to_string(o.layer) + " step " +
               std::to_string(dit->step) + " -> qformer.cross, query " +
-              std::to_string(o.attentionQuery);
+              std::to_string(std::min(o.query, dit->queries - 1));
   } else {
-    const auto* m = findAttention(maps, o.attentionModule, o.attentionLayer, o.attentionStep);
+    const auto* m = findAttention(maps, o.module, o.layer, o.step);
     if (!m)
-      throw Error("no captured attention '" + o.attentionModule + "' layer " +
-                  std::to_string(o.attentionLayer) + " (have: " + available + ")");
-    a.weights = attentionRow(*m, o.attentionHead, o.attentionQuery);
+      throw Error("no captured attention '" + o.module + "' layer " + std::to_string(o.layer) +
+                  (o.step >= 0 ? " step " + std::to_string(o.step) : std::string()) +
+                  " (have: " + available + ")");
+    const int query = std::min(o.query, m->queries - 1);
+    a.weights = attentionRow(*m, std::min(o.head, m->heads - 1), query);
     a.label = m->module + " L" + std::to_string(m->layer) +
               (m->step >= 0 ? " step " + std::to_string(m->step) : "") + " head " +
-              (o.attentionHead < 0 ? std::string("mean") : std::to_string(o.attentionHead)) +
-              " query " + std::to_string(o.attentionQuery);
+              (o.head < 0 ? std::string("mean") : std::to_string(std::min(o.head, m->heads - 1))) +
+              " query " + std::to_string(query);
   }
   // TB-DiT's BEV memory is the flattened TrajBEV grid ([x][y], row-major) followed by one ego token
   // (engine/model/tb_dit.cpp): show the grid, report the ego token's share in the label.
   int side = int(std::lround(std::sqrt(double(a.weights.size()))));
-  if (side * side != int(a.weights.size())) {
+  if (side * side != int(a.weights.size()) && !a.weights.empty()) {
     side = int(std::lround(std::sqrt(double(a.weights.size() - 1))));
     if (side * side + 1 == int(a.weights.size())) {
       a.label += "  (ego token " + formatValue(a.weights.back(), 3) + ")";
@@ -233,6 +266,25 @@ AttentionView makeAttention(const FigureOptions& o, const SceneVisual& s, const 
                 ") are not a square BEV grid");
   a.gridSide = side;
   return a;
+}
+
+void drawX0(ImDrawList& dl, const Rect& r, const BevView& v, const ModelRun& run, int step) {
+  const auto& tr = run.plan.trace;
+  if (step < 0 || step >= tr.numSteps || tr.x0.size() < size_t(tr.numSteps) * tr.numSamples * tr.numPoses * 3)
+    return;
+  const auto t = bevTransform(r, v.centreX, v.centreY, v.spanMetres);
+  dl.PushClipRect(r.min(), r.max(), true);
+  for (int k = 0; k < tr.numSamples; ++k) {
+    const float* p = tr.x0At(step, k);
+    Trajectory x0{std::vector<float>(p, p + size_t(tr.numPoses) * 3)};
+    drawTrajectory(dl, t, x0, categoricalColor(k, 230), 1.5f, true, false, true);
+  }
+  dl.PopClipRect();
+}
+
+namespace {
+BevView makeBev(const FigureOptions& o, const SceneVisual& s, const ModelRun& run) {
+  return bevOf(s, run, shownStep(o, run.plan), o.bev, o.coloring, o.annotations);
 }
 }  // namespace
 
@@ -248,9 +300,12 @@ void drawFigure(ImDrawList& dl, const FigureOptions& o, const SceneVisual& s,
   for (const auto& p : panels) {
     const ModelRun& run = runs[size_t(p.column)];
     if (p.view == "bev") {
-      drawBev(dl, p.rect, makeBev(o, s, run), st);
+      const BevView bev = makeBev(o, s, run);
+      drawBev(dl, p.rect, bev, st);
+      if (o.showX0) drawX0(dl, p.rect, bev, run, shownStep(o, run.plan));
     } else if (p.view == "cameras") {
-      drawCameras(dl, p.rect, makeCameras(o, s, run, cameraTexture), st);
+      drawCameras(dl, p.rect,
+                  camerasOf(s, run, shownStep(o, run.plan), cameraTexture, st, -1, o.showX0), st);
     } else if (p.view == "heatmap") {
       HeatmapView h;
       h.size = run.heatmapSize;
@@ -260,25 +315,16 @@ void drawFigure(ImDrawList& dl, const FigureOptions& o, const SceneVisual& s,
       if (h.size == 0) h.title = "BEV heatmap (this model has no heatmap branch)";
       drawHeatmap(dl, p.rect, h, st);
     } else if (p.view == "attention") {
-      drawAttention(dl, p.rect, makeAttention(o, s, run), st);
+      drawAttention(dl, p.rect, attentionOf(s, run, o.attention, makeBev(o, s, run)), st);
     } else if (p.view == "filmstrip") {
       FilmstripView f;
       f.trace = run.plan.trace;
       f.target = s.target;
       f.chosen = run.plan.chosen;
+      f.showX0 = o.showX0;
       drawFilmstrip(dl, p.rect, f, st);
     }
   }
-}
-
-Image8 renderFigure(imgui::OffscreenImGui& r, const FigureOptions& o, const SceneVisual& s,
-                    const std::vector<ModelRun>& runs) {
-  r.makeCurrent();
-  imgui::GlTexture tex;
-  if (s.camera.width > 0) tex = imgui::GlTexture(s.camera);
-  return r.render(
-      o.width, o.height, [&](ImDrawList& dl) { drawFigure(dl, o, s, runs, tex.id()); },
-      o.style.background);
 }
 
 // ---- video -------------------------------------------------------------------------------------
@@ -293,13 +339,13 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, double 
   // picks the container from it. The pid keeps two renders to one name apart.
   const std::filesystem::path p(path);
   m_tmp = (p.parent_path() / (".tmp_" + std::to_string(::getpid()) + "_" + p.filename().string())).string();
-  if (!m->writer.open(m_tmp, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps,
+  if (!m->writer.open(m_tmp, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), fps,
                       cv::Size(width, height), true) ||
       !m->writer.isOpened()) {
     std::error_code ec;
     std::filesystem::remove(m_tmp, ec);
-    throw InputError(path, "OpenCV cannot open an MP4 writer (mp4v) for " + m_tmp +
-                               " (no FFmpeg backend, or the folder is not writable)");
+    throw InputError(path, "OpenCV cannot open an H.264 MP4 writer (avc1: FFmpeg with libx264) for " + m_tmp +
+                               " (no FFmpeg with libx264, or the folder is not writable)");
   }
 }
 
@@ -400,19 +446,21 @@ Recipe recipeFromJson(const json& j, const std::string& file) {
       r.figure.coloring = parseSampleColoring(s.value("color_by", "sample"));
       r.figure.annotations = s.value("annotations", false);
       r.figure.style.sequential = parseColormap(s.value("colormap", "viridis"));
-      r.figure.bevSpan = s.value("bev_span", 64.0f);
-      r.figure.bevCentreX = s.value("bev_centre_x", 12.0f);
-      r.figure.bevCentreY = s.value("bev_centre_y", 0.0f);
+      r.figure.bev.span = s.value("bev_span", kDefaultBevCamera.span);
+      r.figure.bev.centreX = s.value("bev_centre_x", kDefaultBevCamera.centreX);
+      r.figure.bev.centreY = s.value("bev_centre_y", kDefaultBevCamera.centreY);
       r.figure.style.fontScale = s.value("font_scale", 1.0f);
+      r.figure.showX0 = s.value("show_x0", false);
     }
     if (j.contains("attention")) {
       const auto& a = j.at("attention");
-      r.figure.attentionModule = a.value("module", r.figure.attentionModule);
-      r.figure.attentionLayer = a.value("layer", 0);
-      r.figure.attentionHead = a.value("head", -1);
-      r.figure.attentionQuery = a.value("query", 0);
-      r.figure.attentionStep = a.value("step", -1);
-      r.figure.rollout = a.value("rollout", false);
+      AttentionSelection& at = r.figure.attention;
+      at.module = a.value("module", at.module);
+      at.layer = a.value("layer", 0);
+      at.head = a.value("head", -1);
+      at.query = a.value("query", 0);
+      at.step = a.value("step", -1);
+      at.rollout = a.value("rollout", false);
     }
     r.out = j.value("out", "");
     r.video = j.value("video", "");
@@ -446,13 +494,14 @@ json recipeToJson(const Recipe& r) {
   j["style"] = {{"color_by", by[int(r.figure.coloring)]},
                 {"annotations", r.figure.annotations},
                 {"colormap", colormapName(r.figure.style.sequential)},
-                {"bev_span", r.figure.bevSpan},
-                {"bev_centre_x", r.figure.bevCentreX},
-                {"bev_centre_y", r.figure.bevCentreY},
-                {"font_scale", r.figure.style.fontScale}};
-  j["attention"] = {{"module", r.figure.attentionModule}, {"layer", r.figure.attentionLayer},
-                    {"head", r.figure.attentionHead},     {"query", r.figure.attentionQuery},
-                    {"step", r.figure.attentionStep},     {"rollout", r.figure.rollout}};
+                {"bev_span", r.figure.bev.span},
+                {"bev_centre_x", r.figure.bev.centreX},
+                {"bev_centre_y", r.figure.bev.centreY},
+                {"font_scale", r.figure.style.fontScale},
+                {"show_x0", r.figure.showX0}};
+  const AttentionSelection& at = r.figure.attention;
+  j["attention"] = {{"module", at.module}, {"layer", at.layer}, {"head", at.head},
+                    {"query", at.query},   {"step", at.step},   {"rollout", at.rollout}};
   j["out"] = r.out;
   if (!r.video.empty()) j["video"] = r.video, j["video_mode"] = r.videoMode, j["fps"] = r.fps;
   return j;
@@ -508,105 +557,6 @@ std::string batchPath(const std::string& out, const std::string& token, bool bat
   if (!batch) return out;
   const std::filesystem::path p(out);
   return (p.parent_path() / (p.stem().string() + "_" + token + p.extension().string())).string();
-}
-
-std::vector<std::string> runRecipe(const Recipe& r) {
-  expandViews(r.figure.views);  // unknown views fail before any model loads
-  if (r.data.empty()) throw Error("no dataset given (--data DIR)");
-  if (r.out.empty() && r.video.empty())
-    throw Error("no output given (--out fig.png or --video out.mp4)");
-  if (r.checkpoints.empty() && r.randomInit.empty())
-    throw Error("no model given (--ckpt FILE, repeatable, or --random-init CONFIG)");
-
-  std::vector<std::pair<std::string, std::unique_ptr<rt::Planner>>> models;
-  for (const auto& ck : r.checkpoints) {
-    std::unique_ptr<rt::Planner> p;
-    try {
-      p = rt::Planner::load(ck);
-    } catch (const std::exception& e) {
-      throw Error("checkpoint '" + ck + "' does not load: " + std::string(e.what()));
-    }
-    models.emplace_back(std::filesystem::path(ck).stem().string(), std::move(p));
-  }
-  if (!r.randomInit.empty())
-    models.emplace_back(
-        "random-init:" + r.randomInit,
-        rt::Planner::fromConfig(td::engine::model::loadModelConfig(r.randomInit), r.initSeed));
-  const auto& cfg0 = models.front().second->config();
-  const std::string preset = presetForModel(cfg0);
-  for (const auto& m : models)
-    if (presetForModel(m.second->config()) != preset)
-      throw Error("models '" + models.front().first + "' and '" + m.first +
-                  "' need different sensor inputs");
-
-  SceneSource source(r.data, preset);
-  std::vector<std::string> tokens = r.tokens;
-  if (r.worstN > 0) {
-    const auto worst = worstTokens(r.worstCsv, r.worstColumn, r.worstN);
-    tokens.insert(tokens.end(), worst.begin(), worst.end());
-  }
-  if (tokens.empty()) throw Error("no scene given (--token T, --worst N --eval-csv FILE)");
-
-  // Colouring by PDMS: every scene's scorer cache is built before any model runs or file is
-  // written, so a scene that cannot be scored fails the whole call with one line naming it.
-  std::vector<std::shared_ptr<const td::engine::eval::MetricCache>> pdm(tokens.size());
-  if (r.figure.coloring == SampleColoring::kScore) {
-    for (size_t i = 0; i < tokens.size(); ++i) {
-      try {
-        pdm[i] = source.pdmCache(tokens[i]);
-      } catch (const Error& e) {
-        throw Error(std::string("colour by score (PDMS): ") + e.what());
-      }
-    }
-  }
-
-  const auto views = expandViews(r.figure.views);
-  const bool wantAttention = std::find(views.begin(), views.end(), "attention") != views.end() ||
-                             std::find(views.begin(), views.end(), "bev+attention") != views.end();
-  rt::PlanRequest req;
-  req.k = r.k;
-  req.steps = r.steps;
-  req.eta = r.eta;
-  req.seed = r.seed;
-  req.captureAttention = wantAttention;
-
-  imgui::OffscreenImGui renderer(r.figure.width, r.figure.height);
-  std::vector<std::string> written;
-  std::unique_ptr<VideoWriter> video;
-  if (!r.video.empty())
-    video = std::make_unique<VideoWriter>(r.video, r.figure.width, r.figure.height, r.fps);
-  const bool batch = tokens.size() > 1;
-  for (size_t ti = 0; ti < tokens.size(); ++ti) {
-    const std::string& token = tokens[ti];
-    SceneVisual scene = source.load(token);
-    scene.pdm = pdm[ti];
-    std::vector<ModelRun> runs;
-    for (const auto& m : models) runs.push_back(runModel(*m.second, m.first, scene, req));
-    if (!r.out.empty()) {
-      const Image8 img = renderFigure(renderer, r.figure, scene, runs);
-      const std::string path = batchPath(r.out, token, batch);
-      writePng(path, img);
-      written.push_back(path);
-      TD_INFO("render: wrote " << path);
-    }
-    if (video) {
-      if (r.videoMode == "steps") {
-        FigureOptions o = r.figure;
-        for (int s = 0; s <= runs.front().plan.trace.numSteps; ++s) {
-          o.step = s;
-          video->add(renderFigure(renderer, o, scene, runs));
-        }
-      } else {
-        video->add(renderFigure(renderer, r.figure, scene, runs));
-      }
-    }
-  }
-  if (video) {
-    video->close();
-    written.push_back(r.video);
-    TD_INFO("render: wrote " << r.video << " (" << video->frames() << " frames)");
-  }
-  return written;
 }
 
 }  // namespace td::render::figure

@@ -1,13 +1,15 @@
-// Figures: a layout of views (columns = model runs, rows = views) drawn off screen into one image,
-// the recipe file that pins a figure down, PNG batches and MP4 videos (denoising steps or scenes).
+// Figures: a layout of views (columns = model runs, rows = views) drawn into one ImDrawList, the
+// view-model builders the studio's panels share (one BEV, one attention view), and the recipe file
+// that pins a figure down. Off-screen rendering and video writing: figure_render.hpp.
 #pragma once
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "renderers/figure/scene_visual.hpp"
-#include "renderers/imgui/imgui_gl3.hpp"
+#include "renderers/views/attention_view.hpp"
 #include "renderers/views/bev_view.hpp"
+#include "renderers/views/camera_view.hpp"
 #include "renderers/views/view_common.hpp"
 
 namespace td::render::figure {
@@ -16,13 +18,59 @@ namespace td::render::figure {
 Trajectory planTrajectory(const engine::runtime::PlanResult& p, int i);
 // The samples at trace entry `step` (clamped at 0; entry numSteps and beyond is the plan's own output).
 SampleLayer layerAt(const engine::runtime::PlanResult& p, int step);
-// The scene half of a BEV view model (framing, LiDAR underlay, eval-only annotations, target), shared
-// by exported figures and the studio's BEV panels; callers add the samples and colouring.
-BevView sceneBev(const SceneVisual& s, double centreX, double centreY, double spanMetres,
-                 bool showAnnotations);
+
+// A BEV camera: the ego-frame point at the view's centre and the metres its shorter side spans.
+struct BevCamera {
+  float centreX = 12.0f, centreY = 0.0f, span = 64.0f;
+  bool operator==(const BevCamera& o) const {
+    return centreX == o.centreX && centreY == o.centreY && span == o.span;
+  }
+};
+// The default BEV camera (12 m ahead of the ego, 64 m across): figures, recipes, the studio's
+// "reset view" and its settings all start here.
+inline constexpr BevCamera kDefaultBevCamera{};
+
+// The scene half of a BEV view model (framing, LiDAR underlay, eval-only annotations, target).
+BevView sceneBev(const SceneVisual& s, const BevCamera& camera, bool showAnnotations);
+// The predicted clean trajectories x̂₀ of every sample at trace entry `step` (< numSteps), dashed in
+// the sample colours, over a BEV of `v` drawn in `r` (nothing at the final step or without x̂₀).
+void drawX0(ImDrawList& dl, const Rect& r, const BevView& v, const ModelRun& run, int step);
+// The colouring a BEV of `run` at `step` gets when `wanted` is asked for: kScore falls back to
+// kSample where the samples of that step were not scored (the studio and its exports agree).
+SampleColoring effectiveColoring(const ModelRun& run, int step, SampleColoring wanted);
+// The BEV view model of one run at trace entry `step` (clamped to 0..numSteps): the one builder
+// behind exported figures and every BEV-like studio panel. kScore reads run.stepScores[step] and
+// throws Error naming the scene when they are missing (use effectiveColoring to fall back).
+BevView bevOf(const SceneVisual& s, const ModelRun& run, int step, const BevCamera& camera,
+              SampleColoring coloring, bool showAnnotations);
+
+// The cameras view model of one run at `step`: all samples of that step projected in, the target,
+// the chosen plan at the final step and, when `highlight` >= 0, that sample on top; with `showX0`
+// the predicted clean trajectories x̂₀ of an intermediate step too (thin, white).
+CameraView camerasOf(const SceneVisual& s, const ModelRun& run, int step, ImTextureID texture,
+                     const Style& style, int highlight = -1, bool showX0 = false);
+
+// Which captured attention map an attention view shows.
+struct AttentionSelection {
+  std::string module = "qformer.cross";
+  int layer = 0, head = -1, query = 0;
+  int step = -1;  // denoising step of per-step maps (DiT); -1: the last captured
+  bool rollout = false;  // DiT waypoint query rolled out through the Q-former
+  bool operator==(const AttentionSelection& o) const {
+    return module == o.module && layer == o.layer && head == o.head && query == o.query &&
+           step == o.step && rollout == o.rollout;
+  }
+};
+// `sel` following trace entry `step` where its module is captured per denoising step (the DiT's),
+// clamped to the captured steps; unchanged for once-per-plan maps. The studio panel and its
+// exports both show this map.
+AttentionSelection attentionAtStep(AttentionSelection sel, const ModelRun& run, int step);
+// The attention view model over `bev` (its underlay); throws Error naming what is missing.
+AttentionView attentionOf(const SceneVisual& s, const ModelRun& run, const AttentionSelection& sel,
+                          BevView bev);
 
 // bev | cameras | heatmap | attention | filmstrip | panel-grid (expands to cameras, bev +
-// attention, heatmap, filmstrip). Throws Error naming an unknown view (the CLI maps it to exit 1).
+// attention side by side, heatmap + filmstrip side by side). Throws Error naming an unknown view (the CLI maps it to exit 1).
 std::vector<std::string> expandViews(const std::vector<std::string>& views);
 extern const std::vector<std::string> kViewNames;
 
@@ -32,10 +80,9 @@ struct FigureOptions {
   int step = -1;  // trace entry shown in BEV/cameras (0 = noise, numSteps = final); -1: final
   SampleColoring coloring = SampleColoring::kSample;
   bool annotations = false;  // eval-only layers in the BEV
-  float bevSpan = 64.0f, bevCentreX = 12.0f, bevCentreY = 0.0f;
-  std::string attentionModule = "qformer.cross";
-  int attentionLayer = 0, attentionHead = -1, attentionQuery = 0, attentionStep = -1;
-  bool rollout = false;  // attention: DiT waypoint query rolled out through the Q-former
+  BevCamera bev = kDefaultBevCamera;
+  AttentionSelection attention;
+  bool showX0 = false;  // x̂₀ beside x_t at intermediate steps (BEV, cameras, filmstrip)
   Style style;
 };
 
@@ -54,11 +101,8 @@ std::vector<PanelRect> layoutFigure(const FigureOptions& opt, int columns, doubl
 void drawFigure(ImDrawList& dl, const FigureOptions& opt, const SceneVisual& scene,
                 const std::vector<ModelRun>& runs, ImTextureID cameraTexture);
 
-// Off screen: uploads the camera texture and renders the figure to RGB.
-Image8 renderFigure(imgui::OffscreenImGui& renderer, const FigureOptions& opt,
-                    const SceneVisual& scene, const std::vector<ModelRun>& runs);
-
-// Collects MP4 frames (OpenCV VideoWriter, mp4v) and writes them to a temp name, then renames.
+// Collects MP4 frames (OpenCV VideoWriter on Debian's FFmpeg: H.264 through libx264,
+// which browsers and slide tools play) and writes them to a temp name, then renames.
 class VideoWriter {
  public:
   VideoWriter(const std::string& path, int width, int height, double fps);
@@ -79,7 +123,8 @@ class VideoWriter {
 //    "checkpoints": [..], "random_init": "tiny", "init_seed": 0,
 //    "views": [..], "size": [W, H], "step": S, "k": K, "seed": N, "steps": S, "eta": E,
 //    "style": {"color_by": "sample|step|score", "annotations": bool, "colormap": "viridis",
-//              "bev_span": m, "font_scale": f}, "attention":
+//              "bev_span": m, "bev_centre_x": m, "bev_centre_y": m, "font_scale": f,
+//              "show_x0": bool}, "attention":
 //              {"module","layer","head","query","step","rollout"},
 //    "out": "fig.png" (a "{token}" in it names batch files), "video": "out.mp4", "video_mode":
 //    "steps|scenes", "fps": 4}
@@ -105,9 +150,5 @@ nlohmann::json recipeToJson(const Recipe& r);
 std::vector<std::string> worstTokens(const std::string& csvPath, const std::string& column, int n);
 // The output path of one token in a batch ("{token}" replaced, or "_<token>" before the extension).
 std::string batchPath(const std::string& out, const std::string& token, bool batch);
-
-// Runs a recipe: loads the checkpoints (or the random-init model), the scenes, renders and writes
-// the PNG(s) / the MP4. Returns the written paths. Throws Error with one clear line on bad input.
-std::vector<std::string> runRecipe(const Recipe& recipe);
 
 }  // namespace td::render::figure

@@ -71,10 +71,19 @@ void drawAttention(ImDrawList& dl, const Rect& r, const AttentionView& v, const 
         dl.AddRectFilled(a, b, colormapU32(Colormap::kMagma, w, unsigned(40 + 170 * w)));
       }
   }
+  // The map's label on its own row under the title; the colour bar (and its title) below that, so
+  // neither runs into the other in a narrow view.
+  const float line = textSize(s, "Ag").y;
+  if (!v.label.empty()) {
+    const ImVec2 sz = textSize(s, v.label);
+    dl.AddRectFilled({r.x + 4, r.y + line + 8}, {r.x + 8 + sz.x, r.y + 2 * line + 10},
+                     withAlpha(s.background, 200));
+    drawText(dl, s, {r.x + 6, r.y + line + 9}, s.dimText, v.label);
+  }
   ColorBar bar{Colormap::kMagma, 0.0, double(wmax), "weight"};
   const float w = colorBarWidth(s, bar);
-  drawColorBar(dl, s, Rect{r.x + r.w - w - 6, r.y + 40, w, r.h * 0.4f}, bar);
-  if (!v.label.empty()) drawText(dl, s, {r.x + 6, r.y + 22}, s.dimText, v.label);
+  const float top = r.y + 3 * line + 20;
+  drawColorBar(dl, s, Rect{r.x + r.w - w - 6, top, w, std::max(20.0f, std::min(r.h * 0.4f, r.y + r.h - top - 30))}, bar);
   dl.PopClipRect();
 }
 

@@ -64,6 +64,17 @@ void drawFilmstrip(ImDrawList& dl, const Rect& r, const FilmstripView& v, const 
       label += "  t=" + std::to_string(v.trace.timesteps[size_t(e - 1)]);
     b.title = label;
     drawBev(dl, cell, b, s);
+    if (v.showX0 && e < v.trace.numSteps &&
+        v.trace.x0.size() >= size_t(v.trace.numSteps) * v.trace.numSamples * v.trace.numPoses * 3) {
+      const auto t = bevTransform(cell, v.centreX, v.centreY, v.spanMetres);
+      dl.PushClipRect(cell.min(), cell.max(), true);
+      for (int k = 0; k < v.trace.numSamples; ++k) {
+        const float* p = v.trace.x0At(e, k);
+        const Trajectory x0{std::vector<float>(p, p + size_t(v.trace.numPoses) * 3)};
+        drawTrajectory(dl, t, x0, categoricalColor(k, 230), 1.0f, true, false, true);
+      }
+      dl.PopClipRect();
+    }
     dl.AddRect(cell.min(), cell.max(), s.grid);
   }
   drawTitle(dl, s, r, v.title.empty() ? "denoising filmstrip (x_t per step)" : v.title);

@@ -15,6 +15,7 @@ struct FilmstripView {
   int chosen = -1;
   std::vector<int> steps;  // which trace entries to show; empty: up to `maxFrames` evenly spaced
   int maxFrames = 8;
+  bool showX0 = false;  // the predicted clean trajectories x̂₀ of each intermediate step, dashed
   float centreX = 14.0f, centreY = 0.0f, spanMetres = 44.0f;
   std::string title;
 };

@@ -8,18 +8,11 @@
 
 namespace td::render {
 
-// Paper Eq. 12 (CornerNet's Gaussian focal loss, α = 2, γ = 4) on probabilities p =
-// sigmoid(logits): -1/N Σ [ (1-p)^α log p            where y = 1
-//          (1-y)^γ p^α log(1-p)     otherwise ],  N = number of cells with y = 1 (at least 1),
-// p clamped to [1e-4, 1 - 1e-4] as engine/train/losses.hpp does.
-double gaussianFocalLoss(const std::vector<float>& prob, const std::vector<float>& target,
-                         double alpha = 2.0, double gamma = 4.0);
-
 struct HeatmapView {
   int size = 0;                  // N: both grids are N x N, [x-cell][y-cell] (BevGrid convention)
   std::vector<float> predicted;  // sigmoid probabilities
   std::vector<float> target;     // Gaussian target; empty: only the prediction is drawn
-  double focalLoss = -1;         // < 0: not shown
+  double focalLoss = -1;         // Eq. 12 (studio/scene_service.hpp); < 0: not shown
   std::string title;
 };
 
@@ -31,6 +24,11 @@ void heatmapRange(const HeatmapView& v, double& vmin, double& vmax);
 void drawGrid(ImDrawList& dl, const Rect& r, int n, const std::vector<float>& values, Colormap map,
               double vmin, double vmax, unsigned alpha = 255);
 Rect squareIn(const Rect& r);
+
+// Where drawHeatmap puts its grids in `r`: the squares of prediction, target and difference (one
+// when there is no target), left to right, each followed by room for its colour bar (prediction
+// and target share the bar after the target). For read-outs under the mouse.
+std::vector<Rect> heatmapGrids(const Rect& r, const HeatmapView& view, const Style& style);
 
 void drawHeatmap(ImDrawList& dl, const Rect& r, const HeatmapView& view, const Style& style);
 

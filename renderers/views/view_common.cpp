@@ -12,18 +12,6 @@ Rect Rect::inset(float m) const {
   return r;
 }
 
-Rect Rect::splitTop(float px, Rect& rest) const {
-  px = std::clamp(px, 0.0f, h);
-  rest = Rect{x, y + px, w, h - px};
-  return Rect{x, y, w, px};
-}
-
-Rect Rect::splitRight(float px, Rect& rest) const {
-  px = std::clamp(px, 0.0f, w);
-  rest = Rect{x, y, w - px, h};
-  return Rect{x + w - px, y, px, h};
-}
-
 ImU32 toImU32(const Rgb8& c, unsigned alpha) {
   return IM_COL32(c[0], c[1], c[2], alpha);
 }
@@ -107,7 +95,8 @@ void drawLegend(ImDrawList& dl, const Style& s, const Rect& r,
   float w = 0;
   for (const auto& e : entries) w = std::max(w, textSize(s, e.label).x);
   const float boxW = w + 34, boxH = line * entries.size() + 8;
-  const ImVec2 p0{r.x + r.w - boxW - 6, r.y + 6};
+  // Below the title row (drawTitle), so a narrow view never puts the legend over its title.
+  const ImVec2 p0{r.x + r.w - boxW - 6, r.y + textSize(s, "Ag").y + 10};
   dl.AddRectFilled(p0, {p0.x + boxW, p0.y + boxH}, withAlpha(s.panel, 220), 3.0f);
   dl.AddRect(p0, {p0.x + boxW, p0.y + boxH}, s.grid, 3.0f);
   for (size_t i = 0; i < entries.size(); ++i) {

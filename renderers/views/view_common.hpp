@@ -19,9 +19,6 @@ struct Rect {
   bool contains(ImVec2 p) const { return p.x >= x && p.x <= x + w && p.y >= y && p.y <= y + h; }
   // The rectangle shrunk by `m` pixels on every side (never negative).
   Rect inset(float m) const;
-  // Splits off the top `px` pixels (clamped): returns the top part, `rest` gets the remainder.
-  Rect splitTop(float px, Rect& rest) const;
-  Rect splitRight(float px, Rect& rest) const;
 };
 
 // Colours and sizes every view shares; one Style per figure so a recipe can restyle all views.

@@ -12,17 +12,21 @@
 #include <unistd.h>
 
 #include "app/commands.hpp"
-#include "app/session.hpp"
+#include "studio/session.hpp"
 #include "app/settings.hpp"
 #include "app/studio_app.hpp"
+#include "app/studio_input.hpp"
 #include "app/studio_script.hpp"
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/error.hpp"
+#include "panels/file_browser.hpp"
 #include "panels/layout.hpp"
+#include "panels/probe.hpp"
 #include "panels/render_cache.hpp"
 #include "panels/scene_order.hpp"
 #include "panels/view_models.hpp"
 #include "renderers/color/png_io.hpp"
+#include "renderers/figure/figure_render.hpp"
 #include "renderers/imgui/imgui_gl3.hpp"
 #include "renderers/views/filmstrip_view.hpp"
 
@@ -63,9 +67,9 @@ TEST(StepStats, NearestSample) {
   EXPECT_EQ(panels::nearestSample(layer, 20.0f, 20.0f, 1.5f), -1);
 }
 
-app::SceneRow row(const std::string& token, const std::string& type, double a, double b,
+studio::SceneRow row(const std::string& token, const std::string& type, double a, double b,
                   double dac = 1) {
-  app::SceneRow r;
+  studio::SceneRow r;
   r.token = token;
   r.log = "log";
   r.scenario = type;
@@ -82,7 +86,7 @@ app::SceneRow row(const std::string& token, const std::string& type, double a, d
 }
 
 TEST(SceneOrder, FilterAndSort) {
-  const std::vector<app::SceneRow> rows = {row("a", "turn", 0.9, 0.5), row("b", "straight", 0.2, 0.8, 0),
+  const std::vector<studio::SceneRow> rows = {row("a", "turn", 0.9, 0.5), row("b", "straight", 0.2, 0.8, 0),
                                            row("c", "turn", 0.5, 0.45), row("d", "turn", -1, -1)};
   panels::SceneFilter f;
   EXPECT_EQ(panels::sceneOrder(rows, f), (std::vector<int>{0, 1, 2, 3}));
@@ -106,7 +110,7 @@ TEST(SceneOrder, FilterAndSort) {
 }
 
 TEST(TrainingLog, ParsesSeriesAndNamesBadLines) {
-  const auto run = app::parseTrainingLog(
+  const auto run = studio::parseTrainingLog(
       "{\"step\": 1, \"loss\": 2.5, \"lr\": 0.001}\n\n{\"step\": 2, \"loss\": 2.0, \"tag\": \"x\"}\n"
       "{\"step\": 2, \"val_loss\": 1.5}\n",
       "train.jsonl");
@@ -115,7 +119,7 @@ TEST(TrainingLog, ParsesSeriesAndNamesBadLines) {
   EXPECT_DOUBLE_EQ(run.series.at("val_loss")[0].first, 2.0);
   EXPECT_EQ(run.series.count("tag"), 0u);
   try {
-    app::parseTrainingLog("{\"step\": 1}\n{\"loss\": 1}\n", "r.jsonl");
+    studio::parseTrainingLog("{\"step\": 1}\n{\"loss\": 1}\n", "r.jsonl");
     FAIL();
   } catch (const engine::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("r.jsonl: line 2"), std::string::npos) << e.what();
@@ -351,23 +355,20 @@ TEST_F(StudioHeadless, KeysClicksAndDragsChangeTheSession) {
 TEST_F(StudioHeadless, WhatIfReplanAndResumeFromDraggedWaypoint) {
   app::StudioApp a(options("settle\nquit\n"));
   ASSERT_GE(runAll(a), 0);
-  app::Session& s = a.session();
-  app::Intents in;
-  app::PlanParams p = s.params();
+  studio::Session& s = a.session();
+  studio::PlanParams p = s.params();
   p.k = 3;
   p.seed = 9;
   p.command = 0;
-  in.params = p;
-  s.beginFrame(in, 0);
+  s.apply(studio::cmd::SetParams{p});
   ASSERT_TRUE(s.settle());
   ASSERT_TRUE(s.plan(0) && s.plan(0)->run);
   EXPECT_EQ(s.plan(0)->run->plan.k, 3);
   const auto base = s.plan(0)->run;
   // Drag waypoint 7 of sample 1 at step 1 to (30, 5) and resume.
-  app::WaypointEdit e;
+  studio::WaypointEdit e;
   e.step = 1, e.sample = 1, e.pose = 7, e.x = 30, e.y = 5;
-  in.resume = std::make_pair(0, e);
-  s.beginFrame(in, 0);
+  s.apply(studio::cmd::Resume{0, e});
   ASSERT_TRUE(s.settle());
   ASSERT_TRUE(s.edit(0).has_value());
   const auto& run = s.plan(0)->run;
@@ -396,15 +397,13 @@ TEST_F(StudioHeadless, WhatIfBf16CheckboxReplansInBf16) {
   EXPECT_TRUE(st["errors"].empty()) << st.dump(2);
   EXPECT_GE(int(st["cached_plans"]), 2);  // the fp32 plan and the bf16 one
   // The bf16 plan really ran in bf16: its heatmap (from the bf16 backbone) is not the fp32 one.
-  app::Session& s = a.session();
+  studio::Session& s = a.session();
   ASSERT_TRUE(s.plan(0) && s.plan(0)->run);
   const std::vector<float> bf16Heatmap = s.plan(0)->run->plan.heatmap;
   ASSERT_FALSE(bf16Heatmap.empty());
-  app::Intents in;
-  app::PlanParams p = s.params();
+  studio::PlanParams p = s.params();
   p.precision = "fp32";
-  in.params = p;
-  s.beginFrame(in, 0);
+  s.apply(studio::cmd::SetParams{p});
   ASSERT_TRUE(s.settle());
   ASSERT_TRUE(s.plan(0) && s.plan(0)->run);
   EXPECT_NE(s.plan(0)->run->plan.heatmap, bf16Heatmap);
@@ -427,15 +426,13 @@ TEST_F(StudioHeadless, BadInputShowsErrorsAndKeepsRunning) {
   EXPECT_EQ(st["models"][0]["k"], 4);  // the good model still planned
 
   // Remove the sensor files of every scene but the first, then step to the second scene.
-  app::Session& s = a.session();
+  studio::Session& s = a.session();
   int removed = 0;
   for (const auto& f : fs::recursive_directory_iterator(s_dir + "/data"))
     if (f.is_regular_file() && (f.path().extension() == ".jpg" || f.path().extension() == ".png"))
       fs::rename(f.path(), f.path().string() + ".gone"), ++removed;
   ASSERT_GT(removed, 0);
-  app::Intents in;
-  in.selectScene = 3;
-  s.beginFrame(in, 0);
+  s.apply(studio::cmd::SelectScene{3});
   s.settle();
   for (int i = 0; i < 3; ++i) a.frame();
   EXPECT_FALSE(s.sceneError().empty());
@@ -499,8 +496,7 @@ TEST_F(StudioHeadless, RenderCacheDrawsWhatDirectDrawingDraws) {
   for (auto& p : a.panels()) p->open = true;
   ASSERT_GE(runAll(a), 0);
   a.keepLastFrame(true);
-  app::Intents& in = a.pendingIntents();
-  in.setStep = 1;
+  a.commands().push(studio::cmd::SetStep{1});
   a.frame();
   a.frame();  // step 1 again: drawn from the cache
   const auto cached = a.lastFrame();
@@ -527,13 +523,12 @@ TEST_F(StudioHeadless, RenderCacheDrawsWhatDirectDrawingDraws) {
 TEST_F(StudioHeadless, ExportPngAndMp4RunOffTheUiThread) {
   app::StudioApp a(options("settle\nquit\n"));
   ASSERT_GE(runAll(a), 0);
-  app::Session& s = a.session();
+  studio::Session& s = a.session();
   const std::string png = s_dir + "/export.png", mp4 = s_dir + "/export.mp4";
-  a.pendingIntents().exportPng = png;
-  a.pendingIntents().exportViews = {"bev", "cameras"};
+  using Kind = studio::ExportRequest::Kind;
+  a.commands().push(studio::cmd::Export{{Kind::kPng, png, {"bev", "cameras"}, 0}});
   a.frame();
-  a.pendingIntents().exportVideo = mp4;  // queued behind the PNG
-  a.pendingIntents().exportFps = 5;
+  a.commands().push(studio::cmd::Export{{Kind::kVideo, mp4, {"bev"}, 5}});  // behind the PNG
   // The UI keeps drawing frames while the export thread renders (4 MP4 frames: steps 0..3).
   int framesWhileExporting = 0;
   bool sawProgress = false;
@@ -578,10 +573,11 @@ TEST_F(StudioHeadless, ExportPngAndMp4RunOffTheUiThread) {
 TEST_F(StudioHeadless, ExportCancelLeavesNoFileAndBadViewIsAnError) {
   app::StudioApp a(options("settle\nquit\n"));
   ASSERT_GE(runAll(a), 0);
-  app::Session& s = a.session();
+  studio::Session& s = a.session();
   const std::string mp4 = s_dir + "/cancelled.mp4";
-  a.pendingIntents().exportVideo = mp4;
-  a.pendingIntents().cancelExport = true;  // cancelled in the frame that queued it
+  using Kind = studio::ExportRequest::Kind;
+  a.commands().push(studio::cmd::Export{{Kind::kVideo, mp4, {"bev"}, 4}});
+  a.commands().push(studio::cmd::CancelExport{});  // cancelled in the frame that queued it
   a.frame();
   ASSERT_TRUE(a.waitExports(60));
   a.frame();
@@ -592,8 +588,7 @@ TEST_F(StudioHeadless, ExportCancelLeavesNoFileAndBadViewIsAnError) {
   EXPECT_TRUE(s.errors().empty());
   for (const auto& f : fs::directory_iterator(s_dir))
     EXPECT_EQ(f.path().filename().string().rfind(".tmp", 0), std::string::npos) << f.path();
-  a.pendingIntents().exportPng = s_dir + "/bad.png";
-  a.pendingIntents().exportViews = {"no-such-view"};
+  a.commands().push(studio::cmd::Export{{Kind::kPng, s_dir + "/bad.png", {"no-such-view"}, 0}});
   a.frame();
   ASSERT_FALSE(s.errors().empty());
   EXPECT_NE(s.errors().back().find("no-such-view"), std::string::npos) << s.errors().back();
@@ -606,6 +601,204 @@ TEST_F(StudioHeadless, UnknownWidgetFailsTheScriptCleanly) {
   EXPECT_NE(std::string(a.stateJson()["script_error"]).find("no widget 'Nowhere/button'"),
             std::string::npos);
   EXPECT_EQ(a.run(), 1);
+}
+
+// ---- layout that survives resizing, and a broken saved layout ----------------------------------
+
+namespace {
+std::vector<std::pair<std::string, render::Rect>> windowRects(const nlohmann::json& st) {
+  std::vector<std::pair<std::string, render::Rect>> out;
+  for (auto it = st["windows"].begin(); it != st["windows"].end(); ++it) {
+    const auto& j = it.value();
+    out.emplace_back(it.key(), render::Rect{j[0].get<float>(), j[1].get<float>(),
+                                            j[2].get<float>(), j[3].get<float>()});
+  }
+  return out;
+}
+// Every default panel open, on screen, between the bars, and no two overlapping.
+void expectTiled(const nlohmann::json& st, float w, float h, const std::string& when) {
+  const auto rects = windowRects(st);
+  ASSERT_EQ(rects.size(), 7u) << when << ": " << st["windows"].dump();
+  const float menu = st["menu_bar_height"], status = st["status_bar_height"];
+  for (size_t i = 0; i < rects.size(); ++i) {
+    const auto& [name, r] = rects[i];
+    EXPECT_GT(r.w, 8) << when << " " << name;
+    EXPECT_GT(r.h, 8) << when << " " << name;
+    EXPECT_GE(r.x, 0) << when << " " << name;
+    EXPECT_GE(r.y, menu - 0.5f) << when << " " << name;
+    EXPECT_LE(r.x + r.w, w + 0.5f) << when << " " << name;
+    EXPECT_LE(r.y + r.h, h - status + 0.5f) << when << " " << name;
+    for (size_t j = i + 1; j < rects.size(); ++j)
+      EXPECT_FALSE(overlaps(r.inset(0.5f), rects[j].second.inset(0.5f)))
+          << when << ": " << name << " overlaps " << rects[j].first;
+  }
+}
+}  // namespace
+
+TEST_F(StudioHeadless, LayoutReflowsThrough400x300AndBack) {
+  auto o = options("settle\nquit\n");
+  o.width = 1600, o.height = 900;
+  app::StudioApp a(o);
+  ASSERT_GE(runAll(a), 0);
+  expectTiled(a.stateJson(), 1600, 900, "1600x900");
+  const auto before = a.stateJson()["windows"];
+  a.resize(400, 300);
+  for (int i = 0; i < 3; ++i) a.frame();
+  expectTiled(a.stateJson(), 400, 300, "400x300");
+  a.resize(1600, 900);
+  for (int i = 0; i < 3; ++i) a.frame();
+  expectTiled(a.stateJson(), 1600, 900, "back at 1600x900");
+  EXPECT_EQ(a.stateJson()["windows"], before) << "the layout did not come back";
+}
+
+TEST_F(StudioHeadless, ASavedLayoutOffScreenIsReplacedByTheTiling) {
+  auto o = options("settle\nwait 3\nquit\n");
+  o.width = 1600, o.height = 900;
+  o.settingsDir = s_dir + "/broken_layout";
+  fs::create_directories(o.settingsDir);
+  engine::writeFileAtomic(o.settingsDir + "/imgui.ini",
+                          "[Window][BEV]\nPos=3000,2000\nSize=500,400\nCollapsed=0\n\n"
+                          "[Window][Metrics]\nPos=330,19\nSize=520,558\nCollapsed=0\n\n");
+  app::StudioApp a(o);
+  ASSERT_GE(runAll(a), 0);
+  expectTiled(a.stateJson(), 1600, 900, "after loading a broken imgui.ini");
+}
+
+// ---- export = what you see ---------------------------------------------------------------------
+
+TEST_F(StudioHeadless, ExportedBevPanelPixelsEqualTheOnScreenPanel) {
+  auto o = options("settle\nquit\n");
+  o.session.view.coloring = render::SampleColoring::kScore;  // real scores at this step
+  o.session.view.annotations = true;
+  o.session.view.bev = {18.0f, 2.0f, 48.0f};
+  app::StudioApp a(o);
+  ASSERT_GE(runAll(a), 0);
+  studio::Session& s = a.session();
+  a.commands().push(studio::cmd::SetStep{1});  // an intermediate step, scored
+  a.frame();
+  a.keepLastFrame(true);
+  a.frame();
+  const auto screen = a.lastFrame();
+  const auto& probes = panels::probes();
+  ASSERT_TRUE(probes.count("BEV/canvas"));
+  const render::Rect c = probes.at("BEV/canvas");
+  // A one-view figure whose BEV rectangle is the canvas's size (figure: 22 px header, 2 px inset).
+  const int w = int(c.w) + 4, h = int(c.h) + 22 + 4;
+  const std::string png = s_dir + "/bev_export.png";
+  a.commands().push(studio::cmd::Export{{studio::ExportRequest::Kind::kPng, png, {"bev"}, 0, w, h}});
+  a.frame();
+  ASSERT_TRUE(a.waitExports(60));
+  a.frame();
+  ASSERT_TRUE(s.errors().empty()) << s.errors().front();
+  const auto img = render::readPng(png);
+  ASSERT_EQ(img.width, w);
+  ASSERT_EQ(img.height, h);
+  render::figure::FigureOptions fo;
+  fo.views = {"bev"};
+  fo.width = w, fo.height = h;
+  const auto rects = render::figure::layoutFigure(fo, 1, 4.0);
+  ASSERT_EQ(rects.size(), 1u);
+  const render::Rect r = rects[0].rect;
+  ASSERT_FLOAT_EQ(r.w, c.w);
+  ASSERT_FLOAT_EQ(r.h, c.h);
+  size_t differ = 0, n = 0;
+  for (int y = 0; y < int(c.h); ++y)
+    for (int x = 0; x < int(c.w); ++x, ++n) {
+      const uint8_t* p = &screen.pixels[(size_t(int(c.y) + y) * screen.width + int(c.x) + x) * 3];
+      const uint8_t* q = &img.pixels[(size_t(int(r.y) + y) * img.width + int(r.x) + x) * 3];
+      int d = 0;
+      for (int ch = 0; ch < 3; ++ch) d = std::max(d, std::abs(int(p[ch]) - int(q[ch])));
+      differ += d > 8;
+    }
+  if (differ > n / 1000) {
+    render::writePng(s_dir + "/../bev_screen.png", screen);
+  }
+  EXPECT_LE(differ, n / 1000) << differ << " of " << n << " BEV pixels differ between screen and export";
+}
+
+// ---- input that never drops a key --------------------------------------------------------------
+
+TEST(FileBrowser, ListsFoldersThenMatchingFilesSorted) {
+  const fs::path dir = fs::temp_directory_path() / ("td_browser_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "zeta");
+  fs::create_directories(dir / "alpha");
+  fs::create_directories(dir / ".hidden");
+  for (const char* f : {"b.ckpt", "a.ckpt", "notes.txt", ".x.ckpt"}) std::ofstream(dir / f) << "x";
+  std::string error;
+  const auto e = panels::listDirectory(dir.string(), {".ckpt", ".pt"}, error);
+  EXPECT_EQ(error, "");
+  ASSERT_EQ(e.size(), 4u);
+  EXPECT_EQ(e[0].name, "alpha");
+  EXPECT_TRUE(e[0].folder);
+  EXPECT_EQ(e[1].name, "zeta");
+  EXPECT_EQ(e[2].name, "a.ckpt");
+  EXPECT_FALSE(e[2].folder);
+  EXPECT_EQ(e[3].name, "b.ckpt");
+  EXPECT_EQ(panels::listDirectory(dir.string(), {}, error).size(), 5u);
+  EXPECT_TRUE(panels::listDirectory((dir / "nope").string(), {}, error).empty());
+  EXPECT_NE(error.find("nope"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST(InputQueue, TapsShorterThanAFrameAreAllReceivedInOrder) {
+  // A real ImGui context (no GL: the font atlas is built on the CPU), a focused text field, and a
+  // burst of events queued between two frames as GLFW's callbacks would: "ab", Backspace, "c",
+  // three Right taps and Ctrl+Q.
+  ImGuiContext* ctx = ImGui::CreateContext();
+  ImGuiIO& io = ImGui::GetIO();
+  io.IniFilename = nullptr;
+  io.DisplaySize = {400, 300};
+  io.DeltaTime = 1.0f / 60.0f;
+  unsigned char* px;
+  int fw, fh;
+  io.Fonts->GetTexDataAsRGBA32(&px, &fw, &fh);
+  app::setGlfwKeyMap(io);
+  app::InputQueue q;
+  char text[32] = "";
+  int rights = 0, ctrlQ = 0;
+  for (int frame = 0; frame < 20; ++frame) {
+    if (frame == 2) {  // the field has the keyboard now: the burst, between two frames
+      q.pushChar('a');
+      q.pushChar('b');
+      q.pushKey(app::keyCode("Backspace"), true, 0);
+      q.pushKey(app::keyCode("Backspace"), false, 0);
+      q.pushChar('c');
+      for (int i = 0; i < 3; ++i) {
+        q.pushKey(app::keyCode("Right"), true, 0);
+        q.pushKey(app::keyCode("Right"), false, 0);
+      }
+      q.pushKey(341 /* GLFW_KEY_LEFT_CONTROL */, true, 2);
+      q.pushKey(app::keyCode("q"), true, 2 /* GLFW_MOD_CONTROL */);
+      q.pushKey(app::keyCode("q"), false, 2);
+      q.pushKey(341, false, 0);
+    }
+    for (const auto& e : q.deliver(io)) {
+      if (e.type != app::InputEvent::Type::kKey || !e.down) continue;
+      rights += e.key == app::keyCode("Right");
+      ctrlQ += e.key == app::keyCode("q") && (e.mods & 2);
+    }
+    ImGui::NewFrame();
+    ImGui::Begin("w");
+    if (frame == 0) ImGui::SetKeyboardFocusHere();
+    ImGui::InputText("##t", text, sizeof text);
+    ImGui::End();
+    ImGui::Render();
+  }
+  EXPECT_EQ(q.pending(), 0u);
+  EXPECT_STREQ(text, "ac");  // a, b, Backspace, c: in order, none lost
+  EXPECT_EQ(rights, 3);
+  EXPECT_EQ(ctrlQ, 1);
+  ImGui::DestroyContext(ctx);
+}
+
+TEST_F(StudioHeadless, ScriptedFastTapsMoveThreeScenes) {
+  // Three Right taps queued in one frame (shorter than a frame each): every one arrives.
+  app::StudioApp a(options("settle\ntaps Right Right Right\nwait 8\nsettle\nquit\n"));
+  ASSERT_GE(runAll(a), 0);
+  const auto st = a.stateJson();
+  EXPECT_EQ(st["script_error"], "") << st.dump(2);
+  EXPECT_EQ(st["scene_index"], 3);
 }
 
 }  // namespace

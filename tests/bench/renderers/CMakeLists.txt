@@ -6,4 +6,4 @@ target_link_libraries(bench_sensor_renderer PRIVATE td::renderers benchmark::ben
 # Figure export (views + ImGui + OSMesa) at 2048x1024: ./bench_figure --benchmark_repetitions=5.
 add_executable(bench_figure bench_figure.cpp)
 td_target_defaults(bench_figure)
-target_link_libraries(bench_figure PRIVATE td::renderers benchmark::benchmark)
+target_link_libraries(bench_figure PRIVATE td::renderers td::studio benchmark::benchmark)

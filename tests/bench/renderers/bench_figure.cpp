@@ -4,7 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include "engine/model/config.hpp"
-#include "renderers/figure/figure.hpp"
+#include "renderers/figure/figure_render.hpp"
 #include "tests/renderers/views/view_test_scene.hpp"
 
 namespace {
@@ -22,7 +22,7 @@ void runFigure(benchmark::State& state, const std::string& modelConfig,
   req.captureAttention = true;
   std::vector<figure::ModelRun> runs;
   for (int i = 0; i < runsN; ++i)
-    runs.push_back(figure::runModel(*planner, "run" + std::to_string(i), scene, req));
+    runs.push_back(td::studio::runModel(*planner, "run" + std::to_string(i), scene, req));
   figure::FigureOptions o;
   o.views = std::move(views);
   o.width = 2048;

@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
 
     if (args.has("no-cache")) panels::RenderCache::setEnabled(false);
     app::StudioApp a(o);
-    app::Session& s = a.session();
+    td::studio::Session& s = a.session();
     // --close A,B: those panels closed (what each one costs is the difference).
     const std::string close = "," + args.get("close", "") + ",";
     for (auto& p : a.panels())
@@ -153,7 +153,7 @@ int main(int argc, char** argv) {
     std::vector<double> total, cpu, sessionMs, build, render, present, verts, calls, cold;
     std::map<std::string, std::vector<double>> panels;
     for (int f = 0; f < warmup + frames; ++f) {
-      a.pendingIntents().setStep = f % (n + 1);  // scrub: a new step every frame
+      a.commands().push(td::studio::cmd::SetStep{f % (n + 1)});  // scrub: a new step every frame
       a.frame();
       if (f < n) cold.push_back(a.lastProfile().total);  // steps 0..n-1 drawn the first time
       if (f < warmup) continue;
@@ -196,11 +196,11 @@ int main(int argc, char** argv) {
     // misses), wall time of the planner call on the worker thread.
     std::vector<double> lat;
     for (int i = 0; i < plans; ++i) {
-      app::PlanParams p = s.params();
+      td::studio::PlanParams p = s.params();
       p.k = 10;
       p.steps = 20;
       p.seed = 1000 + uint64_t(i);
-      a.pendingIntents().params = p;
+      a.commands().push(td::studio::cmd::SetParams{p, true});
       a.frame();
       if (!s.settle(600)) throw engine::Error("a plan did not finish in 600 s");
       a.frame();
@@ -213,12 +213,13 @@ int main(int argc, char** argv) {
       // UI frames while the export thread renders and encodes the scene's denoising MP4.
       const std::string video = (fs::temp_directory_path() /
                                  ("td_bench_studio_" + std::to_string(::getpid()) + ".mp4")).string();
-      a.pendingIntents().exportVideo = video;
+      a.commands().push(td::studio::cmd::Export{
+          {td::studio::ExportRequest::Kind::kVideo, video, {"bev"}, 4}});
       std::vector<double> during, gate;
       const auto t0 = std::chrono::steady_clock::now();
       a.frame();
       for (int f = 0; f < 100000; ++f) {
-        a.pendingIntents().setStep = f % (n + 1);
+        a.commands().push(td::studio::cmd::SetStep{f % (n + 1)});
         a.frame();
         if (!s.exportStatus().running) break;
         during.push_back(a.lastProfile().total);

@@ -20,6 +20,8 @@
 #include "engine/data/scene.hpp"
 #include "engine/model/config.hpp"
 #include "renderers/figure/figure.hpp"
+#include "renderers/figure/figure_render.hpp"
+#include "studio/scene_service.hpp"
 #include "renderers/views/attention_view.hpp"
 #include "renderers/views/camera_view.hpp"
 #include "renderers/views/filmstrip_view.hpp"
@@ -41,7 +43,7 @@ imgui::OffscreenImGui& renderer() {
 
 struct Fixture {
   td::engine::model::ModelConfig cfg = td::engine::model::loadModelConfig("tiny");
-  figure::SceneVisual scene = testscene::testScene(cfg);
+  td::studio::LoadedScene scene = testscene::testScene(cfg);
   figure::ModelRun run;
   Fixture() {
     auto planner = rt::Planner::fromConfig(cfg, 7);
@@ -50,7 +52,7 @@ struct Fixture {
     req.steps = 5;
     req.seed = 3;
     req.captureAttention = true;
-    run = figure::runModel(*planner, "tiny-init7", scene, req);
+    run = td::studio::runModel(*planner, "tiny-init7", scene, req);
   }
 };
 const Fixture& fixture() {
@@ -220,6 +222,7 @@ TEST(ColorBar, EndsMatchTheDataRange) {
 
 TEST(HeatmapView, FocalLossHandComputed) {
   // y = 1 cell: (1 - 0.5)^2 ln 0.5 = -0.173287; y = 0.5 cell: (0.5)^4 0.2^2 ln 0.8 = -0.000557859.
+  using td::studio::gaussianFocalLoss;
   EXPECT_NEAR(gaussianFocalLoss({0.5f, 0.2f}, {1.0f, 0.5f}), 0.1732868 + 0.000557859, 1e-6);
   // No positives: normalised by 1.
   EXPECT_NEAR(gaussianFocalLoss({0.5f}, {0.0f}), -0.25 * std::log(0.5), 1e-6);
@@ -300,6 +303,12 @@ TEST(Figure, VideoHasOneFramePerStep) {
   }
   cv::VideoCapture cap(out.string());
   ASSERT_TRUE(cap.isOpened());
+  // H.264 (browsers and slide tools play it; MPEG-4 Part 2 they do not): FFmpeg reports the
+  // stream's codec tag as avc1 or h264.
+  const int tag = int(cap.get(cv::CAP_PROP_FOURCC));
+  std::string fourcc;
+  for (int i = 0; i < 4; ++i) fourcc += char(std::tolower((tag >> (8 * i)) & 0xFF));
+  EXPECT_TRUE(fourcc == "avc1" || fourcc == "h264") << "codec tag '" << fourcc << "'";
   int n = 0;
   cv::Mat m;
   while (cap.read(m)) ++n;
@@ -360,8 +369,8 @@ std::vector<Trajectory> onAndOffRoad() {
 }  // namespace
 
 TEST(BevScore, OffRoadSampleScoresZeroExpertLikeScoresHigh) {
-  const auto cache = figure::pdmCacheOf(scoredScene(true));
-  const auto scores = figure::pdmScores(*cache, onAndOffRoad(), "hand-made");
+  const auto cache = td::studio::pdmCacheOf(scoredScene(true));
+  const auto scores = td::studio::pdmScores(*cache, onAndOffRoad(), "hand-made");
   ASSERT_EQ(scores.size(), 2u);
   // PDMS = NC * DAC * DDC * (5 TTC + 2 C + 5 EP) / 12: leaving the drivable area makes DAC 0.
   EXPECT_EQ(scores[1], 0.0f);
@@ -373,7 +382,7 @@ TEST(BevScore, OffRoadSampleScoresZeroExpertLikeScoresHigh) {
   Trajectory shortOne;
   shortOne.poses = {1, 0, 0};
   try {
-    figure::pdmScores(*cache, {shortOne}, "hand-made");
+    td::studio::pdmScores(*cache, {shortOne}, "hand-made");
     FAIL() << "a 1-pose sample was scored";
   } catch (const td::engine::Error& e) {
     EXPECT_NE(std::string(e.what()).find("hand-made sample 0 has 1 poses"), std::string::npos)
@@ -383,8 +392,8 @@ TEST(BevScore, OffRoadSampleScoresZeroExpertLikeScoresHigh) {
 
 TEST(BevScore, FigureColoursSamplesByPdmsOnAZeroToOneBar) {
   const auto& f = fixture();
-  figure::SceneVisual scene = f.scene;  // the view tests' scene, scored on the hand-built road
-  scene.pdm = figure::pdmCacheOf(scoredScene(true));
+  const figure::SceneVisual& scene = f.scene;  // the view tests' scene, scored on the hand-built road
+  const auto cache = td::studio::pdmCacheOf(scoredScene(true));
   figure::ModelRun run;
   run.name = "hand-made";
   const auto samples = onAndOffRoad();
@@ -393,6 +402,8 @@ TEST(BevScore, FigureColoursSamplesByPdmsOnAZeroToOneBar) {
   for (const auto& s : samples)
     run.plan.trajectories.insert(run.plan.trajectories.end(), s.poses.begin(), s.poses.end());
   run.plan.chosen = -1;  // no chosen-plan overlay on top of the sample colours
+  figure::ModelRun unscored = run;
+  td::studio::scoreRun(run, *cache);  // no trace: entry 0 is the plan's own output
 
   figure::FigureOptions o;
   o.views = {"bev"};
@@ -402,8 +413,10 @@ TEST(BevScore, FigureColoursSamplesByPdmsOnAZeroToOneBar) {
   const Image8 im = figure::renderFigure(renderer(), o, scene, {run});
   const auto panels = figure::layoutFigure(o, 1, 4.0);
   ASSERT_EQ(panels.size(), 1u);
-  const auto t = bevTransform(panels[0].rect, o.bevCentreX, o.bevCentreY, o.bevSpan);
-  const auto scores = figure::pdmScores(*scene.pdm, samples, "hand-made");
+  const auto t = bevTransform(panels[0].rect, o.bev.centreX, o.bev.centreY, o.bev.span);
+  const auto scores = td::studio::pdmScores(*cache, samples, "hand-made");
+  ASSERT_EQ(run.stepScores.size(), 1u);
+  EXPECT_EQ(run.stepScores[0], scores);
   // The final waypoint markers carry the colour of their PDMS on [0, 1]: the off-road sample the
   // colour map's low end, the expert-like one (near) its high end.
   const ImVec2 onPx = t.toPixel(16, 0), offPx = t.toPixel(16, -12.8f);
@@ -422,14 +435,16 @@ TEST(BevScore, FigureColoursSamplesByPdmsOnAZeroToOneBar) {
   EXPECT_FALSE(near(im, int(offPx.x), int(offPx.y), drawn(1.0), 60));
   EXPECT_FALSE(near(im, int(onPx.x), int(onPx.y), drawn(0.0), 60));
 
-  // Without the scorer cache the figure refuses to colour by score rather than invent one.
-  figure::SceneVisual unscored = f.scene;
-  EXPECT_THROW(figure::renderFigure(renderer(), o, unscored, {run}), td::engine::Error);
+  // Without scores the figure refuses to colour by score rather than invent one; the studio's
+  // fallback (effectiveColoring) is sample colours.
+  EXPECT_THROW(figure::renderFigure(renderer(), o, scene, {unscored}), td::engine::Error);
+  EXPECT_EQ(figure::effectiveColoring(unscored, 0, SampleColoring::kScore), SampleColoring::kSample);
+  EXPECT_EQ(figure::effectiveColoring(run, 0, SampleColoring::kScore), SampleColoring::kScore);
 }
 
 TEST(BevScore, MaplessSceneFailsWithOneLineNamingTheToken) {
   try {
-    figure::pdmCacheOf(scoredScene(false));
+    td::studio::pdmCacheOf(scoredScene(false));
     FAIL() << "a scene without a map was scored";
   } catch (const td::engine::Error& e) {
     const std::string msg = e.what();

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "engine/model/config.hpp"
-#include "renderers/figure/scene_visual.hpp"
+#include "studio/scene_service.hpp"
 
 namespace td::render::testscene {
 
@@ -30,8 +30,8 @@ inline td::engine::data::CameraCalibration testCamera(int index, int w, int h, d
   return c;
 }
 
-inline figure::SceneVisual testScene(const td::engine::model::ModelConfig& cfg) {
-  figure::SceneVisual s;
+inline td::studio::LoadedScene testScene(const td::engine::model::ModelConfig& cfg) {
+  td::studio::LoadedScene s;
   s.token = "00000000deadbeef";
   const int W = cfg.camWidth, H = cfg.camHeight, w = W / 3;
   for (int c = 0; c < 3; ++c) s.calibration[size_t(c)] = testCamera(c, w, H, 0.5 * w);

@@ -1,5 +1,5 @@
 // The studio's worker thread (see worker.hpp).
-#include "app/worker.hpp"
+#include "studio/worker.hpp"
 
 #include <ATen/Parallel.h>
 #include <c10/core/InferenceMode.h>
@@ -9,7 +9,7 @@
 
 #include "engine/core/cpu_topology.hpp"
 
-namespace td::app {
+namespace td::studio {
 
 Worker::Worker() : m_thread([this] { loop(); }) {}
 
@@ -132,4 +132,4 @@ void Worker::loop() {
   }
 }
 
-}  // namespace td::app
+}  // namespace td::studio

@@ -11,7 +11,7 @@
 #include <thread>
 #include <vector>
 
-namespace td::app {
+namespace td::studio {
 
 // What a running job sees: a cancel flag to poll between units of work and a progress setter.
 class JobContext {
@@ -86,4 +86,4 @@ class Worker {
   std::thread m_thread;
 };
 
-}  // namespace td::app
+}  // namespace td::studio

@@ -1,8 +1,9 @@
 // The studio Session (see session.hpp): state changes on the UI thread, long work on the Worker.
-#include "app/session.hpp"
+#include "studio/session.hpp"
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <mutex>
@@ -14,10 +15,10 @@
 #include "engine/data/dataset.hpp"
 #include "engine/eval/from_scene.hpp"
 #include "engine/eval/pdm_score.hpp"
+#include "engine/eval/score_scene.hpp"
 #include "engine/model/config.hpp"
-#include "renderers/figure/figure.hpp"
 
-namespace td::app {
+namespace td::studio {
 
 namespace rt = td::engine::runtime;
 namespace data = td::engine::data;
@@ -32,16 +33,7 @@ constexpr size_t kSceneCacheSize = 64;
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
-
-std::string stem(const std::string& path) {
-  return std::filesystem::path(path).stem().string();
-}
 }  // namespace
-
-std::string randomInitConfig(const std::string& source) {
-  const std::string prefix = "random-init:";
-  return source.rfind(prefix, 0) == 0 ? source.substr(prefix.size()) : std::string();
-}
 
 TrainingRun parseTrainingLog(const std::string& text, const std::string& file) {
   TrainingRun run;
@@ -75,18 +67,18 @@ TrainingRun parseTrainingLog(const std::string& text, const std::string& file) {
 // case of a job racing the session's destructor).
 struct Session::WorkerCaches {
   std::mutex mutex;
-  std::map<std::pair<std::string, std::string>, std::shared_ptr<const fig::SceneSource>> sources;
+  std::map<std::pair<std::string, std::string>, std::shared_ptr<const SceneSource>> sources;
   std::map<std::string, std::shared_ptr<const ev::MetricCache>> metric;
   std::map<std::string, std::string> metricError;
 
-  std::shared_ptr<const fig::SceneSource> source(const std::string& dir, const std::string& preset) {
+  std::shared_ptr<const SceneSource> source(const std::string& dir, const std::string& preset) {
     std::lock_guard<std::mutex> lock(mutex);
     auto& s = sources[{dir, preset}];
-    if (!s) s = std::make_shared<fig::SceneSource>(dir, preset);
+    if (!s) s = std::make_shared<SceneSource>(dir, preset);
     return s;
   }
   // The scorer's per-scene cache; null with `error` set when the scene cannot be scored.
-  std::shared_ptr<const ev::MetricCache> metricFor(const fig::SceneSource& src,
+  std::shared_ptr<const ev::MetricCache> metricFor(const SceneSource& src,
                                                    const std::string& token, std::string& error) {
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -100,8 +92,7 @@ struct Session::WorkerCaches {
     try {
       const long i = src.evalSet().find(token);
       if (i < 0) throw Error("token '" + token + "' has no evaluation scene");
-      mc = std::make_shared<const ev::MetricCache>(
-          ev::buildMetricCache(ev::pdmSceneFromScene(src.evalSet().scene(size_t(i)))));
+      mc = ev::sceneMetricCache(src.evalSet().scene(size_t(i)));
     } catch (const std::exception& e) {
       error = e.what();
     }
@@ -119,12 +110,6 @@ SubScores subScores(const ev::PdmResult& r) {
   return {r.noAtFaultCollision, r.drivableAreaCompliance, r.drivingDirectionCompliance,
           r.timeToCollision,    r.egoProgress,            r.comfort,
           r.score};
-}
-
-std::vector<td::engine::Pose2> posesOf(const float* t, int n) {
-  std::vector<td::engine::Pose2> out;
-  for (int i = 0; i < n; ++i) out.emplace_back(t[3 * i], t[3 * i + 1], t[3 * i + 2]);
-  return out;
 }
 
 // The model input with the what-if overrides applied (Transfuser status: command one-hot, vx, vy).
@@ -153,14 +138,13 @@ rt::PlanRequest requestOf(const PlanParams& p, bool attention) {
 
 Session::Session(Options options)
     : m_options(std::move(options)), m_workerCaches(std::make_shared<WorkerCaches>()) {
-  m_params = m_options.params;
+  m_defaults = m_options.params.logged();  // what-if inputs never start a session
+  m_defaults.k = std::clamp(m_defaults.k, 1, kMaxSamples);
+  m_view = m_options.view;
+  m_recent = m_options.recent;
   for (const auto& c : m_options.checkpoints) loadModel(c);
   if (!m_options.dataDir.empty()) openDataset(m_options.dataDir);
-  if (!m_options.runs.empty()) {
-    Intents in;
-    in.loadRuns = m_options.runs;
-    beginFrame(in, 0.0);
-  }
+  for (const auto& r : m_options.runs) loadRun(r);
 }
 
 Session::~Session() {
@@ -175,7 +159,6 @@ void Session::reportError(const std::string& what) {
 
 bool Session::settle(double timeoutSeconds) {
   const auto t0 = std::chrono::steady_clock::now();
-  Intents none;
   for (;;) {
     const double left = timeoutSeconds - msSince(t0) / 1000.0;
     if (left <= 0) return false;
@@ -194,40 +177,36 @@ std::string Session::presetWanted() const {
 }
 
 void Session::loadModel(const std::string& source) {
+  remember("checkpoint", source);
   const int slot = int(m_models.size());
   ModelSlot s;
   s.source = source;
-  s.name = randomInitConfig(source).empty() ? stem(source) : source;
+  s.name = randomInitConfig(source).empty() ? std::filesystem::path(source).stem().string() : source;
   m_models.push_back(s);
   m_edits.emplace_back();
   for (auto& row : m_scenes) row.evals.resize(m_models.size());
   const uint64_t initSeed = m_options.initSeed;
   m_worker.submit("load " + s.name, "load", JobPriority::kInteractive,
                   [source, initSeed, slot, this](JobContext&) -> Completion {
-                    std::shared_ptr<const rt::Planner> planner;
-                    std::string preset, error;
+                    LoadedModel loaded;
+                    std::string error;
                     try {
-                      const std::string cfg = randomInitConfig(source);
-                      if (!cfg.empty())
-                        planner = rt::Planner::fromConfig(
-                            td::engine::model::loadModelConfig(cfg), initSeed);
-                      else
-                        planner = rt::Planner::load(source);
-                      preset = fig::presetForModel(planner->config());
+                      loaded = studio::loadModel(source, initSeed);
                     } catch (const std::exception& e) {
-                      error = "checkpoint '" + source + "' does not load: " + e.what();
+                      error = e.what();
                     }
                     // Runs on the UI thread: `this` outlives every completion (drained by it).
-                    return [this, slot, planner, preset, error] {
+                    return [this, slot, loaded, error] {
                       ModelSlot& m = m_models[size_t(slot)];
                       m.loading = false;
-                      m.planner = planner;
-                      m.preset = preset;
+                      m.planner = loaded.planner;
+                      m.preset = loaded.preset;
+                      if (!loaded.name.empty()) m.name = loaded.name;
                       m.error = error;
                       if (m.error.empty()) {
                         const std::string want = presetWanted();
-                        if (!want.empty() && want != preset)
-                          m.error = "config mismatch: '" + m.name + "' takes " + preset +
+                        if (!want.empty() && want != m.preset)
+                          m.error = "config mismatch: '" + m.name + "' takes " + m.preset +
                                     " inputs but the session runs " + want;
                       }
                       if (!m.error.empty()) {
@@ -240,7 +219,36 @@ void Session::loadModel(const std::string& source) {
                   });
 }
 
+void Session::remember(const std::string& kind, const std::string& path) {
+  if (path.empty() || !randomInitConfig(path).empty()) return;
+  const RecentFile f{kind, path};
+  m_recent.erase(std::remove(m_recent.begin(), m_recent.end(), f), m_recent.end());
+  m_recent.insert(m_recent.begin(), f);
+  if (m_recent.size() > kMaxRecent) m_recent.resize(kMaxRecent);
+}
+
+void Session::loadRun(const std::string& path) {
+  remember("run", path);
+  m_worker.submit("run " + path, "load", JobPriority::kInteractive,
+                  [path, this](JobContext&) -> Completion {
+                    TrainingRun run;
+                    const std::string file =
+                        std::filesystem::is_directory(path) ? path + "/train.jsonl" : path;
+                    try {
+                      run = parseTrainingLog(td::engine::readFile(file), file);
+                    } catch (const std::exception& e) {
+                      run.path = file;
+                      run.error = e.what();
+                    }
+                    return [this, run] {
+                      if (!run.error.empty()) reportError(run.error);
+                      m_runs.push_back(run);
+                    };
+                  });
+}
+
 void Session::openDataset(const std::string& dir) {
+  remember("dataset", dir);
   m_options.dataDir = dir;
   const uint64_t gen = ++m_datasetGeneration;
   m_worker.cancel("eval");
@@ -252,6 +260,10 @@ void Session::openDataset(const std::string& dir) {
   m_sceneIndex = -1;
   m_scene.reset();
   m_sceneCache.clear();
+  m_sceneParams.clear();
+  m_sceneError.clear();
+  m_datasetError.clear();
+  m_datasetLoading = true;
   m_evalDone = m_evalTotal = 0;
   m_worker.submit("open " + dir, "load", JobPriority::kInteractive,
                   [dir, gen, this](JobContext& ctx) -> Completion {
@@ -285,7 +297,9 @@ void Session::openDataset(const std::string& dir) {
                     }
                     return [this, gen, rows = std::move(rows), error]() mutable {
                       if (gen != m_datasetGeneration) return;
+                      m_datasetLoading = false;
                       if (!error.empty()) {
+                        m_datasetError = error;
                         reportError(error);
                         return;
                       }
@@ -328,10 +342,10 @@ void Session::selectScene(int index) {
   auto caches = m_workerCaches;
   m_worker.submit("scene " + token, "scene", JobPriority::kInteractive,
                   [dir, preset, token, caches, this](JobContext&) -> Completion {
-                    std::shared_ptr<const fig::SceneVisual> visual;
+                    std::shared_ptr<const LoadedScene> visual;
                     std::string error;
                     try {
-                      visual = std::make_shared<const fig::SceneVisual>(
+                      visual = std::make_shared<const LoadedScene>(
                           caches->source(dir, preset)->load(token));
                     } catch (const std::exception& e) {
                       error = "scene " + token + ": " + e.what();
@@ -355,15 +369,67 @@ void Session::selectScene(int index) {
 const PlanEntry* Session::plan(int m) const {
   if (!m_scene || m < 0 || m >= int(m_models.size()) || !m_models[size_t(m)].usable())
     return nullptr;
-  const PlanKey key{m_models[size_t(m)].name, m_scene->token, m_params, m_edits[size_t(m)]};
+  const PlanKey key{m_models[size_t(m)].source, m_scene->token, params(), m_edits[size_t(m)]};
   auto it = m_cache.find(key);
   return it == m_cache.end() ? nullptr : &it->second;
 }
 
-bool Session::planPending(int m) const {
-  if (!m_scene || m < 0 || m >= int(m_models.size())) return false;
-  const PlanKey key{m_models[size_t(m)].name, m_scene->token, m_params, m_edits[size_t(m)]};
-  return m_inFlight.count(key) > 0;
+int Session::firstPlanModel() const {
+  for (int m = 0; m < int(m_models.size()); ++m)
+    if (const PlanEntry* p = plan(m); p && p->run) return m;
+  return -1;
+}
+
+std::string Session::currentToken() const {
+  const SceneRow* row = currentRow();
+  return row ? row->token : std::string();
+}
+
+const PlanParams& Session::paramsFor(const std::string& token) const {
+  auto it = m_sceneParams.find(token);
+  return it == m_sceneParams.end() ? m_defaults : it->second;
+}
+
+std::vector<std::string> Session::whatIfEdits() const {
+  std::vector<std::string> out;
+  const PlanParams& p = params();
+  auto fmt = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1f", v);
+    return std::string(b);
+  };
+  if (p.command >= 0) out.push_back(std::string("command ") + commandName(p.command));
+  if (p.speed >= 0) out.push_back("speed " + fmt(p.speed) + " m/s");
+  if (whatIfScopedToScene()) {
+    const PlanParams& d = m_defaults;
+    if (p.k != d.k) out.push_back("K " + std::to_string(p.k));
+    if (p.seed != d.seed) out.push_back("seed " + std::to_string(p.seed));
+    if (p.steps != d.steps) out.push_back("steps " + std::to_string(p.steps));
+    if (p.eta != d.eta) out.push_back("eta " + fmt(p.eta));
+    if (p.precision != d.precision) out.push_back(p.precision);
+  }
+  for (const auto& e : m_edits)
+    if (e) {
+      out.push_back("dragged waypoint");
+      break;
+    }
+  return out;
+}
+
+std::string Session::waitingFor() const {
+  if (!m_datasetError.empty()) return "";  // the error banner says why
+  if (m_options.dataDir.empty()) return "no dataset: File > Open dataset";
+  if (m_datasetLoading) return "loading " + m_options.dataDir + " ...";
+  if (!m_sceneError.empty()) return "";
+  bool anyUsable = false, anyLoading = false;
+  for (const auto& m : m_models) anyUsable |= m.usable(), anyLoading |= m.loading;
+  if (!anyUsable) return anyLoading ? "loading checkpoint ..." : "no usable checkpoint: File > Open checkpoint";
+  if (!m_scene) return "loading scene ...";
+  for (int m = 0; m < int(m_models.size()); ++m)
+    if (const PlanEntry* p = plan(m); p && p->run) return "";
+  for (int m = 0; m < int(m_models.size()); ++m)
+    if (const PlanEntry* p = plan(m); p && !p->error.empty()) return "";
+  return "planning ...";
 }
 
 const std::optional<WaypointEdit>& Session::edit(int m) const {
@@ -381,7 +447,7 @@ void Session::requestPlans() {
   if (!m_scene) return;
   for (int m = 0; m < int(m_models.size()); ++m) {
     if (!m_models[size_t(m)].usable()) continue;
-    const PlanKey key{m_models[size_t(m)].name, m_scene->token, m_params, m_edits[size_t(m)]};
+    const PlanKey key{m_models[size_t(m)].source, m_scene->token, params(), m_edits[size_t(m)]};
     if (m_cache.count(key) || m_inFlight.count(key)) continue;
     requestPlan(m, key);
   }
@@ -392,6 +458,7 @@ void Session::requestPlan(int m, const PlanKey& key) {
   auto scene = m_scene;
   auto caches = m_workerCaches;
   const std::string dir = m_options.dataDir, preset = m_models[size_t(m)].preset;
+  const std::string name = m_models[size_t(m)].name;
   rt::PlanRequest req = requestOf(key.params, true);
   // A resumed plan starts from the base plan's x_t at the edited step with one waypoint moved.
   std::shared_ptr<const fig::ModelRun> base;
@@ -417,14 +484,14 @@ void Session::requestPlan(int m, const PlanKey& key) {
   }
   m_inFlight[key] = true;
   m_worker.submit(
-      "plan " + key.model + " " + key.token, "plan", JobPriority::kInteractive,
+      "plan " + name + " " + key.token, "plan", JobPriority::kInteractive,
       [=](JobContext& ctx) -> Completion {
         PlanEntry entry;
         try {
-          fig::SceneVisual input = *scene;
+          LoadedScene input = *scene;
           input.input = withOverrides(scene->input, key.params);
           const auto t0 = std::chrono::steady_clock::now();
-          fig::ModelRun run = fig::runModel(*planner, key.model, input, req);
+          fig::ModelRun run = runModel(*planner, name, input, req);
           entry.latencyMs = msSince(t0);
           if (base) {  // splice: the base trace up to the edit, then the resumed steps
             auto& tr = run.plan.trace;
@@ -452,19 +519,23 @@ void Session::requestPlan(int m, const PlanKey& key) {
             if (!mc) {
               scores->error = err;
             } else {
+              const auto all = ev::scoreTrajectories(*mc, run.plan.trajectories.data(), run.plan.k,
+                                                     run.plan.numPoses, "plan");
               for (int i = 0; i < run.plan.k; ++i) {
-                scores->samples.push_back(subScores(ev::scoreTrajectory(
-                    *mc, posesOf(run.plan.trajectory(i), run.plan.numPoses), "sample")));
+                scores->samples.push_back(subScores(all[size_t(i)]));
                 if (scores->best < 0 ||
                     scores->samples.back().score > scores->samples[size_t(scores->best)].score)
                   scores->best = i;
               }
+              // Every step's samples too: colouring by score is then real at any step.
+              scoreRun(run, *mc);
             }
           }
+          run.scoreError = scores->error;
           entry.run = std::make_shared<const fig::ModelRun>(std::move(run));
           entry.scores = scores;
         } catch (const std::exception& e) {
-          entry.error = "plan " + key.model + " on " + key.token + ": " + e.what();
+          entry.error = "plan " + name + " on " + key.token + ": " + e.what();
         }
         return [this, key, entry] {
           m_inFlight.erase(key);
@@ -485,7 +556,7 @@ void Session::startEval() {
   m_evalTotal = 0;
   auto caches = m_workerCaches;
   const std::string dir = m_options.dataDir;
-  const PlanParams params = m_params;
+  const PlanParams params = m_defaults;
   const uint64_t gen = m_datasetGeneration;
   for (int m = 0; m < int(m_models.size()); ++m) {
     const ModelSlot& slot = m_models[size_t(m)];
@@ -501,15 +572,16 @@ void Session::startEval() {
             SceneEval res;
             try {
               auto source = caches->source(dir, preset);
-              fig::SceneVisual visual = source->load(token);
+              LoadedScene visual = source->load(token);
               visual.input = withOverrides(visual.input, params);
               const auto plan = planner->plan(visual.input, requestOf(params, false));
               std::string err;
               auto mc = caches->metricFor(*source, token, err);
               if (!mc) throw Error(err);
               if (plan.numPoses != data::kTargetPoses) throw Error("plan is not 8 poses");
-              res.scores = subScores(ev::scoreTrajectory(
-                  *mc, posesOf(plan.trajectory(plan.chosen), plan.numPoses), token));
+              res.scores = subScores(
+                  ev::scoreTrajectories(*mc, plan.trajectory(plan.chosen), 1, plan.numPoses, token)
+                      .front());
             } catch (const std::exception& e) {
               res.error = e.what();
             }
@@ -527,33 +599,6 @@ void Session::startEval() {
   }
 }
 
-void Session::saveRecipe(const std::string& path, const std::vector<std::string>& views) const {
-  const SceneRow* row = currentRow();
-  if (!row) throw Error("save recipe: no scene selected");
-  fig::Recipe r;
-  r.data = m_options.dataDir;
-  r.tokens = {row->token};
-  for (const auto& m : m_models) {
-    if (!m.usable()) continue;
-    const std::string cfg = randomInitConfig(m.source);
-    if (!cfg.empty())
-      r.randomInit = cfg;
-    else
-      r.checkpoints.push_back(m.source);
-  }
-  if (!r.randomInit.empty() && !r.checkpoints.empty())
-    throw Error("save recipe: a recipe holds either checkpoints or one random-init model");
-  r.initSeed = m_options.initSeed;
-  r.figure.views = views.empty() ? std::vector<std::string>{"bev"} : views;
-  r.figure.step = m_step >= numSteps() ? -1 : m_step;
-  r.k = m_params.k;
-  r.steps = m_params.steps;
-  r.eta = m_params.eta;
-  r.seed = m_params.seed;
-  r.out = std::filesystem::path(path).replace_extension(".png").string();
-  td::engine::writeFileAtomic(path, fig::recipeToJson(r).dump(2) + "\n");
-}
-
 void Session::exportFinished(const std::string& path, const std::string& error) {
   m_exportStatus.lastError = error;
   if (error.empty())
@@ -562,114 +607,128 @@ void Session::exportFinished(const std::string& path, const std::string& error) 
     reportError("export " + path + ": " + error);
 }
 
-void Session::beginFrame(Intents& in, double dt) {
-  m_worker.drain(
-      [this](const std::string& label, const std::string& e) { reportError(label + ": " + e); });
+void Session::setParams(const PlanParams& in, bool allScenes) {
+  PlanParams p = in;
+  p.k = std::clamp(p.k, 1, kMaxSamples);
+  if (p.steps == 0 || p.steps < -1) p.steps = -1;
+  const std::string token = currentToken();
+  if (allScenes) {
+    m_defaults = p;
+    m_sceneParams.clear();
+  } else if (!token.empty()) {
+    if (p == m_defaults)
+      m_sceneParams.erase(token);
+    else
+      m_sceneParams[token] = p;
+  }
+  for (auto& e : m_edits) e.reset();
+  m_stepAtEnd = true;
+  m_highlight = -1;
+  requestPlans();
+}
 
+// One overload per command; Session::apply visits it. Each changes one piece of state.
+struct Session::Apply {
+  Session& s;
+  void operator()(const cmd::SelectScene& c) { s.selectScene(c.index); }
+  void operator()(const cmd::StepScene& c) {
+    if (s.m_visibleOrder.empty()) return;
+    auto it = std::find(s.m_visibleOrder.begin(), s.m_visibleOrder.end(), s.m_sceneIndex);
+    int pos = it == s.m_visibleOrder.end() ? 0 : int(it - s.m_visibleOrder.begin()) + c.delta;
+    pos = std::clamp(pos, 0, int(s.m_visibleOrder.size()) - 1);
+    s.selectScene(s.m_visibleOrder[size_t(pos)]);
+  }
+  void operator()(const cmd::SetVisibleOrder& c) { s.m_visibleOrder = c.order; }
+  void operator()(const cmd::SetStep& c) {
+    const int n = s.numSteps();
+    s.m_step = std::clamp(c.step, 0, n);
+    s.m_stepAtEnd = s.m_step == n;
+  }
+  void operator()(const cmd::StepBy& c) { (*this)(cmd::SetStep{s.m_step + c.delta}); }
+  void operator()(const cmd::TogglePlay&) {
+    s.m_playing = !s.m_playing;
+    s.m_playClock = 0;
+  }
+  void operator()(const cmd::Highlight& c) { s.m_highlight = c.sample; }
+  void operator()(const cmd::SetParams& c) {
+    if (c.params != s.params() || c.allScenes) s.setParams(c.params, c.allScenes);
+  }
+  void operator()(const cmd::ResetToLogged& c) {
+    for (auto& e : s.m_edits) e.reset();
+    if (c.allScenes) {
+      s.m_sceneParams.clear();
+      s.setParams(s.m_defaults.logged(), true);
+    } else {
+      s.setParams(s.params().logged(), false);
+    }
+  }
+  void operator()(const cmd::Resume& c) {
+    const int m = c.model;
+    if (m < 0 || m >= int(s.m_models.size()) || !s.m_models[size_t(m)].usable() || !s.m_scene)
+      return;
+    s.m_edits[size_t(m)] = c.edit;
+    const PlanKey key{s.m_models[size_t(m)].source, s.m_scene->token, s.params(),
+                      s.m_edits[size_t(m)]};
+    if (!s.m_cache.count(key) && !s.m_inFlight.count(key)) s.requestPlan(m, key);
+  }
+  void operator()(const cmd::ClearEdit&) {
+    for (auto& e : s.m_edits) e.reset();
+  }
+  void operator()(const cmd::StartEval&) { s.startEval(); }
+  void operator()(const cmd::CancelEval&) {
+    s.m_worker.cancel("eval");
+    s.m_evalTotal = s.m_evalDone;
+  }
+  void operator()(const cmd::CancelAll&) {
+    s.m_worker.cancelAll();
+    s.m_inFlight.clear();
+    s.m_evalTotal = s.m_evalDone;
+  }
+  void operator()(const cmd::OpenDataset& c) { s.openDataset(c.dir); }
+  void operator()(const cmd::LoadCheckpoint& c) { s.loadModel(c.source); }
+  void operator()(const cmd::LoadRun& c) { s.loadRun(c.path); }
+  void operator()(const cmd::SetBevCamera& c) {
+    s.m_view.bev = c.camera;
+    s.m_view.bev.span = std::clamp(c.camera.span, 4.0f, 400.0f);
+  }
+  void operator()(const cmd::SetColoring& c) { s.m_view.coloring = c.coloring; }
+  void operator()(const cmd::SetAnnotations& c) { s.m_view.annotations = c.show; }
+  void operator()(const cmd::SetAttention& c) { s.m_view.attention = c.selection; }
+  void operator()(const cmd::SetShowX0& c) { s.m_view.showX0 = c.show; }
+  void operator()(const cmd::Export& c) {
+    if (!s.m_scene) throw Error("export: no scene loaded");
+    if (s.firstPlanModel() < 0) throw Error("export: no plan to export yet");
+    s.m_exportOutbox.push_back(c.request);
+  }
+  void operator()(const cmd::CancelExport&) { s.m_exportCancel = true; }
+  void operator()(const cmd::ToggleHelp&) { s.m_help = !s.m_help; }
+  void operator()(const cmd::DismissErrors&) { s.m_errors.clear(); }
+};
+
+void Session::apply(const Command& c) {
   try {
-    if (in.openDataset) openDataset(*in.openDataset);
-    for (const auto& c : in.loadCheckpoints) loadModel(c);
-    for (const auto& path : in.loadRuns) {
-      m_worker.submit("run " + path, "load", JobPriority::kInteractive,
-                      [path, this](JobContext&) -> Completion {
-                        TrainingRun run;
-                        const std::string file =
-                            std::filesystem::is_directory(path) ? path + "/train.jsonl" : path;
-                        try {
-                          run = parseTrainingLog(td::engine::readFile(file), file);
-                        } catch (const std::exception& e) {
-                          run.path = file;
-                          run.error = e.what();
-                        }
-                        return [this, run] {
-                          if (!run.error.empty()) reportError(run.error);
-                          m_runs.push_back(run);
-                        };
-                      });
-    }
-    if (in.visibleOrder) m_visibleOrder = *in.visibleOrder;
-    if (in.selectScene) selectScene(*in.selectScene);
-    if (in.sceneDelta && !m_visibleOrder.empty()) {
-      auto it = std::find(m_visibleOrder.begin(), m_visibleOrder.end(), m_sceneIndex);
-      int pos = it == m_visibleOrder.end() ? 0 : int(it - m_visibleOrder.begin()) + *in.sceneDelta;
-      pos = std::clamp(pos, 0, int(m_visibleOrder.size()) - 1);
-      selectScene(m_visibleOrder[size_t(pos)]);
-    }
-    if (in.params && !(*in.params == m_params)) {
-      PlanParams p = *in.params;
-      p.k = std::clamp(p.k, 1, 64);
-      if (p.steps == 0 || p.steps < -1) p.steps = -1;
-      m_params = p;
-      for (auto& e : m_edits) e.reset();
-      m_stepAtEnd = true;
-      m_highlight = -1;
-      requestPlans();
-    }
-    if (in.clearEdit) {
-      for (auto& e : m_edits) e.reset();
-    }
-    if (in.resume) {
-      const int m = in.resume->first;
-      if (m >= 0 && m < int(m_models.size()) && m_models[size_t(m)].usable() && m_scene) {
-        m_edits[size_t(m)] = in.resume->second;
-        const PlanKey key{m_models[size_t(m)].name, m_scene->token, m_params, m_edits[size_t(m)]};
-        if (!m_cache.count(key) && !m_inFlight.count(key)) requestPlan(m, key);
-      }
-    }
-    const int n = numSteps();
-    if (in.setStep) m_step = std::clamp(*in.setStep, 0, n), m_stepAtEnd = m_step == n;
-    if (in.stepDelta) m_step = std::clamp(m_step + *in.stepDelta, 0, n), m_stepAtEnd = m_step == n;
-    if (in.togglePlay) {
-      m_playing = !m_playing;
-      m_playClock = 0;
-    }
-    if (in.highlightSample) m_highlight = *in.highlightSample;
-    if (in.startEval) startEval();
-    if (in.cancelEval) {
-      m_worker.cancel("eval");
-      m_evalTotal = m_evalDone;
-    }
-    if (in.cancelAll) {
-      m_worker.cancelAll();
-      m_inFlight.clear();
-      m_evalTotal = m_evalDone;
-    }
-    if (in.toggleHelp) m_help = !m_help;
-    if (in.dismissErrors) m_errors.clear();
-    if (in.saveRecipe) {
-      saveRecipe(*in.saveRecipe, in.exportViews);
-      m_exported.push_back(*in.saveRecipe);
-    }
-    if (in.exportPng || in.exportVideo) {
-      if (!exportHook) throw Error("export: no renderer attached");
-      ExportRequest r;
-      r.views = in.exportViews.empty() ? std::vector<std::string>{"bev"} : in.exportViews;
-      if (in.exportPng) {
-        r.path = *in.exportPng;
-        exportHook(r);
-      }
-      if (in.exportVideo) {
-        r.path = *in.exportVideo;
-        r.video = true;
-        r.fps = in.exportFps;
-        exportHook(r);
-      }
-    }
-    if (in.cancelExport && exportCancelHook) exportCancelHook();
+    std::visit(Apply{*this}, c);
   } catch (const std::exception& e) {
     reportError(e.what());
   }
-  in = Intents{};
-
-  if (m_playing) {
-    const int n = numSteps();
-    m_playClock += dt;
-    while (n > 0 && m_playClock >= 1.0 / kPlayFps) {
-      m_playClock -= 1.0 / kPlayFps;
-      m_step = m_step >= n ? 0 : m_step + 1;
-    }
-    m_stepAtEnd = m_step == n;
-  }
 }
 
-}  // namespace td::app
+void Session::advancePlayback(double dt) {
+  if (!m_playing) return;
+  const int n = numSteps();
+  m_playClock += dt;
+  while (n > 0 && m_playClock >= 1.0 / kPlayFps) {
+    m_playClock -= 1.0 / kPlayFps;
+    m_step = m_step >= n ? 0 : m_step + 1;
+  }
+  m_stepAtEnd = m_step == n;
+}
+
+void Session::beginFrame(CommandQueue& commands, double dt) {
+  m_worker.drain(
+      [this](const std::string& label, const std::string& e) { reportError(label + ": " + e); });
+  for (const Command& c : commands.take()) apply(c);
+  advancePlayback(dt);
+}
+
+}  // namespace td::studio

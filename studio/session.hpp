@@ -1,7 +1,10 @@
-// The studio's Session: the single owner of app state (dataset, checkpoints, selection, denoising
-// step, plan cache, evaluation scores, errors). Panels read it (const) and push Intents; the app
-// applies them at the start of the next frame. Long work runs on the Worker; results come back as
-// shared_ptr<const ...> values, so the UI thread never touches a tensor and never blocks.
+// The studio's Session: the single owner of studio state (dataset, checkpoints, selection, denoising
+// step, plans and their scores, what-if inputs per scene, view settings, errors). Panels read it
+// (const: beginFrame is the only mutator, and it runs before any panel draws) and push typed
+// commands (studio/commands.hpp), applied in order at the start of the next frame. Long work runs on
+// the Worker; results come back as shared_ptr<const ...> values, so the UI thread never touches a
+// tensor and never blocks. What the app must do for it (render an export) it collects in an outbox
+// the app drains; the Session never calls back into the app.
 #pragma once
 #include <array>
 #include <cstdint>
@@ -12,16 +15,16 @@
 #include <tuple>
 #include <vector>
 
-#include "app/worker.hpp"
-#include "renderers/figure/scene_visual.hpp"
+#include "studio/commands.hpp"
+#include "studio/scene_service.hpp"
+#include "studio/view_state.hpp"
+#include "studio/worker.hpp"
 
 namespace td::engine::eval {
 struct MetricCache;
 }
 
-namespace td::app {
-
-namespace fig = td::render::figure;
+namespace td::studio {
 
 // NAVSIM v1.1 sub-scores of one trajectory (engine/eval/pdm_score.hpp PdmResult, without states).
 struct SubScores {
@@ -35,29 +38,6 @@ struct SampleScores {
   std::string error;  // why the samples were not scored (e.g. a map-less scene)
 };
 
-// The sampling parameters a plan depends on (the what-if panel edits them).
-struct PlanParams {
-  int k = 10;
-  int steps = -1;     // DDIM steps; -1: the model's default
-  double eta = -1;    // -1: the model's default
-  uint64_t seed = 0;
-  int command = -1;   // driving command override 0..3 (left, forward, right, unknown); -1: logged
-  double speed = -1;  // ego speed override in m/s; < 0: logged
-  std::string precision = "fp32";  // fp32 or bf16 inference (PlanRequest::precision)
-  auto tie() const { return std::tie(k, steps, eta, seed, command, speed, precision); }
-  bool operator<(const PlanParams& o) const { return tie() < o.tie(); }
-  bool operator==(const PlanParams& o) const { return tie() == o.tie(); }
-};
-
-// A waypoint dragged at denoising step `step` (trace entry) of `sample`: denoising resumes there.
-struct WaypointEdit {
-  int step = 0, sample = 0, pose = 0;
-  float x = 0, y = 0;
-  auto tie() const { return std::tie(step, sample, pose, x, y); }
-  bool operator<(const WaypointEdit& o) const { return tie() < o.tie(); }
-  bool operator==(const WaypointEdit& o) const { return tie() == o.tie(); }
-};
-
 // The plan cache key: (checkpoint, scene, seed, K, steps, eta) plus the what-if overrides.
 struct PlanKey {
   std::string model, token;
@@ -68,7 +48,7 @@ struct PlanKey {
 };
 
 struct PlanEntry {
-  std::shared_ptr<const fig::ModelRun> run;
+  std::shared_ptr<const fig::ModelRun> run;  // with stepScores filled when the scene is scorable
   std::shared_ptr<const SampleScores> scores;
   double latencyMs = 0;  // wall time of the planner call (encode + denoise)
   std::string error;
@@ -76,7 +56,7 @@ struct PlanEntry {
 
 // A loaded (or failed) checkpoint.
 struct ModelSlot {
-  std::string name;  // file stem, or "random-init:<config>"
+  std::string name;  // modelName(): "<run folder>/step <N>", or "random-init:<config>"
   std::string source;  // the path or "random-init:<config>"
   std::shared_ptr<const td::engine::runtime::Planner> planner;
   std::string preset;  // sensor preset of its inputs
@@ -105,64 +85,27 @@ struct TrainingRun {
   std::string error;
 };
 
-// An export on the app's export thread (app/studio_export.hpp), as the Export panel shows it.
-struct ExportStatus {
-  bool running = false;    // one is rendering or waiting its turn
-  std::string path;        // the one rendering
-  int done = 0, total = 0;  // its frames rendered / to render
-  size_t queued = 0;       // waiting behind it
-  std::string lastError;   // of the last export that ended ("" when it succeeded)
-};
-
-// What the Export panel asks for: the views of the current scene as a PNG at the current step, or
-// an MP4 of its denoising steps 0..S (as `trajdiff render --video --video-mode steps`).
-struct ExportRequest {
-  std::string path;
-  std::vector<std::string> views;
-  bool video = false;
-  double fps = 4;
-};
-
-// Everything a panel may ask for; set by panels during a frame, applied at the start of the next.
-struct Intents {
-  std::optional<int> selectScene;  // index into Session::scenes()
-  std::optional<int> sceneDelta;   // +-1: next / previous scene of the browser's visible order
-  std::optional<int> setStep;      // trace entry 0..numSteps
-  std::optional<int> stepDelta;
-  bool togglePlay = false;
-  std::optional<int> highlightSample;  // -1 clears
-  std::optional<PlanParams> params;    // what-if: replan with these
-  std::optional<std::pair<int, WaypointEdit>> resume;  // (model slot, edit)
-  bool clearEdit = false;
-  bool startEval = false, cancelEval = false, cancelAll = false;
-  std::vector<std::string> loadCheckpoints;
-  std::optional<std::string> openDataset;
-  std::vector<std::string> loadRuns;
-  std::optional<std::string> exportPng, exportVideo, saveRecipe;
-  std::vector<std::string> exportViews;  // views for exportPng / exportVideo / saveRecipe (bev)
-  double exportFps = 4;                  // of exportVideo
-  bool cancelExport = false;
-  bool toggleHelp = false, dismissErrors = false;
-  std::optional<std::vector<int>> visibleOrder;  // the browser's filtered/sorted scene order
-};
-
 class Session {
  public:
   struct Options {
     std::string dataDir;
     std::vector<std::string> checkpoints;  // paths, or "random-init:<config>"
     std::vector<std::string> runs;         // training run folders or train.jsonl files
-    PlanParams params;
+    PlanParams params;                     // the session's defaults (what-if overrides cleared)
     uint64_t initSeed = 0;
+    ViewSettings view;
+    std::vector<RecentFile> recent;  // from the settings file, most recent first
   };
   explicit Session(Options options);
   ~Session();
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
-  // Frame start: runs finished jobs' completions, applies `in` (then clears it), advances playback
-  // by `dt` seconds. Never blocks.
-  void beginFrame(Intents& in, double dt);
+  // Frame start: runs finished jobs' completions, applies the queued commands in order (the queue
+  // is empty afterwards), advances playback by `dt` seconds. Never blocks.
+  void beginFrame(CommandQueue& commands, double dt);
+  // One command at once (tests and the session's own start-up); same as queueing it alone.
+  void apply(const Command& c);
   // Tests and scripted frames: wait until the worker is idle and every completion has run.
   bool settle(double timeoutSeconds = 60.0);
 
@@ -176,12 +119,22 @@ class Session {
                                                                    : nullptr;
   }
   // The loaded scene (null while loading or on error).
-  const std::shared_ptr<const fig::SceneVisual>& scene() const { return m_scene; }
+  const std::shared_ptr<const LoadedScene>& scene() const { return m_scene; }
   const std::string& sceneError() const { return m_sceneError; }
-  const PlanParams& params() const { return m_params; }
-  // The current plan of model slot `m` (null entry while it is being computed).
+  // The parameters the current scene is planned with: its what-if override, else the defaults.
+  const PlanParams& params() const { return paramsFor(currentToken()); }
+  const PlanParams& paramsFor(const std::string& token) const;
+  // The session's defaults (every scene without an override, "Evaluate all", the settings file).
+  const PlanParams& defaults() const { return m_defaults; }
+  // The current scene's active what-if edits against the log and the defaults, for the banner
+  // ("command left", "speed 5.0 m/s", "K 3", "dragged waypoint"); empty when it shows the log.
+  std::vector<std::string> whatIfEdits() const;
+  bool whatIfScopedToScene() const { return m_sceneParams.count(currentToken()) > 0; }
+  const ViewSettings& view() const { return m_view; }
+  // The current plan of model slot `m` (null while it is being computed).
   const PlanEntry* plan(int m) const;
-  bool planPending(int m) const;
+  // The first model slot with a plan of the current scene (-1 if none).
+  int firstPlanModel() const;
   const std::optional<WaypointEdit>& edit(int m) const;
   // The denoising step shown: trace entry 0..numSteps(); numSteps() is the final plan.
   int step() const { return m_step; }
@@ -198,45 +151,56 @@ class Session {
   double lastPlanLatencyMs() const { return m_lastLatencyMs; }
   Worker::Status workerStatus() const { return m_worker.status(); }
   const std::vector<std::string>& exported() const { return m_exported; }
+  // Datasets, checkpoints and runs opened (from the command line, File > Open or the settings file),
+  // most recent first, at most kMaxRecent.
+  const std::vector<RecentFile>& recent() const { return m_recent; }
   size_t cachedPlans() const { return m_cache.size(); }
-
-  // Export hooks the app fills in (rendering needs the GL side, which the session does not own):
-  // start (throws Error when there is nothing to export) and cancel.
-  std::function<void(const ExportRequest&)> exportHook;
-  std::function<void()> exportCancelHook;
   const ExportStatus& exportStatus() const { return m_exportStatus; }
-  // The app, at frame start: the export thread's state, and each export that ended (error "" on
-  // success, "cancelled", or why it failed: shown as an error).
+  // A short line for the status bar and the panels while nothing can be shown: "loading DIR ...",
+  // "planning ...", or "" when a plan is there; never "loading" after a failure.
+  std::string waitingFor() const;
+
+  // ---- app side (the outbox and what the export thread reports) ----
+  // Export requests queued since the last call (the app renders them; an error it throws goes to
+  // reportError) and whether the running export should be cancelled.
+  std::vector<ExportRequest> takeExportRequests() { return std::exchange(m_exportOutbox, {}); }
+  bool takeExportCancel() { return std::exchange(m_exportCancel, false); }
   void setExportStatus(const ExportStatus& st) {
     const std::string last = m_exportStatus.lastError;  // set by exportFinished, kept
     m_exportStatus = st;
     m_exportStatus.lastError = last;
   }
+  // Each export that ended: error "" on success, "cancelled", or why it failed (shown as an error).
   void exportFinished(const std::string& path, const std::string& error);
-
   void reportError(const std::string& what);
 
  private:
+  struct Apply;  // the std::visit visitor: one overload per command
+  std::string currentToken() const;
   void openDataset(const std::string& dir);
   void loadModel(const std::string& source);
+  void loadRun(const std::string& path);
   void selectScene(int index);
+  void setParams(const PlanParams& p, bool allScenes);
   void requestPlans();
   void requestPlan(int m, const PlanKey& key);
   void startEval();
-  void saveRecipe(const std::string& path, const std::vector<std::string>& views) const;
   std::string presetWanted() const;
+  void advancePlayback(double dt);
+  void remember(const std::string& kind, const std::string& path);
 
   Options m_options;
   Worker m_worker;
   std::vector<ModelSlot> m_models;
   std::vector<SceneRow> m_scenes;
-  std::shared_ptr<const fig::SceneSource> m_source;
-  std::string m_sourcePreset;
   int m_sceneIndex = -1;
-  std::shared_ptr<const fig::SceneVisual> m_scene;
-  std::string m_sceneError;
-  std::map<std::string, std::shared_ptr<const fig::SceneVisual>> m_sceneCache;
-  PlanParams m_params;
+  std::shared_ptr<const LoadedScene> m_scene;
+  std::string m_sceneError, m_datasetError;
+  bool m_datasetLoading = false;
+  std::map<std::string, std::shared_ptr<const LoadedScene>> m_sceneCache;
+  PlanParams m_defaults;
+  std::map<std::string, PlanParams> m_sceneParams;  // per-scene what-if overrides
+  ViewSettings m_view;
   std::map<PlanKey, PlanEntry> m_cache;
   std::map<PlanKey, bool> m_inFlight;
   std::vector<std::optional<WaypointEdit>> m_edits;  // per model slot
@@ -257,12 +221,13 @@ class Session {
   double m_lastLatencyMs = 0;
   std::vector<std::string> m_exported;
   ExportStatus m_exportStatus;
+  std::vector<ExportRequest> m_exportOutbox;
+  std::vector<RecentFile> m_recent;
+  bool m_exportCancel = false;
 };
 
-// "random-init:tiny" -> "tiny"; "" when `source` is a file path.
-std::string randomInitConfig(const std::string& source);
 // Parses a trainer JSONL log (one JSON object per line: numeric fields become series keyed by name,
 // x = "step"). Throws InputError naming the file and line.
 TrainingRun parseTrainingLog(const std::string& text, const std::string& file);
 
-}  // namespace td::app
+}  // namespace td::studio
