@@ -4,32 +4,42 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <map>
-#include <mutex>
 #include <tuple>
 
 #include "engine/core/error.hpp"
 
 namespace td::engine::eval {
 
-Eigen::VectorXd savgolWeights(int window, int polyOrder, int deriv, double delta, double at) {
-  // Centre positions for conditioning; the fit is exact least squares either way.
+namespace {
+// The polynomial basis (t - mid)^k at the window's positions; centred for conditioning, the fit is
+// exact least squares either way.
+Eigen::MatrixXd savgolBasis(int window, int polyOrder) {
   const double mid = 0.5 * (window - 1);
   Eigen::MatrixXd V(window, polyOrder + 1);
   for (int i = 0; i < window; ++i) {
     double p = 1.0;
     for (int k = 0; k <= polyOrder; ++k, p *= (i - mid)) V(i, k) = p;
   }
-  // Derivative of the basis t^k at t = at - mid.
-  const double t = at - mid;
+  return V;
+}
+// The deriv-th derivative of the basis at position `at`, divided by delta^deriv.
+Eigen::VectorXd savgolDerivative(int window, int polyOrder, int deriv, double delta, double at) {
+  const double t = at - 0.5 * (window - 1);
   Eigen::VectorXd e = Eigen::VectorXd::Zero(polyOrder + 1);
   for (int k = deriv; k <= polyOrder; ++k) {
     double c = 1.0;
     for (int r = 0; r < deriv; ++r) c *= (k - r);
     e(k) = c * std::pow(t, k - deriv) / std::pow(delta, deriv);
   }
+  return e;
+}
+}  // namespace
+
+Eigen::VectorXd savgolWeights(int window, int polyOrder, int deriv, double delta, double at) {
+  const Eigen::MatrixXd V = savgolBasis(window, polyOrder);
   // w^T x = e^T (V^T V)^{-1} V^T x
   const Eigen::MatrixXd vtv = V.transpose() * V;
-  return V * vtv.ldlt().solve(e);
+  return V * vtv.ldlt().solve(savgolDerivative(window, polyOrder, deriv, delta, at));
 }
 
 SavitzkyGolay::SavitzkyGolay(int length, int window, int polyOrder, int deriv, double delta) {
@@ -42,14 +52,43 @@ SavitzkyGolay::SavitzkyGolay(int length, int window, int polyOrder, int deriv, d
   const double pos = (window % 2 == 1) ? half : half - 0.5;
   const int before = (window - 1) / 2;
   const Eigen::VectorXd interior = savgolWeights(window, polyOrder, deriv, delta, pos);
-  for (int i = half; i < length - half; ++i)
+  m_window = window;
+  m_first.assign(length, 0);
+  for (int i = half; i < length - half; ++i) {
     m_weights.block(i, i - before, 1, window) = interior.transpose();
+    m_first[i] = i - before;
+  }
   for (int i = 0; i < half; ++i)
     m_weights.block(i, 0, 1, window) =
         savgolWeights(window, polyOrder, deriv, delta, i).transpose();
-  for (int i = length - half; i < length; ++i)
+  for (int i = length - half; i < length; ++i) {
     m_weights.block(i, length - window, 1, window) =
         savgolWeights(window, polyOrder, deriv, delta, i - (length - window)).transpose();
+    m_first[i] = length - window;
+  }
+  if (window == length) {
+    // Every row is the one fit over the whole signal, evaluated at position i.
+    const Eigen::MatrixXd V = savgolBasis(window, polyOrder);
+    const Eigen::MatrixXd vtv = V.transpose() * V;
+    m_fit = vtv.ldlt().solve(V.transpose());
+    m_eval.resize(length, polyOrder + 1);
+    for (int i = 0; i < length; ++i)
+      m_eval.row(i) = savgolDerivative(window, polyOrder, deriv, delta, i).transpose();
+  }
+}
+
+Eigen::VectorXd SavitzkyGolay::apply(const Eigen::VectorXd& x) const {
+  const Eigen::Index n = m_weights.rows();
+  if (x.size() != m_weights.cols()) throw Error("Savitzky-Golay filter applied to a signal of another length");
+  if (m_fit.size() > 0) return m_eval * (m_fit * x);
+  Eigen::VectorXd out(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double* w = m_weights.data() + i;  // column-major: row i steps by n
+    double sum = 0.0;
+    for (int k = m_first[i], e = m_first[i] + m_window; k < e; ++k) sum += w[k * n] * x(k);
+    out(i) = sum;
+  }
+  return out;
 }
 
 const char* comfortCheckName(int check) {
@@ -59,11 +98,9 @@ const char* comfortCheckName(int check) {
 }
 
 namespace {
-// Filters are cached per configuration: the scorer always uses the same few.
+// Filters are cached per configuration and thread: the scorer always uses the same few.
 const SavitzkyGolay& cachedFilter(int length, int window, int poly, int deriv, double delta) {
-  static std::mutex mutex;
-  static std::map<std::tuple<int, int, int, int, double>, SavitzkyGolay> cache;
-  std::lock_guard<std::mutex> lock(mutex);
+  thread_local std::map<std::tuple<int, int, int, int, double>, SavitzkyGolay> cache;
   const auto key = std::make_tuple(length, window, poly, deriv, delta);
   auto it = cache.find(key);
   if (it == cache.end())

@@ -16,11 +16,18 @@ namespace td::engine::eval {
 class SavitzkyGolay {
  public:
   SavitzkyGolay(int length, int window, int polyOrder, int deriv = 0, double delta = 1.0);
-  Eigen::VectorXd apply(const Eigen::VectorXd& x) const { return m_weights * x; }
+  // Row i of the weights has its non-zeros in columns m_first[i] .. m_first[i] + window - 1: the
+  // product runs over those only. A window as long as the signal fits one polynomial to all of it,
+  // so the weights have rank polyOrder + 1: the product is the fit's coefficients (m_fit x) evaluated
+  // at every position (m_eval).
+  Eigen::VectorXd apply(const Eigen::VectorXd& x) const;
   const Eigen::MatrixXd& weights() const { return m_weights; }
 
  private:
   Eigen::MatrixXd m_weights;
+  std::vector<int> m_first;
+  int m_window = 0;
+  Eigen::MatrixXd m_fit, m_eval;  // (polyOrder + 1) x length and length x (polyOrder + 1); empty when banded
 };
 
 // Least-squares weights that evaluate the deriv-th derivative (divided by delta^deriv) of a degree

@@ -31,6 +31,52 @@ bool pointInPolygon(const Polygon& poly, const Vec2& p) {
   return inside;
 }
 
+PolygonIndex::PolygonIndex(const Polygon& poly) : m_poly(poly), m_box(Aabb::of(poly)) {
+  const size_t n = poly.size();
+  if (n == 0) return;
+  // Two strips an edge: few edges a strip even where the polygon's edges crowd into a narrow band of
+  // y (a road along the x axis); at most 1024 strips. Horizontal edges are left out.
+  const size_t strips = std::clamp<size_t>(2 * n, 1, 1024);
+  const double height = m_box.maxY - m_box.minY;
+  m_stripHeight = height > 0.0 ? height / double(strips) : 1.0;
+  auto stripOf = [&](double y) {
+    const double s = std::floor((y - m_box.minY) / m_stripHeight);
+    return size_t(std::clamp(s, 0.0, double(strips - 1)));
+  };
+  std::vector<std::vector<uint32_t>> lists(strips);
+  for (size_t i = 0, j = n - 1; i < n; j = i++) {
+    // A horizontal edge never crosses a horizontal ray ((a.y > y) == (b.y > y) for every y).
+    if (poly[i].y() == poly[j].y()) continue;
+    const double y0 = std::min(poly[i].y(), poly[j].y()), y1 = std::max(poly[i].y(), poly[j].y());
+    for (size_t s = stripOf(y0), e = stripOf(y1); s <= e; ++s) lists[s].push_back(uint32_t(i));
+  }
+  m_stripStart.reserve(strips + 1);
+  for (const auto& l : lists) {
+    m_stripStart.push_back(uint32_t(m_edges.size()));
+    m_edges.insert(m_edges.end(), l.begin(), l.end());
+  }
+  m_stripStart.push_back(uint32_t(m_edges.size()));
+}
+
+bool PolygonIndex::contains(const Vec2& p) const {
+  if (m_poly.empty() || !m_box.contains(p)) return false;
+  const size_t strips = m_stripStart.size() - 1;
+  const double s = std::floor((p.y() - m_box.minY) / m_stripHeight);
+  const size_t strip = size_t(std::clamp(s, 0.0, double(strips - 1)));
+  const size_t n = m_poly.size();
+  bool inside = false;
+  for (uint32_t k = m_stripStart[strip]; k < m_stripStart[strip + 1]; ++k) {
+    const size_t i = m_edges[k], j = i == 0 ? n - 1 : i - 1;
+    const Vec2& a = m_poly[i];
+    const Vec2& b = m_poly[j];
+    if ((a.y() > p.y()) != (b.y() > p.y())) {
+      const double xCross = a.x() + (p.y() - a.y()) * (b.x() - a.x()) / (b.y() - a.y());
+      if (p.x() < xCross) inside = !inside;
+    }
+  }
+  return inside;
+}
+
 namespace {
 int orientation(const Vec2& a, const Vec2& b, const Vec2& c) {
   const double v = cross2(b - a, c - a);

@@ -2,6 +2,7 @@
 // Eigen).
 #pragma once
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "engine/core/se2.hpp"
@@ -31,6 +32,26 @@ inline double cross2(const Vec2& a, const Vec2& b) {
 // Even-odd ray casting; a point exactly on the boundary may land either way (measure zero,
 // shapely's `contains` excludes it, `intersects` includes it).
 bool pointInPolygon(const Polygon& poly, const Vec2& p);
+
+// A polygon prepared for many point queries: its bounding box and its edges sorted into horizontal
+// strips, each strip listing the non-horizontal edges whose y-range overlaps it. contains(p) runs pointInPolygon's
+// even-odd test (the same formula, so the same answer bit for bit) over only the edges of p's strip:
+// an edge the horizontal ray at p.y crosses spans p.y, so it is in that strip.
+class PolygonIndex {
+ public:
+  PolygonIndex() = default;
+  explicit PolygonIndex(const Polygon& poly);
+  bool contains(const Vec2& p) const;
+  const Aabb& box() const { return m_box; }
+  const Polygon& polygon() const { return m_poly; }
+
+ private:
+  Polygon m_poly;
+  Aabb m_box;
+  double m_stripHeight = 1.0;
+  std::vector<uint32_t> m_stripStart;  // edges of strip s: m_edges[m_stripStart[s] .. m_stripStart[s + 1])
+  std::vector<uint32_t> m_edges;       // edge i joins vertex i and vertex i - 1 (cyclically)
+};
 
 // Closed segments [a,b] and [c,d] share at least one point (touching counts, like shapely
 // intersects).

@@ -159,9 +159,9 @@ PdmObservation constantVelocityObservation(const std::vector<PdmTrack>& tracks, 
 
 DrivableIndex::DrivableIndex(const PdmMap& map) : m_lanes(map.lanes) {
   for (const DrivablePolygon& d : map.drivable)
-    m_drivable.push_back({d.polygon, Aabb::of(d.polygon), d.type});
+    m_drivable.push_back({PolygonIndex(d.polygon), d.type});
   for (const PdmLane& l : m_lanes) {
-    m_laneBoxes.push_back(Aabb::of(l.polygon));
+    m_lanePolygons.emplace_back(l.polygon);
     bool on = false;
     for (const std::string& id : map.routeLaneIds) on = on || id == l.id;
     m_onRoute.push_back(on);
@@ -170,21 +170,21 @@ DrivableIndex::DrivableIndex(const PdmMap& map) : m_lanes(map.lanes) {
 
 bool DrivableIndex::drivable(const Vec2& p) const {
   for (const Entry& e : m_drivable) {
-    if (e.box.contains(p) && pointInPolygon(e.polygon, p)) return true;
+    if (e.polygon.contains(p)) return true;
   }
   return false;
 }
 
 bool DrivableIndex::inIntersection(const Vec2& p) const {
   for (const Entry& e : m_drivable) {
-    if (e.type == DrivableType::Intersection && e.box.contains(p) && pointInPolygon(e.polygon, p))
+    if (e.type == DrivableType::Intersection && e.polygon.contains(p))
       return true;
   }
   return false;
 }
 
 bool DrivableIndex::inLane(size_t lane, const Vec2& p) const {
-  return m_laneBoxes[lane].contains(p) && pointInPolygon(m_lanes[lane].polygon, p);
+  return m_lanePolygons[lane].contains(p);
 }
 
 std::optional<size_t> DrivableIndex::startingLane(const Vec2& p) const {

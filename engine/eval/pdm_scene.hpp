@@ -145,13 +145,12 @@ class DrivableIndex {
 
  private:
   struct Entry {
-    Polygon polygon;
-    Aabb box;
+    PolygonIndex polygon;
     DrivableType type;
   };
   std::vector<Entry> m_drivable;
   std::vector<PdmLane> m_lanes;
-  std::vector<Aabb> m_laneBoxes;
+  std::vector<PolygonIndex> m_lanePolygons;
   std::vector<bool> m_onRoute;
 };
 

@@ -5,42 +5,30 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <tuple>
 
 #include "engine/core/error.hpp"
 
 namespace td::engine::eval {
 
-ReferenceProfiles fitReferenceProfiles(const std::vector<Pose2>& poses, const LqrParams& p) {
-  const int n = static_cast<int>(poses.size());
-  if (n < 4) throw Error("fitReferenceProfiles: need at least 4 poses");
-  const int m = n - 1;  // displacements
-  const double dt = p.dt;
-  // Least squares for x = [v0, a_0 .. a_{m-2}]: displacement_i = dt * (cos h_i, sin h_i) * v_i with
-  // v_i = v0 + dt * sum_{j<i} a_j, plus the velocity-fit penalty
-  // (_fit_initial_velocity_and_acceleration_profile; see LqrParams::intendedJerkPenalty for the
-  // penalty NAVSIM applies). Row i of A is u_i = dt*[1, dt (j<=i), 0 ...]
-  // times the unit heading, so A^T A and A^T y have closed forms.
+namespace {
+// The velocity fit's normal matrix A^T A + penalty depends only on the number of displacements, dt and
+// the penalty, not on the poses: its LDLT factorisation is computed once per thread and kept (a
+// scorer simulates every trajectory with the same few shapes).
+const Eigen::LDLT<Eigen::MatrixXd>& velocityFitFactor(int m, const LqrParams& p) {
+  using Key = std::tuple<int, double, double, bool>;
+  thread_local std::map<Key, Eigen::LDLT<Eigen::MatrixXd>> cache;
+  const Key key{m, p.dt, p.jerkPenalty, p.intendedJerkPenalty};
+  auto it = cache.find(key);
+  if (it != cache.end()) return it->second;
+  const double dt = p.dt, dt2 = dt * dt, dt3 = dt2 * dt, dt4 = dt2 * dt2;
+  // Row i of A is u_i = dt*[1, dt (j<=i), 0 ...] times the unit heading, so A^T A has a closed form.
   Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(m, m);
-  Eigen::VectorXd aty = Eigen::VectorXd::Zero(m);
-  std::vector<double> proj(m);  // displacement projected on the heading
-  for (int i = 0; i < m; ++i) {
-    const double h = poses[i].heading;
-    proj[i] =
-        std::cos(h) * (poses[i + 1].x - poses[i].x) + std::sin(h) * (poses[i + 1].y - poses[i].y);
-  }
-  const double dt2 = dt * dt, dt3 = dt2 * dt, dt4 = dt2 * dt2;
   ata(0, 0) = m * dt2;
   for (int k = 1; k < m; ++k) {
     ata(0, k) = ata(k, 0) = dt3 * (m - k);
     for (int j = 1; j < m; ++j) ata(j, k) = dt4 * (m - std::max(j, k));
-  }
-  {
-    double suffix = 0.0;
-    for (int i = m - 1; i >= 1; --i) {
-      suffix += proj[i];
-      aty(i) = dt2 * suffix;
-    }
-    aty(0) = dt * (suffix + proj[0]);
   }
   // Regularisation R = [0 | banded (M-2) x (M-1) matrix] on x = [v0, a_0 .. a_{M-2}]; we add
   // jerkPenalty * R^T R to A^T A. Column j + 1 of x is a_j.
@@ -58,7 +46,37 @@ ReferenceProfiles fitReferenceProfiles(const std::vector<Pose2>& poses, const Lq
     for (int r = 0; r < m - 3; ++r) ata(r + 1, r + 1) += p.jerkPenalty;
     addDifference(m - 2, m - 1);
   }
-  const Eigen::VectorXd x = ata.ldlt().solve(aty);
+  return cache.emplace(key, ata.ldlt()).first->second;
+}
+}  // namespace
+
+ReferenceProfiles fitReferenceProfiles(const std::vector<Pose2>& poses, const LqrParams& p) {
+  const int n = static_cast<int>(poses.size());
+  if (n < 4) throw Error("fitReferenceProfiles: need at least 4 poses");
+  const int m = n - 1;  // displacements
+  const double dt = p.dt;
+  // Least squares for x = [v0, a_0 .. a_{m-2}]: displacement_i = dt * (cos h_i, sin h_i) * v_i with
+  // v_i = v0 + dt * sum_{j<i} a_j, plus the velocity-fit penalty
+  // (_fit_initial_velocity_and_acceleration_profile; see LqrParams::intendedJerkPenalty for the
+  // penalty NAVSIM applies). Row i of A is u_i = dt*[1, dt (j<=i), 0 ...]
+  // times the unit heading, so A^T A and A^T y have closed forms.
+  Eigen::VectorXd aty = Eigen::VectorXd::Zero(m);
+  std::vector<double> proj(m);  // displacement projected on the heading
+  for (int i = 0; i < m; ++i) {
+    const double h = poses[i].heading;
+    proj[i] =
+        std::cos(h) * (poses[i + 1].x - poses[i].x) + std::sin(h) * (poses[i + 1].y - poses[i].y);
+  }
+  const double dt2 = dt * dt;
+  {
+    double suffix = 0.0;
+    for (int i = m - 1; i >= 1; --i) {
+      suffix += proj[i];
+      aty(i) = dt2 * suffix;
+    }
+    aty(0) = dt * (suffix + proj[0]);
+  }
+  const Eigen::VectorXd x = velocityFitFactor(m, p).solve(aty);
   ReferenceProfiles out;
   out.velocity.resize(m);
   out.acceleration.assign(x.data() + 1, x.data() + m);
@@ -67,33 +85,34 @@ ReferenceProfiles fitReferenceProfiles(const std::vector<Pose2>& poses, const Lq
 
   // Curvature: heading_disp_i = v_i dt * (k0 + dt * sum_{j<i} kr_j) with penalty
   // diag(initial 1e-10, curvature_rate 1e-2) (_fit_initial_curvature_and_curvature_rate_profile).
-  std::vector<double> y(m), v2(m), vy(m);
+  // NAVSIM solves the normal equations in c = [k0, kr_0 .. kr_{M-2}]. In the curvatures
+  // kappa_i = k0 + dt * sum_{j<i} kr_j (kappa_0 = k0, kr_j = (kappa_{j+1} - kappa_j) / dt) the same
+  // least-squares problem reads
+  //   sum_i (y_i - dt v_i kappa_i)^2 + l0 kappa_0^2 + (lr / dt^2) sum_j (kappa_{j+1} - kappa_j)^2,
+  // whose normal matrix is tridiagonal and positive definite (l0 > 0): the Thomas algorithm solves it
+  // in O(M), with the same minimiser as the dense system.
+  const double l0 = p.initialCurvaturePenalty, mu = p.curvatureRatePenalty / dt2;
+  std::vector<double> diag(m), rhs(m), cp(m);
   for (int i = 0; i < m; ++i) {
-    y[i] = wrapAngle(poses[i + 1].heading - poses[i].heading);
-    v2[i] = out.velocity[i] * out.velocity[i];
-    vy[i] = out.velocity[i] * y[i];
+    const double v = out.velocity[i];
+    const double y = wrapAngle(poses[i + 1].heading - poses[i].heading);
+    const int differences = (i > 0) + (i < m - 1);
+    diag[i] = dt2 * v * v + (i == 0 ? l0 : 0.0) + mu * differences;
+    rhs[i] = dt * v * y;
   }
-  std::vector<double> sv2(m + 1, 0.0), svy(m + 1, 0.0);  // suffix sums
-  for (int i = m - 1; i >= 0; --i) {
-    sv2[i] = sv2[i + 1] + v2[i];
-    svy[i] = svy[i + 1] + vy[i];
+  const double off = -mu;
+  cp[0] = off / diag[0];
+  rhs[0] /= diag[0];
+  for (int i = 1; i < m; ++i) {
+    const double den = diag[i] - off * cp[i - 1];
+    cp[i] = off / den;
+    rhs[i] = (rhs[i] - off * rhs[i - 1]) / den;
   }
-  Eigen::MatrixXd ctc(m, m);
-  Eigen::VectorXd cty(m);
-  ctc(0, 0) = dt2 * sv2[0] + p.initialCurvaturePenalty;
-  cty(0) = dt * svy[0];
-  for (int k = 1; k < m; ++k) {
-    ctc(0, k) = ctc(k, 0) = dt3 * sv2[k];
-    cty(k) = dt2 * svy[k];
-    for (int j = 1; j < m; ++j) ctc(j, k) = dt4 * sv2[std::max(j, k)];
-    ctc(k, k) += p.curvatureRatePenalty;
-  }
-  const Eigen::VectorXd c = ctc.ldlt().solve(cty);
-  out.curvatureRate.assign(c.data() + 1, c.data() + m);
   out.curvature.resize(m);
-  out.curvature[0] = c(0);
-  for (int i = 1; i < m; ++i)
-    out.curvature[i] = out.curvature[i - 1] + out.curvatureRate[i - 1] * dt;
+  out.curvature[m - 1] = rhs[m - 1];
+  for (int i = m - 2; i >= 0; --i) out.curvature[i] = rhs[i] - cp[i] * out.curvature[i + 1];
+  out.curvatureRate.resize(m - 1);
+  for (int j = 0; j + 1 < m; ++j) out.curvatureRate[j] = (out.curvature[j + 1] - out.curvature[j]) / dt;
   return out;
 }
 
@@ -132,22 +151,23 @@ void LqrTracker::track(int index, const EgoState& s, double& accelCmd,
       -(B * m_p.qLongitudinal * (v0 - vRef)) / (B * m_p.qLongitudinal * B + m_p.rLongitudinal);
 
   // 3. Lateral: propagate (lateral error, heading error, steering) over the horizon with the
-  // velocity profile v0 + j dt a, then a one-step LQR on the steering rate.
-  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d Bl = Eigen::Vector3d::Zero();
-  Eigen::Vector3d g = Eigen::Vector3d::Zero();
-  const Eigen::Vector3d in(0.0, 0.0, dt);
+  // velocity profile v0 + j dt a, then a one-step LQR on the steering rate. NAVSIM forms the
+  // horizon's transition matrix A = prod(step_j), input vector B and affine term g, then
+  // e = A x0 + g; propagating x0 (with the affine terms) and B through the steps directly gives the
+  // same e and B. Each step is the identity plus step(0,1) = v dt and step(1,2) = v dt / wheelbase.
+  double e0 = latErr, e1 = headErr, e2 = s.steeringAngle;
+  double b0 = 0.0, b1 = 0.0, b2 = 0.0;
   for (int j = 0; j < horizon; ++j) {
     const double v = v0 + j * dt * accelCmd;
-    Eigen::Matrix3d step = Eigen::Matrix3d::Identity();
-    step(0, 1) = v * dt;
-    step(1, 2) = v * dt / kEgoWheelBase;
-    Eigen::Vector3d affine(0.0, -v * curv[j] * dt, 0.0);
-    A = step * A;
-    Bl = step * Bl + in;
-    g = step * g + affine;
+    const double s01 = v * dt, s12 = v * dt / kEgoWheelBase;
+    e0 = e0 + s01 * e1;
+    e1 = e1 + s12 * e2 - v * curv[j] * dt;
+    b0 = b0 + s01 * b1;
+    b1 = b1 + s12 * b2;
+    b2 = b2 + dt;
   }
-  Eigen::Vector3d e = A * Eigen::Vector3d(latErr, headErr, s.steeringAngle) + g;
+  Eigen::Vector3d e(e0, e1, e2);
+  const Eigen::Vector3d Bl(b0, b1, b2);
   e(1) = std::atan2(std::sin(e(1)), std::cos(e(1)));
   e(2) = std::atan2(std::sin(e(2)), std::cos(e(2)));
   const Eigen::Vector3d q(m_p.qLateral[0], m_p.qLateral[1], m_p.qLateral[2]);
