@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
 #include "engine/eval/comfort.hpp"
 
@@ -65,4 +66,16 @@ TEST(EvalComfort, SmoothCruiseIsComfortableAndHardBrakeIsNot) {
   ok = comfortChecks(s);
   EXPECT_FALSE(ok[kLonAccel]);
   EXPECT_TRUE(ok[kLonJerk]);  // constant acceleration has no jerk
+}
+
+TEST(EvalSavgol, ApplyEqualsTheWeightMatrix) {
+  // apply() runs over each row's band, or through the whole-signal fit when the window is the
+  // signal: the same numbers as the dense weight matrix.
+  Eigen::VectorXd x(41);
+  for (int i = 0; i < 41; ++i) x(i) = std::sin(0.3 * i) + 0.01 * i * i;
+  for (auto [w, poly, deriv] : {std::tuple{5, 2, 1}, std::tuple{5, 3, 2}, std::tuple{8, 2, 0}, std::tuple{41, 2, 0}, std::tuple{41, 2, 1}}) {
+    const SavitzkyGolay f(41, w, poly, deriv, 0.1);
+    const Eigen::VectorXd want = f.weights() * x, got = f.apply(x);
+    for (int i = 0; i < 41; ++i) EXPECT_NEAR(got(i), want(i), 1e-9 * (1 + std::abs(want(i)))) << w << " " << i;
+  }
 }

@@ -1,6 +1,9 @@
 // Geometry used by the PDM scorer: point in polygon, segment and polygon intersection, polylines.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
+
 #include "engine/eval/geometry.hpp"
 
 using namespace td::engine;
@@ -69,4 +72,44 @@ TEST(EvalGeometry, PolylineProjectInterpolateOffset) {
   EXPECT_NEAR(left.points()[2].x(), 9.0, 1e-12);
   const Polyline mid = p.sub(5.0, 12.0);
   EXPECT_NEAR(mid.length(), 7.0, 1e-12);
+}
+
+TEST(EvalGeometry, PolygonIndexAnswersAsPointInPolygon) {
+  // The strip index must give pointInPolygon's answer bit for bit: a concave L, a road band whose
+  // long sides are runs of collinear horizontal edges (the case the strips leave out), a star, and a
+  // polygon flat in y.
+  std::vector<Polygon> polys;
+  polys.push_back({Vec2(0, 0), Vec2(2, 0), Vec2(2, 1), Vec2(1, 1), Vec2(1, 2), Vec2(0, 2)});
+  Polygon band;
+  for (double x = -60; x <= 60; x += 5) band.emplace_back(x, -1.75);
+  for (int k = 0; k <= 18; ++k) band.emplace_back(60 + 81.75 * std::sin(k * 0.0873), 80 - 81.75 * std::cos(k * 0.0873));
+  for (int k = 18; k >= 0; --k) band.emplace_back(60 + 78.25 * std::sin(k * 0.0873), 80 - 78.25 * std::cos(k * 0.0873));
+  for (double x = 60; x >= -60; x -= 5) band.emplace_back(x, 1.75);
+  polys.push_back(band);
+  Polygon star;
+  for (int k = 0; k < 14; ++k) {
+    const double r = k % 2 ? 1.0 : 3.0, a = k * 2 * kPi / 14;
+    star.emplace_back(r * std::cos(a), r * std::sin(a));
+  }
+  polys.push_back(star);
+  polys.push_back({Vec2(0, 1), Vec2(5, 1), Vec2(9, 1)});
+  uint64_t state = 12345;
+  auto uniform = [&](double lo, double hi) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * double(state >> 11) / double(1ULL << 53);
+  };
+  for (const Polygon& poly : polys) {
+    const PolygonIndex index(poly);
+    const Aabb box = Aabb::of(poly);
+    int inside = 0;
+    for (int i = 0; i < 20000; ++i) {
+      // Points in and around the box, and points exactly on vertex heights (strip edges, ties).
+      Vec2 p(uniform(box.minX - 1, box.maxX + 1), uniform(box.minY - 1, box.maxY + 1));
+      if (i % 4 == 0) p.y() = poly[size_t(i / 4) % poly.size()].y();
+      ASSERT_EQ(index.contains(p), pointInPolygon(poly, p)) << "polygon of " << poly.size() << " vertices, point " << p.transpose();
+      inside += index.contains(p);
+    }
+    if (poly.size() > 3) EXPECT_GT(inside, 0);
+  }
+  EXPECT_FALSE(PolygonIndex(Polygon{}).contains(Vec2(0, 0)));
 }

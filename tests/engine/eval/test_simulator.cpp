@@ -1,6 +1,8 @@
 // Trajectory pipeline and the LQR + kinematic bicycle simulator: hand-checked cases and tracking.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 #include "engine/core/error.hpp"
@@ -180,5 +182,54 @@ TEST(EvalSimulator, StopsWithTheStoppingController) {
   for (const auto& s : sim) {
     EXPECT_DOUBLE_EQ(s.x, 0.0);
     EXPECT_DOUBLE_EQ(s.vx, 0.0);
+  }
+}
+
+TEST(EvalSimulator, CurvatureFitIsNavsimsDenseLeastSquares) {
+  // NAVSIM solves the curvature fit's normal equations in [k0, kr_0 .. kr_{M-2}]; we solve the
+  // equivalent tridiagonal system in the curvatures. Both must give the same profile: a bend at
+  // rising speed, a stop-and-go and a standstill.
+  auto dense = [](const std::vector<Pose2>& poses, const std::vector<double>& v, const LqrParams& p) {
+    const int m = int(poses.size()) - 1;
+    const double dt = p.dt;
+    Eigen::MatrixXd C = Eigen::MatrixXd::Zero(m, m);
+    Eigen::VectorXd y(m);
+    for (int i = 0; i < m; ++i) {
+      y(i) = wrapAngle(poses[i + 1].heading - poses[i].heading);
+      C(i, 0) = v[i] * dt;
+      for (int k = 1; k <= i; ++k) C(i, k) = v[i] * dt * dt;
+    }
+    Eigen::VectorXd pen = Eigen::VectorXd::Constant(m, p.curvatureRatePenalty);
+    pen(0) = p.initialCurvaturePenalty;
+    const Eigen::MatrixXd ctc = C.transpose() * C + Eigen::MatrixXd(pen.asDiagonal());
+    const Eigen::VectorXd c = ctc.ldlt().solve(C.transpose() * y);
+    std::vector<double> kappa(m);
+    kappa[0] = c(0);
+    for (int i = 1; i < m; ++i) kappa[i] = kappa[i - 1] + c(i) * dt;
+    return kappa;
+  };
+  std::vector<std::vector<Pose2>> cases(3);
+  double x = 0, yv = 0, h = 0;
+  for (int k = 0; k < 41; ++k) {
+    cases[0].emplace_back(x, yv, h);
+    const double v = 3.0 + 0.2 * k;
+    x += v * 0.1 * std::cos(h);
+    yv += v * 0.1 * std::sin(h);
+    h += 0.002 * k;
+  }
+  x = 0;
+  for (int k = 0; k < 41; ++k) {
+    cases[1].emplace_back(x, 0.01 * std::sin(0.3 * k), 0.02 * std::cos(0.3 * k));
+    x += 0.1 * std::max(0.0, 4.0 * std::sin(0.2 * k));
+  }
+  for (int k = 0; k < 41; ++k) cases[2].emplace_back(5.0, 2.0, 0.3);
+  const LqrParams p;
+  for (size_t c = 0; c < cases.size(); ++c) {
+    const auto prof = fitReferenceProfiles(cases[c], p);
+    const auto want = dense(cases[c], prof.velocity, p);
+    ASSERT_EQ(prof.curvature.size(), want.size());
+    for (size_t i = 0; i < want.size(); ++i) EXPECT_NEAR(prof.curvature[i], want[i], 1e-7) << "case " << c << " i " << i;
+    for (size_t i = 0; i + 1 < want.size(); ++i)
+      EXPECT_NEAR(prof.curvatureRate[i], (prof.curvature[i + 1] - prof.curvature[i]) / p.dt, 1e-9);
   }
 }
