@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <map>
 #include <optional>
 #include <set>
@@ -175,13 +176,16 @@ TEST(WorldEvents, LeadBrakesCutInsAndRestarts) {
     }
     {
       const auto s = sim20(Scenario::kRedLightStart, seed * 19);
-      // Started at rest: it ends up moving.
-      restarts += s.log.frames.front().ego.vx < 0.01 && s.log.frames.back().ego.vx > 2.0;
+      // Started at rest: it moves off (above 2 m/s at some frame). Not "moving at the end": a log has
+      // several events, and an ego that restarted may stop again for the next light or a lead.
+      double vMax = 0.0;
+      for (const auto& f : s.log.frames) vMax = std::max(vMax, f.ego.vx);
+      restarts += s.log.frames.front().ego.vx < 0.01 && vMax > 2.0;
     }
   }
   EXPECT_GE(hardStops, 5);
   EXPECT_GE(cutIns, 4);
-  EXPECT_GE(restarts, 4);  // 4 of 6 on merged main (5 on the world branch alone): cause not yet found, see the session-8 note
+  EXPECT_GE(restarts, 6);
 }
 
 // On a one-lane road the expert passes a broken-down car through the oncoming lane and returns.
