@@ -67,6 +67,24 @@ grep -q "^interrupted at step $t_step " "$W/t.out" || fail "SIGTERM committed st
 read -r _ t_sig < <("$PY" "$CHECK" "$W/t")
 [ "$t_sig" = "$ref_sig" ] || fail "SIGTERM-interrupted and resumed run differs"
 
+# --save-minutes: with step-count saves off, the time-based save alone commits pairs during the run
+# (12 ms here, so after every step); with both off a SIGKILL leaves nothing to resume.
+for mode in minutes none; do
+  flags=(--save-every 0 --save-minutes 0); [ $mode = minutes ] && flags=(--save-every 0 --save-minutes 0.0002)
+  "$TD" train "${common[@]}" --out "$W/m-$mode" "${flags[@]}" >/dev/null 2>&1 &
+  pid=$!
+  for _ in $(seq 1 1200); do [ "$(cat "$W/m-$mode/train.jsonl" 2>/dev/null | wc -l)" -ge 4 ] && break; sleep 0.02; done
+  kill -KILL $pid 2>/dev/null || fail "--save-minutes run ($mode) ended before the kill"
+  wait $pid 2>/dev/null || true
+  if [ $mode = minutes ]; then
+    [ -L "$W/m-$mode/last" ] || fail "--save-minutes 0.0002 committed nothing before the kill"
+    read -r m_step _ < <("$PY" "$CHECK" "$W/m-$mode") || fail "--save-minutes pair does not verify"
+    [ "$m_step" -ge 1 ] && [ "$m_step" -lt $STEPS ] || fail "--save-minutes pair at step $m_step"
+  else
+    [ ! -e "$W/m-$mode/last" ] || fail "with --save-every 0 --save-minutes 0 a pair was committed before the end"
+  fi
+done
+
 # A full disk: a pair committed at step 4, then a resume whose saves cannot be written.
 "$TD" train "${common[@]}" --out "$W/f" --save-every 4 --max-steps 4 >/dev/null
 before=$(readlink "$W/f/last")
