@@ -68,6 +68,9 @@ void writeFileAtomicWith(const std::string& path,
     std::error_code ec;
     fs::rename(tmp, target, ec);
     if (ec) throw InputError(path, "cannot rename temporary file into place: " + ec.message());
+    // The rename lives in the folder's entries: fsync the folder too, so that after a power cut the
+    // path holds the new file (not the old one, nor nothing).
+    fsyncDirectory(parentOf(path));
   } catch (...) {
     std::error_code ec;
     fs::remove(tmp, ec);
