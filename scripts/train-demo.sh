@@ -80,7 +80,7 @@ ev() {  # name, eval flags...
   local name=$1; shift
   [ -f "$OUT/eval/$name.json" ] || "$TD" eval --data "$OUT/test-data" --split test --quiet \
     --csv "$OUT/eval/$name.csv" --json "$OUT/eval/$name.json" "$@" > "$OUT/eval/$name.txt"
-  head -3 "$OUT/eval/$name.txt" | tail -2
+  grep -E "^(select|all )" "$OUT/eval/$name.txt" | sed "s/^/  $name: /"
 }
 ev trajdiff --ckpt "$OUT/run/last.ckpt"
 ev trajdiff-k10 --ckpt "$OUT/run/last.ckpt" --k 10 --select oracle
