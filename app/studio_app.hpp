@@ -70,16 +70,12 @@ class StudioApp {
   Session& session() { return *m_session; }
   td::panels::PanelContext& context() { return m_ctx; }
   std::vector<std::unique_ptr<td::panels::Panel>>& panels() { return m_panels; }
-  td::panels::FileBrowser& fileBrowser() { return *m_browser; }
   // Resizes the window (GLFW) or the off-screen framebuffer (OSMesa); the layout reflows on the
   // next frame.
   void resize(int width, int height);
-  // The next rendered frame is written to `path` as PNG.
-  void requestScreenshot(const std::string& path) { m_shots.push_back(path); }
   // Pixels of the last rendered frame (RGB).
   td::render::Image8 lastFrame() const { return m_lastFrame; }
   void keepLastFrame(bool keep) { m_keepFrame = keep; }
-  double lastFrameMs() const { return m_lastFrameMs; }
   const FrameProfile& lastProfile() const { return m_profile; }
   // Commands applied at the start of the next frame (benchmarks and tests add their own).
   CommandQueue& commands() { return m_commands; }

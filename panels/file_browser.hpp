@@ -23,7 +23,6 @@ class FileBrowser {
   enum class Kind { kDataset, kCheckpoint, kRun };
   // Opens the browser for `kind` in `startDir` (the current directory when empty).
   void open(Kind kind, const std::string& startDir);
-  bool isOpen() const { return m_open; }
   // The browser window while open; choosing pushes the command and closes it.
   void draw(const Session& s, CommandQueue& q);
 

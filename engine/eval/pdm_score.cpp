@@ -56,11 +56,4 @@ PdmResult scoreTrajectory(const MetricCache& cache, const std::vector<Pose2>& po
   return r;
 }
 
-double meanScore(const std::vector<PdmResult>& results) {
-  if (results.empty()) return 0.0;
-  double s = 0.0;
-  for (const PdmResult& r : results) s += r.score;
-  return s / static_cast<double>(results.size());
-}
-
 }  // namespace td::engine::eval

@@ -54,7 +54,4 @@ struct PdmResult {
 PdmResult scoreTrajectory(const MetricCache& cache, const std::vector<Pose2>& poses,
                           const std::string& source = "trajectory");
 
-// Mean of the per-scene scores (run_pdm_score.py: pdm_score_df['score'].mean()).
-double meanScore(const std::vector<PdmResult>& results);
-
 }  // namespace td::engine::eval

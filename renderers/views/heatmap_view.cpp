@@ -16,11 +16,6 @@ void heatmapRange(const HeatmapView& v, double& vmin, double& vmax) {
   if (vmax - vmin < 1e-9) vmax = vmin + 1e-9;
 }
 
-Rect squareIn(const Rect& r) {
-  const float s = std::floor(std::min(r.w, r.h));
-  return Rect{std::round(r.x + 0.5f * (r.w - s)), std::round(r.y + 0.5f * (r.h - s)), s, s};
-}
-
 void drawGrid(ImDrawList& dl, const Rect& r, int n, const std::vector<float>& values, Colormap map,
               double vmin, double vmax, unsigned alpha) {
   if (n <= 0 || values.size() != size_t(n) * n) return;

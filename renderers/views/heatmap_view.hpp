@@ -23,7 +23,6 @@ void heatmapRange(const HeatmapView& v, double& vmin, double& vmax);
 // (forward) points up and y (left) points left, as in the BEV view.
 void drawGrid(ImDrawList& dl, const Rect& r, int n, const std::vector<float>& values, Colormap map,
               double vmin, double vmax, unsigned alpha = 255);
-Rect squareIn(const Rect& r);
 
 // Where drawHeatmap puts its grids in `r`: the squares of prediction, target and difference (one
 // when there is no target), left to right, each followed by room for its colour bar (prediction
