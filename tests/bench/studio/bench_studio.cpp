@@ -111,10 +111,12 @@ int main(int argc, char** argv) {
       data = tmp + "/data";
       std::cerr << "bench_studio: no demo dataset; generating a 1-log small dataset in " << data
                 << "\n";
-      if (callCommand(app::cmdGen, {"gen", "--out", data, "--logs", "1", "--seed", "2026",
-                                    "--config", "small", "--split-ratios", "1,0,0", "--quiet"}) !=
-          0)
-        throw engine::Error("dataset generation failed");
+      // gen prints its summary on stdout; stdout is this benchmark's JSON, so it goes to stderr.
+      std::streambuf* out = std::cout.rdbuf(std::cerr.rdbuf());
+      const int rc = callCommand(app::cmdGen, {"gen", "--out", data, "--logs", "1", "--seed", "2026",
+                                               "--config", "small", "--split-ratios", "1,0,0", "--quiet"});
+      std::cout.rdbuf(out);
+      if (rc != 0) throw engine::Error("dataset generation failed");
     }
     const std::string ckpt = args.get("ckpt", src + "/assets/demo/trajdiff_small.ckpt");
     app::StudioOptions o;
