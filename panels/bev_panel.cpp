@@ -49,11 +49,14 @@ class BevPanel : public Panel {
     if (bevNavigate(cv, cam)) q.push(cmd::SetBevCamera{cam});
     const auto& run = *s.plan(m)->run;
     const auto bev = sessionBev(s, run, s.step());
-    m_cache.draw(*cv.dl, cv.rect, bevKey(s, run, s.step(), ctx),
-                 [&](ImDrawList& dl, const R::Rect& r) { R::drawBev(dl, r, bev, ctx.style); });
+    m_cache.draw(
+        *cv.dl, cv.rect, bevKey(s, run, s.step(), ctx),
+        [&](ImDrawList& dl, const R::Rect& r) { R::drawBevContent(dl, r, bev, ctx.style); });
     if (view.showX0) fig::drawX0(*cv.dl, cv.rect, bev, run, s.step());
     const auto& layer = bev.layers.back();
     drawHighlight(*cv.dl, cv.rect, bev, layer, s.highlightedSample());
+    // The legend, colour bar, scale bar and title over the overlays (as in an exported figure).
+    R::drawBevLabels(*cv.dl, cv.rect, bev, ctx.style);
     if (cv.hovered) {
       const ImVec2 p = bevPoint(cv, view.bev);
       const int near = nearestSample(layer, p.x, p.y, 1.5f);

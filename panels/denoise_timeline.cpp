@@ -79,6 +79,7 @@ class DenoiseTimeline : public Panel {
     PlotOptions po;
     po.title = "did the denoiser do anything?";
     po.xLabel = "step";
+    po.integerX = true;
     po.cursorX = s.step();
     po.yLabel[0] = "m";
     // Hovered, the plot follows the mouse (read-out): drawn straight; else one texture per step.

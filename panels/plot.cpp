@@ -61,9 +61,23 @@ void drawPlot(ImDrawList& dl, const R::Rect& r, const std::vector<PlotSeries>& s
     dl.PopClipRect();
     return;
   }
-  // Margins wide enough for the tick labels of each axis in use.
+  // The legend: in a column of its own right of the axes, from under the title down, when the plot
+  // is wide enough (so it covers neither the lines nor the x ticks of a short plot), in as many
+  // columns as its entries need to fit the height; else inside the axes' top right.
+  float entryW = 0;
+  for (const auto& s : series) entryW = std::max(entryW, R::textSize(st, s.label).x);
+  entryW += 8;
+  const int n = int(series.size());
+  const float legendTop = r.y + lineH + 6;
+  const int rowsFit = std::max(1, int((r.y + r.h - legendTop - 6) / (lineH + 2)));
+  const int legendCols = n == 0 ? 0 : (n + rowsFit - 1) / rowsFit;
+  const int legendRows = legendCols == 0 ? 0 : (n + legendCols - 1) / legendCols;
+  const float legendW = legendCols * entryW;
+  const bool legendOutside = n > 0 && r.w >= 2.5f * legendW;
+  // Margins wide enough for the tick labels of each axis in use (and the legend column).
   const float left = 10 + R::textSize(st, "-0.000e+00").x * (have[0] ? 0.75f : 0.0f);
-  const float right = 10 + R::textSize(st, "-0.000e+00").x * (have[1] ? 0.75f : 0.0f);
+  const float right = 10 + R::textSize(st, "-0.000e+00").x * (have[1] ? 0.75f : 0.0f) +
+                      (legendOutside ? legendW + 8 : 0.0f);
   const float top = lineH + 8 + (opt.yLabel[0].empty() && opt.yLabel[1].empty() ? 0 : lineH + 2);
   const R::Rect a{r.x + left, r.y + top, std::max(10.0f, r.w - left - right),
                   std::max(10.0f, r.h - top - 2 * lineH - 8)};
@@ -74,6 +88,7 @@ void drawPlot(ImDrawList& dl, const R::Rect& r, const std::vector<PlotSeries>& s
   const ImU32 gridCol = R::withAlpha(st.grid, 150);
   // x ticks and vertical gridlines.
   for (double t : niceTicks(x0, x1, std::max(2, int(a.w / 90)))) {
+    if (opt.integerX && t != std::round(t)) continue;
     const float x = px(t);
     dl.AddLine({x, a.y}, {x, a.y + a.h}, gridCol);
     R::drawText(dl, st, {x, a.y + a.h + 3}, st.dimText, R::formatValue(t, 4), {0.5f, 0});
@@ -115,18 +130,18 @@ void drawPlot(ImDrawList& dl, const R::Rect& r, const std::vector<PlotSeries>& s
     if (pts.size() > 1) dl.AddPolyline(pts.data(), int(pts.size()), s.color, 0, 1.5f);
   }
   dl.PopClipRect();
-  // Legend: top right inside the axes, on a backing box.
+  // Legend on a backing box.
   if (!series.empty()) {
-    float w = 0;
-    for (const auto& s : series) w = std::max(w, R::textSize(st, s.label).x);
-    const float h = series.size() * (lineH + 2) + 4;
-    const ImVec2 p0{a.x + a.w - w - 12, a.y + 4};
-    dl.AddRectFilled(p0, {p0.x + w + 8, p0.y + h}, R::withAlpha(st.panel, 220));
-    float ly = p0.y + 2;
-    for (const auto& s : series) {
-      R::drawText(dl, st, {p0.x + 4, ly}, s.color, s.label);
-      ly += lineH + 2;
-    }
+    // Inside the axes it is one column (a narrow plot has no room beside it either).
+    const int rows = legendOutside ? legendRows : n;
+    const ImVec2 p0 = legendOutside ? ImVec2{r.x + r.w - legendW - 6, legendTop}
+                                    : ImVec2{a.x + a.w - entryW - 4, a.y + 4};
+    const float boxW = legendOutside ? legendW : entryW;
+    const float boxH = rows * (lineH + 2) + 4;
+    dl.AddRectFilled(p0, {p0.x + boxW, p0.y + boxH}, R::withAlpha(st.panel, 220));
+    for (int i = 0; i < n; ++i)
+      R::drawText(dl, st, {p0.x + 4 + (i / rows) * entryW, p0.y + 2 + (i % rows) * (lineH + 2)},
+                  series[size_t(i)].color, series[size_t(i)].label);
   }
   // Value under the mouse: the nearest point in x of each series, on a backing box.
   if (a.contains(mouse)) {

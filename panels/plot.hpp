@@ -23,6 +23,7 @@ struct PlotOptions {
   std::string title, xLabel;
   double cursorX = -1e300;  // draw a vertical line here when in range
   bool logY = false;                  // the left axis on a log scale (the right one stays linear)
+  bool integerX = false;              // x ticks on whole numbers only (denoising steps)
   std::string yLabel[2];              // unit of each axis ("m", "loss", "PDMS")
 };
 

@@ -30,7 +30,12 @@ class SceneBrowser : public Panel {
     probe("split");
     ImGui::SameLine();
     ImGui::SetNextItemWidth(-1);
-    ImGui::InputTextWithHint("##search", "search token / log / type", m_search, sizeof(m_search));
+    // The long hint only where it fits the field (a narrow browser at 1280x720 would clip it).
+    const char* hint = "search token / log / type";
+    if (ImGui::CalcTextSize(hint).x + 2 * ImGui::GetStyle().FramePadding.x >
+        ImGui::GetContentRegionAvail().x)
+      hint = "search";
+    ImGui::InputTextWithHint("##search", hint, m_search, sizeof(m_search));
     probe("search");
     m_filter.search = m_search;
     std::set<std::string> typeSet;
@@ -38,7 +43,10 @@ class SceneBrowser : public Panel {
     std::vector<std::string> types{"all types"};
     types.insert(types.end(), typeSet.begin(), typeSet.end());
     m_typeIndex = std::min(m_typeIndex, int(types.size()) - 1);
-    ImGui::SetNextItemWidth(140);
+    // Scenario type and failure filter share the row half and half, so neither is clipped.
+    const float half =
+        std::floor(0.5f * (ImGui::GetContentRegionAvail().x - ImGui::GetStyle().ItemSpacing.x));
+    ImGui::SetNextItemWidth(half);
     if (ImGui::BeginCombo("##type", types[size_t(m_typeIndex)].c_str())) {
       for (int i = 0; i < int(types.size()); ++i)
         if (ImGui::Selectable(types[size_t(i)].c_str(), i == m_typeIndex)) m_typeIndex = i;

@@ -8,7 +8,7 @@
 namespace td::panels {
 
 const char* const kFailureNames[kNumFailures] = {
-    "no failure filter", "NC = 0", "DAC = 0", "DDC = 0", "TTC = 0", "any sub-score failed"};
+    "all outcomes", "NC = 0", "DAC = 0", "DDC = 0", "TTC = 0", "any sub-score failed"};
 
 namespace {
 std::string lower(std::string s) {

@@ -63,10 +63,11 @@ class WhatIfPanel : public Panel {
     if (ImGui::SliderFloat("eta (-1 default)", &eta, -1.0f, 1.0f, "%.2f"))
       m_edit.eta = eta, m_dirty = true;
     probe("eta");
-    // bf16 inference (docs/model.md "Precision"): replan with it on and off to see what the rounding
-    // does to the samples.
+    // bf16 inference (docs/model.md "Precision"): replan with it on and off to see what the
+    // rounding does to the samples.
     bool bf16 = m_edit.precision == "bf16";
-    if (ImGui::Checkbox("bf16 products", &bf16)) m_edit.precision = bf16 ? "bf16" : "fp32", m_dirty = true;
+    if (ImGui::Checkbox("bf16 products", &bf16))
+      m_edit.precision = bf16 ? "bf16" : "fp32", m_dirty = true;
     probe("bf16");
     if (ImGui::Button("Replan")) {
       q.push(cmd::SetParams{m_edit, m_allScenes});
@@ -111,14 +112,19 @@ class WhatIfPanel : public Panel {
     const int n = run.plan.trace.numSteps;
     const int step = std::min(s.step(), n);
     const auto bev = sessionBev(s, run, step);
-    m_cache.draw(*cv.dl, cv.rect, bevKey(s, run, step, ctx),
-                 [&](ImDrawList& dl, const R::Rect& r) { R::drawBev(dl, r, bev, ctx.style); });
+    m_cache.draw(*cv.dl, cv.rect, bevKey(s, run, step, ctx), [&](ImDrawList& dl, const R::Rect& r) {
+      R::drawBevContent(dl, r, bev, ctx.style);
+    });
     const auto& layer = bev.layers.back();
-    if (sample >= int(layer.samples.size())) return;
+    if (sample >= int(layer.samples.size())) {
+      R::drawBevLabels(*cv.dl, cv.rect, bev, ctx.style);
+      return;
+    }
     const auto& cam = s.view().bev;
     const auto t = R::bevTransform(cv.rect, cam.centreX, cam.centreY, cam.span);
     const auto& tr = layer.samples[size_t(sample)];
     drawHighlight(*cv.dl, cv.rect, bev, layer, sample);
+    R::drawBevLabels(*cv.dl, cv.rect, bev, ctx.style);  // over the highlight, under the handles
     // Waypoint handles; a drag starts on one and ends with a resume intent.
     for (int p = 0; p < tr.size(); ++p) {
       const ImVec2 px = t.toPixel(tr.poses[size_t(3 * p)], tr.poses[size_t(3 * p + 1)]);

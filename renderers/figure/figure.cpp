@@ -301,8 +301,10 @@ void drawFigure(ImDrawList& dl, const FigureOptions& o, const SceneVisual& s,
     const ModelRun& run = runs[size_t(p.column)];
     if (p.view == "bev") {
       const BevView bev = makeBev(o, s, run);
-      drawBev(dl, p.rect, bev, st);
+      // The labels after x̂₀, so the overlay never covers the legend or title (as on screen).
+      drawBevContent(dl, p.rect, bev, st);
       if (o.showX0) drawX0(dl, p.rect, bev, run, shownStep(o, run.plan));
+      drawBevLabels(dl, p.rect, bev, st);
     } else if (p.view == "cameras") {
       drawCameras(dl, p.rect,
                   camerasOf(s, run, shownStep(o, run.plan), cameraTexture, st, -1, o.showX0), st);

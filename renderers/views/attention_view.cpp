@@ -75,10 +75,11 @@ void drawAttention(ImDrawList& dl, const Rect& r, const AttentionView& v, const 
   // neither runs into the other in a narrow view.
   const float line = textSize(s, "Ag").y;
   if (!v.label.empty()) {
-    const ImVec2 sz = textSize(s, v.label);
+    const std::string label = fitText(s, v.label, r.w - 12);
+    const ImVec2 sz = textSize(s, label);
     dl.AddRectFilled({r.x + 4, r.y + line + 8}, {r.x + 8 + sz.x, r.y + 2 * line + 10},
                      withAlpha(s.background, 200));
-    drawText(dl, s, {r.x + 6, r.y + line + 9}, s.dimText, v.label);
+    drawText(dl, s, {r.x + 6, r.y + line + 9}, s.dimText, label);
   }
   ColorBar bar{Colormap::kMagma, 0.0, double(wmax), "weight"};
   const float w = colorBarWidth(s, bar);

@@ -75,38 +75,47 @@ void drawEgoBox(ImDrawList& dl, const BevTransform& t, const Style& s) {
   dl.AddTriangleFilled(t.toPixel(3.9f, 0), t.toPixel(3.0f, 0.5f), t.toPixel(3.0f, -0.5f), s.ego);
 }
 
-void drawBev(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
+namespace {
+// The BEV's content (map, LiDAR, trajectories, ego) and its labels (colour bar, legend, scale bar,
+// title); the legend is collected in either case. `content` and `labels` pick what is drawn.
+void drawBevParts(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s, bool content,
+                  bool labels) {
   dl.PushClipRect(r.min(), r.max(), true);
-  dl.AddRectFilled(r.min(), r.max(), s.background);
   const BevTransform t = bevTransform(r, v.centreX, v.centreY, v.spanMetres);
-
-  // Range rings every 10 m give a sense of distance without cluttering the samples.
-  for (int m = 10; m <= 60; m += 10)
-    dl.AddCircle(t.toPixel(0, 0), m * t.pixelsPerMetre, s.grid, 96, 1.0f);
-  drawLidarUnderlay(dl, t, v.lidarBins, v.lidarRange, v.lidar, IM_COL32(200, 205, 215, 255));
-
   std::vector<LegendEntry> legend;
+  if (content) {
+    dl.AddRectFilled(r.min(), r.max(), s.background);
+
+    // Range rings every 10 m give a sense of distance without cluttering the samples.
+    for (int m = 10; m <= 60; m += 10)
+      dl.AddCircle(t.toPixel(0, 0), m * t.pixelsPerMetre, s.grid, 96, 1.0f);
+    drawLidarUnderlay(dl, t, v.lidarBins, v.lidarRange, v.lidar, IM_COL32(200, 205, 215, 255));
+  }
+
   if (v.annotations.show) {
-    for (const auto& poly : v.annotations.drivable) {
-      std::vector<ImVec2> p;
-      for (const auto& q : poly) p.push_back(t.toPixel(q.x, q.y));
-      if (p.size() >= 3)
-        dl.AddPolyline(p.data(), int(p.size()), withAlpha(s.annotation, 120), ImDrawFlags_Closed,
-                       1.0f);
+    if (content) {
+      for (const auto& poly : v.annotations.drivable) {
+        std::vector<ImVec2> p;
+        for (const auto& q : poly) p.push_back(t.toPixel(q.x, q.y));
+        if (p.size() >= 3)
+          dl.AddPolyline(p.data(), int(p.size()), withAlpha(s.annotation, 120), ImDrawFlags_Closed,
+                         1.0f);
+      }
+      for (const auto& lane : v.annotations.lanes) {
+        std::vector<ImVec2> p;
+        for (const auto& q : lane) p.push_back(t.toPixel(q.x, q.y));
+        drawDashedPolyline(dl, p, withAlpha(s.annotation, 150), 1.0f, 5.0f, 5.0f);
+      }
+      for (const auto& a : v.annotations.agents)
+        drawBox(dl, t, a.x, a.y, a.heading, 0.5f * a.length, 0.5f * a.length, 0.5f * a.width,
+                s.annotation, 1.5f, true);
     }
-    for (const auto& lane : v.annotations.lanes) {
-      std::vector<ImVec2> p;
-      for (const auto& q : lane) p.push_back(t.toPixel(q.x, q.y));
-      drawDashedPolyline(dl, p, withAlpha(s.annotation, 150), 1.0f, 5.0f, 5.0f);
-    }
-    for (const auto& a : v.annotations.agents)
-      drawBox(dl, t, a.x, a.y, a.heading, 0.5f * a.length, 0.5f * a.length, 0.5f * a.width,
-              s.annotation, 1.5f, true);
     legend.push_back({s.annotation, "annotations (eval only)", true});
   }
 
   if (v.target.size() > 0) {
-    drawTrajectory(dl, t, v.target, s.target, s.lineWidth + 1.0f, true, v.showWaypoints);
+    if (content)
+      drawTrajectory(dl, t, v.target, s.target, s.lineWidth + 1.0f, true, v.showWaypoints);
     legend.push_back({s.target, "target"});
   }
 
@@ -114,6 +123,7 @@ void drawBev(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
     const SampleLayer& last = v.layers.back();
     if (v.coloring == SampleColoring::kStep) {
       for (const auto& layer : v.layers) {
+        if (!content) break;
         const double frac = v.numSteps > 0 ? double(layer.step) / v.numSteps : 1.0;
         for (const auto& tr : layer.samples)
           drawTrajectory(dl, t, tr, colormapU32(s.sequential, frac, 200), s.sampleLineWidth, true,
@@ -121,7 +131,7 @@ void drawBev(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
       }
       legend.push_back({colormapU32(s.sequential, 1.0), "samples by step (colour bar)"});
     } else {
-      for (size_t k = 0; k < last.samples.size(); ++k) {
+      for (size_t k = 0; content && k < last.samples.size(); ++k) {
         ImU32 c = categoricalColor(int(k), 210);
         if (v.coloring == SampleColoring::kScore && k < v.scores.size()) {
           const float span = std::max(v.scoreMax - v.scoreMin, 1e-6f);
@@ -137,12 +147,17 @@ void drawBev(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
                             (byScore ? " (colour bar)" : "")});
     }
     if (v.chosen >= 0 && v.chosen < int(last.samples.size())) {
-      drawTrajectory(dl, t, last.samples[size_t(v.chosen)], s.chosen, s.lineWidth + 1.0f, true,
-                     v.showWaypoints);
+      if (content)
+        drawTrajectory(dl, t, last.samples[size_t(v.chosen)], s.chosen, s.lineWidth + 1.0f, true,
+                       v.showWaypoints);
       legend.push_back({s.chosen, "chosen plan"});
     }
   }
-  drawEgoBox(dl, t, s);
+  if (content) drawEgoBox(dl, t, s);
+  if (!labels) {
+    dl.PopClipRect();
+    return;
+  }
 
   // The bar sits at the right edge, far enough in that its title (drawn left-aligned above it,
   // e.g. "PDMS (eval only)") stays inside the view.
@@ -158,6 +173,17 @@ void drawBev(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
   if (v.showScaleBar) drawScaleBar(dl, s, r, t.pixelsPerMetre);
   if (!v.title.empty()) drawTitle(dl, s, r, v.title);
   dl.PopClipRect();
+}
+}  // namespace
+
+void drawBev(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
+  drawBevParts(dl, r, v, s, true, true);
+}
+void drawBevContent(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
+  drawBevParts(dl, r, v, s, true, false);
+}
+void drawBevLabels(ImDrawList& dl, const Rect& r, const BevView& v, const Style& s) {
+  drawBevParts(dl, r, v, s, false, true);
 }
 
 }  // namespace td::render

@@ -72,6 +72,11 @@ struct BevTransform {
 BevTransform bevTransform(const Rect& r, float centreX, float centreY, float spanMetres);
 
 void drawBev(ImDrawList& dl, const Rect& r, const BevView& view, const Style& style);
+// drawBev in two passes, for views that draw overlays (x̂₀, a highlighted sample) between them:
+// the content (background, map, LiDAR, trajectories, ego), then the labels (colour bar, legend,
+// scale bar, title), so no overlay ever covers a label. Content then labels == drawBev.
+void drawBevContent(ImDrawList& dl, const Rect& r, const BevView& view, const Style& style);
+void drawBevLabels(ImDrawList& dl, const Rect& r, const BevView& view, const Style& style);
 
 // Pieces reused by the attention view and the filmstrip.
 void drawLidarUnderlay(ImDrawList& dl, const BevTransform& t, int bins, float range,

@@ -50,8 +50,23 @@ void drawText(ImDrawList& dl, const Style& s, ImVec2 pos, ImU32 color, const std
   dl.AddText(ImGui::GetFont(), fontSize(s, scale), p, color, text.c_str());
 }
 
+std::string fitText(const Style& s, const std::string& text, float maxWidth, float scale) {
+  if (textSize(s, text, scale).x <= maxWidth) return text;
+  // Longest prefix that fits with the ellipsis (binary search: the width grows with the length).
+  size_t lo = 0, hi = text.size();
+  while (lo < hi) {
+    const size_t mid = (lo + hi + 1) / 2;
+    if (textSize(s, text.substr(0, mid) + "...", scale).x <= maxWidth)
+      lo = mid;
+    else
+      hi = mid - 1;
+  }
+  if (lo == 0 && textSize(s, "...", scale).x > maxWidth) return "";
+  return text.substr(0, lo) + "...";
+}
+
 void drawTitle(ImDrawList& dl, const Style& s, const Rect& r, const std::string& title) {
-  drawText(dl, s, {r.x + 6, r.y + 4}, s.text, title);
+  drawText(dl, s, {r.x + 6, r.y + 4}, s.text, fitText(s, title, r.w - 12));
 }
 
 std::string formatValue(double v, int digits) {

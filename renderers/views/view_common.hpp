@@ -50,7 +50,10 @@ ImU32 withAlpha(ImU32 c, unsigned alpha);
 void drawText(ImDrawList& dl, const Style& s, ImVec2 pos, ImU32 color, const std::string& text,
               ImVec2 anchor = {0, 0}, float scale = 1.0f);
 ImVec2 textSize(const Style& s, const std::string& text, float scale = 1.0f);
-// A title line at the top-left of `r`.
+// `text` cut to at most `maxWidth` pixels, ending in "..." when cut (a label never runs past its
+// view or into its neighbour); "" when not even "..." fits.
+std::string fitText(const Style& s, const std::string& text, float maxWidth, float scale = 1.0f);
+// A title line at the top-left of `r`, cut to the view's width.
 void drawTitle(ImDrawList& dl, const Style& s, const Rect& r, const std::string& title);
 
 // A vertical colour bar in `r` for values [vmin, vmax] of `map`: the top pixel row is vmax, the

@@ -802,3 +802,47 @@ TEST_F(StudioHeadless, ScriptedFastTapsMoveThreeScenes) {
 }
 
 }  // namespace
+
+// ---- legible at every size ---------------------------------------------------------------------
+
+namespace {
+// The share of pixels of `shot` that differ from the golden `name` by more than 48 in a channel
+// (the status bar's timings change run to run); TD_UPDATE_GOLDENS=1 (or a missing golden) writes it.
+double goldenDifference(const std::string& shot, const std::string& name) {
+  const std::string golden = std::string(TD_SOURCE_DIR) + "/tests/panels/golden/" + name;
+  if (std::getenv("TD_UPDATE_GOLDENS") || !fs::exists(golden)) {
+    fs::copy_file(shot, golden, fs::copy_options::overwrite_existing);
+    return -1;
+  }
+  const auto img = render::readPng(shot), ref = render::readPng(golden);
+  if (img.width != ref.width || img.height != ref.height) return 1.0;
+  size_t differ = 0;
+  for (size_t i = 0; i < img.pixels.size(); i += 3) {
+    int d = 0;
+    for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(img.pixels[i + c]) - int(ref.pixels[i + c])));
+    differ += d > 48;
+  }
+  return double(differ) / double(img.width * img.height);
+}
+
+TEST_F(StudioHeadless, GoldenScreenshotsAt1280x720And1600x900And2560x1440) {
+  // The default tiling at the three screen sizes the issue names, at an intermediate step with
+  // the mouse over the BEV (its read-out shown). The goldens were looked at for overlapping or
+  // clipped text when written.
+  for (const auto& [w, h] : std::vector<std::pair<int, int>>{{1280, 720}, {1600, 900}, {2560, 1440}}) {
+    const std::string size = std::to_string(w) + "x" + std::to_string(h);
+    const std::string shot = s_dir + "/studio_" + size + ".png";
+    auto o = options("settle\nkey Down\nhover BEV/canvas\nwait 3\nscreenshot " + shot + "\nquit\n");
+    o.width = w, o.height = h;
+    app::StudioApp a(o);
+    ASSERT_GE(runAll(a), 0) << size;
+    const auto st = a.stateJson();
+    EXPECT_EQ(st["script_error"], "") << size;
+    EXPECT_TRUE(st["errors"].empty()) << size << ": " << st["errors"].dump();
+    expectTiled(st, float(w), float(h), size);
+    const double d = goldenDifference(shot, "studio_" + size + ".png");
+    if (d >= 0) EXPECT_LT(d, 0.01) << size << ": " << d * 100 << " % of the pixels differ";
+  }
+}
+
+}  // namespace
