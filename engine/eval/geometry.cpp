@@ -248,19 +248,54 @@ Polyline::Polyline(std::vector<Vec2> points) {
     if (i > 0) s += (m_points[i] - m_points[i - 1]).norm();
     m_s[i] = s;
   }
+  const size_t segments = m_points.size() < 2 ? 0 : m_points.size() - 1;
+  for (size_t c = 0; c * kChunk < segments; ++c) {
+    const size_t end = std::min((c + 1) * kChunk, segments);
+    m_chunkBox.push_back(Aabb::of(Polygon(m_points.begin() + long(c * kChunk), m_points.begin() + long(end) + 1)));
+  }
+}
+
+void Polyline::segmentDistance(size_t i, const Vec2& p, double& dist2, double& s) const {
+  const Vec2 d = m_points[i + 1] - m_points[i];
+  const double len2 = d.squaredNorm();
+  const double t = std::clamp((p - m_points[i]).dot(d) / len2, 0.0, 1.0);
+  dist2 = (m_points[i] + t * d - p).squaredNorm();
+  s = m_s[i] + t * std::sqrt(len2);
 }
 
 double Polyline::project(const Vec2& p) const {
+  const size_t segments = m_points.size() < 2 ? 0 : m_points.size() - 1;
   double best = 1e300, bestS = 0.0;
-  for (size_t i = 0; i + 1 < m_points.size(); ++i) {
-    const Vec2 d = m_points[i + 1] - m_points[i];
-    const double len2 = d.squaredNorm();
-    const double t = std::clamp((p - m_points[i]).dot(d) / len2, 0.0, 1.0);
-    const double dist2 = (m_points[i] + t * d - p).squaredNorm();
-    if (dist2 < best) {
-      best = dist2;
-      bestS = m_s[i] + t * std::sqrt(len2);
+  size_t bestIndex = segments;
+  // Lexicographic (distance, index): the first nearest segment, whatever order the chunks are visited in.
+  auto visit = [&](size_t c) {
+    for (size_t i = c * kChunk, e = std::min((c + 1) * kChunk, segments); i < e; ++i) {
+      double dist2, s;
+      segmentDistance(i, p, dist2, s);
+      if (dist2 < best || (dist2 == best && i < bestIndex)) {
+        best = dist2;
+        bestS = s;
+        bestIndex = i;
+      }
     }
+  };
+  auto boxDistance2 = [&](const Aabb& b) {
+    const double dx = std::max({b.minX - p.x(), 0.0, p.x() - b.maxX});
+    const double dy = std::max({b.minY - p.y(), 0.0, p.y() - b.maxY});
+    return dx * dx + dy * dy;
+  };
+  const size_t chunks = m_chunkBox.size();
+  std::vector<double> lower(chunks);
+  size_t nearest = 0;
+  for (size_t c = 0; c < chunks; ++c) {
+    lower[c] = boxDistance2(m_chunkBox[c]);
+    if (lower[c] < lower[nearest]) nearest = c;
+  }
+  if (chunks > 0) visit(nearest);
+  for (size_t c = 0; c < chunks; ++c) {
+    // A segment is never nearer than its chunk's box; the margin covers rounding of both distances.
+    if (c == nearest || lower[c] > best * (1.0 + 1e-9) + 1e-18) continue;
+    visit(c);
   }
   return bestS;
 }

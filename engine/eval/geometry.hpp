@@ -94,7 +94,10 @@ class Polyline {
   double length() const { return m_s.empty() ? 0.0 : m_s.back(); }
   const std::vector<Vec2>& points() const { return m_points; }
 
-  // Arc length of the point on the line nearest to p (shapely LineString.project).
+  // Arc length of the point on the line nearest to p (shapely LineString.project); the first segment
+  // in order among the nearest. Segments are grouped in chunks of kChunk with a bounding box, and a
+  // chunk whose box is farther than the best distance found is skipped: the same answer as scanning
+  // every segment, in time that grows with the chunks near p rather than the route's length.
   double project(const Vec2& p) const;
   // Point and segment heading at arc length s, clamped to [0, length] (shapely interpolate).
   Pose2 interpolate(double s) const;
@@ -104,8 +107,12 @@ class Polyline {
   Polyline sub(double s0, double s1) const;
 
  private:
+  static constexpr size_t kChunk = 16;
+  // Squared distance of p to segment i and the arc length of its nearest point.
+  void segmentDistance(size_t i, const Vec2& p, double& dist2, double& s) const;
   std::vector<Vec2> m_points;
   std::vector<double> m_s;
+  std::vector<Aabb> m_chunkBox;  // chunk c: segments c*kChunk .. min((c+1)*kChunk, n-1) - 1
 };
 
 }  // namespace td::engine::eval

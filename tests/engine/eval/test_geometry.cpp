@@ -1,6 +1,7 @@
 // Geometry used by the PDM scorer: point in polygon, segment and polygon intersection, polylines.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -112,4 +113,44 @@ TEST(EvalGeometry, PolygonIndexAnswersAsPointInPolygon) {
     if (poly.size() > 3) EXPECT_GT(inside, 0);
   }
   EXPECT_FALSE(PolygonIndex(Polygon{}).contains(Vec2(0, 0)));
+}
+
+TEST(EvalGeometry, ChunkedProjectEqualsTheFullScan) {
+  // A 1.2 km winding route of 1500 points (94 chunks) that doubles back near itself, and points near
+  // and far from it, on vertices and on exact ties: project() must return the full scan's arc length
+  // (the first nearest segment) exactly.
+  std::vector<Vec2> pts;
+  for (int i = 0; i < 1500; ++i) {
+    const double u = i * 0.8;
+    pts.emplace_back(u < 600 ? u : 1200 - u, (u < 600 ? 0.0 : 6.0) + 3.0 * std::sin(u / 40.0));
+  }
+  const Polyline line(pts);
+  auto fullScan = [&](const Vec2& p) {
+    const auto& q = line.points();
+    double best = 1e300, bestS = 0.0, s0 = 0.0;
+    for (size_t i = 0; i + 1 < q.size(); ++i) {
+      const Vec2 d = q[i + 1] - q[i];
+      const double len2 = d.squaredNorm();
+      const double t = std::clamp((p - q[i]).dot(d) / len2, 0.0, 1.0);
+      const double dist2 = (q[i] + t * d - p).squaredNorm();
+      if (dist2 < best) {
+        best = dist2;
+        bestS = s0 + t * std::sqrt(len2);
+      }
+      s0 += std::sqrt(len2);
+    }
+    return bestS;
+  };
+  uint64_t state = 99;
+  auto uniform = [&](double lo, double hi) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * double(state >> 11) / double(1ULL << 53);
+  };
+  for (int i = 0; i < 3000; ++i) {
+    Vec2 p(uniform(-100, 700), uniform(-60, 60));
+    if (i % 3 == 0) p = pts[size_t(uniform(0, 1499.99))];                 // on a vertex
+    if (i % 3 == 1) p = Vec2(uniform(0, 600), 3.0);                        // between the two passes
+    ASSERT_DOUBLE_EQ(line.project(p), fullScan(p)) << p.transpose();
+  }
+  EXPECT_DOUBLE_EQ(Polyline({Vec2(0, 0), Vec2(10, 0)}).project(Vec2(4, 7)), 4.0);
 }
