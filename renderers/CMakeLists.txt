@@ -1,4 +1,4 @@
-# renderers: two libraries, neither links the engine's runtime, train or eval (no LibTorch).
+# renderers: two libraries that draw view models and the engine's plain data types, nothing more.
 #  td_render_views: no GL. Colour maps, PNG IO, the views (ImDrawList drawing from immutable view
 #    models), figures (layout, the shared view-model builders, drawFigure, recipes) and the MP4
 #    writer. Depends on view models and the engine's plain data types (header-only) alone.

@@ -22,14 +22,15 @@ using nlohmann::json;
 #error "checkpoint tensors are stored little-endian; this reader copies bytes as they are"
 #endif
 
-namespace {
-std::string shapeStr(c10::IntArrayRef s) {
+std::string shapeString(c10::IntArrayRef s) {
   std::ostringstream o;
   o << "[";
   for (size_t i = 0; i < s.size(); ++i) o << (i ? ", " : "") << s[i];
   o << "]";
   return o.str();
 }
+
+namespace {
 
 struct DtypeName {
   const char* name;
@@ -69,7 +70,7 @@ torch::Tensor tensorFromBytes(const std::string& file, const std::string& name, 
   try {
     t = torch::empty(shape, torch::TensorOptions().dtype(dtype));
   } catch (const c10::Error& e) {
-    throw InputError(file, "tensor '" + name + "' has an invalid shape " + shapeStr(shape));
+    throw InputError(file, "tensor '" + name + "' has an invalid shape " + shapeString(shape));
   }
   if (size != t.nbytes())
     throw InputError(file, "tensor '" + name + "' has " + std::to_string(size) + " bytes, its shape needs " +
@@ -126,7 +127,7 @@ NamedTensors manifestTensors(const ZipReader& zip, const json& m) {
       const uint64_t want = uint64_t(numel) <= e->size / esize ? uint64_t(numel) * esize : ~uint64_t(0);
       if (e->size != want)
         throw InputError(file, "tensor '" + name + "' entry has " + std::to_string(e->size) + " bytes, shape " +
-                                   shapeStr(shape) + " needs " + std::to_string(want) + " (truncated or corrupt)");
+                                   shapeString(shape) + " needs " + std::to_string(want) + " (truncated or corrupt)");
       const std::string bytes = zip.read(*e);
       if (sha256Hex(bytes) != t.at("sha256").get<std::string>())
         throw InputError(file, "tensor '" + name + "' fails its SHA-256 check (corrupt or altered file)");
@@ -400,11 +401,11 @@ void assignStateDict(const std::string& source, const NamedTensors& tensors, tor
   auto assign = [&](const std::string& name, torch::Tensor& dst) {
     auto it = have.find(name);
     if (it == have.end())
-      throw InputError(source, "missing parameter '" + name + "' (model expects " + shapeStr(dst.sizes()) + ")");
+      throw InputError(source, "missing parameter '" + name + "' (model expects " + shapeString(dst.sizes()) + ")");
     const auto& src = it->second;
     if (src.sizes() != dst.sizes())
-      throw InputError(source, "parameter '" + name + "' has shape " + shapeStr(src.sizes()) +
-                                   " in the file but the model expects " + shapeStr(dst.sizes()) +
+      throw InputError(source, "parameter '" + name + "' has shape " + shapeString(src.sizes()) +
+                                   " in the file but the model expects " + shapeString(dst.sizes()) +
                                    " (checkpoint and config do not match)");
     dst.copy_(src.to(dst.device(), dst.scalar_type()));
     have.erase(it);
@@ -413,7 +414,7 @@ void assignStateDict(const std::string& source, const NamedTensors& tensors, tor
   for (auto& b : module.named_buffers(true)) assign(b.key(), b.value());
   if (!have.empty())
     throw InputError(source, "unexpected parameter '" + have.begin()->first + "' " +
-                                 shapeStr(have.begin()->second.sizes()) +
+                                 shapeString(have.begin()->second.sizes()) +
                                  " not in the model (checkpoint and config do not match)");
 }
 

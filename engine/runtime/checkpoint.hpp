@@ -33,6 +33,9 @@ struct CheckpointInfo {
 
 using NamedTensors = std::vector<std::pair<std::string, torch::Tensor>>;
 
+// "[2, 3]": a tensor shape as error messages print it.
+std::string shapeString(c10::IntArrayRef shape);
+
 // Writes atomically (temp file + fsync + rename). `module` is TrajDiff or EgoMlp. Throws InputError
 // naming the file (disk full, …); the previous file at `path`, if any, is then left untouched.
 void saveCheckpoint(const std::string& path, const torch::nn::Module& module,

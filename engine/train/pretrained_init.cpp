@@ -10,18 +10,12 @@
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/error.hpp"
 #include "engine/model/backbone.hpp"
+#include "engine/runtime/checkpoint.hpp"
 #include "engine/runtime/pickle_fix.hpp"
 
 namespace td::engine::train {
 
 namespace {
-std::string shapeStr(c10::IntArrayRef s) {
-  std::ostringstream o;
-  o << "[";
-  for (size_t i = 0; i < s.size(); ++i) o << (i ? ", " : "") << s[i];
-  o << "]";
-  return o.str();
-}
 std::string firstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
 
 std::string joined(const std::vector<std::string>& v, size_t max = 8) {
@@ -75,8 +69,8 @@ InitReport loadImageEncoderInit(const std::string& file, model::ResNetImpl& enco
     }
     const torch::Tensor& src = it->second;
     if (src.sizes() != dst.sizes())
-      throw InputError(file, "'" + name + "' has shape " + shapeStr(src.sizes()) + " in the file but the image encoder's is " +
-                                 shapeStr(dst.sizes()) +
+      throw InputError(file, "'" + name + "' has shape " + runtime::shapeString(src.sizes()) + " in the file but the image encoder's is " +
+                                 runtime::shapeString(dst.sizes()) +
                                  " (the config's backbone is not this file's ResNet: channels/blocks differ)");
     if (src.is_floating_point() != dst.is_floating_point())
       throw InputError(file, "'" + name + "' is " + std::string(c10::toString(src.scalar_type())) + " in the file, the encoder's is " +
