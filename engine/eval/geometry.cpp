@@ -285,7 +285,9 @@ double Polyline::project(const Vec2& p) const {
     return dx * dx + dy * dy;
   };
   const size_t chunks = m_chunkBox.size();
-  std::vector<double> lower(chunks);
+  // Per-thread scratch: project runs for every agent and step of a PDM-Closed simulation.
+  thread_local std::vector<double> lower;
+  lower.resize(chunks);
   size_t nearest = 0;
   for (size_t c = 0; c < chunks; ++c) {
     lower[c] = boxDistance2(m_chunkBox[c]);
