@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The demo recipe: trains the `small` TrajDiff to a plateau on a 2-core machine (about 3 hours of
-# training steps), writes its validation curve and scores it on a test split generated with a seed it
+# The demo recipe: trains the `small` TrajDiff on a 2-core machine (6 epochs, 3360 steps: about 2 hours
+# of training steps undisturbed, 2.1 s a step), writes its validation curve and scores it on a test split generated with a seed it
 # never trained on, by the paper's protocol (one sample per scene).
 #
 #   bash scripts/train-demo.sh [OUT]          (default OUT = runs/demo; BUILD=build, TD=$BUILD/app/trajdiff)
@@ -9,7 +9,7 @@
 # session and it continues where it stopped (finished datasets are kept, `train --resume` continues the
 # run bit-exactly from its last saved step, finished evaluations are skipped). Knobs (environment):
 #   LOGS (800) training-set logs, SEED (17) its generation seed, TEST_SEED (1017) the held-out test set's,
-#   TEST_LOGS (160: its curated split has > 1000 scenes), TEST_DIR (OUT/test-data), EPOCHS (12), BATCH (32), LR (6e-4), WARMUP (300), NPROC (2), VAL_PDMS (96) scenes
+#   TEST_LOGS (160: its curated split has > 1000 scenes), TEST_DIR (OUT/test-data), EPOCHS (6), EGO_EPOCHS (12: the Ego-MLP's), BATCH (32), LR (6e-4), WARMUP (300), NPROC (2), VAL_PDMS (96) scenes
 #   scored each epoch, CKPT_EVERY (500) steps, SMOKE=1 (a few minutes: 6 logs, 2 epochs, to check the
 #   recipe end to end).
 # Outputs in OUT: data/ (train/val/test splits), test-data/ (fresh seed; its scene filter test.curated,
@@ -23,10 +23,10 @@ HERE="$(cd "$(dirname "$0")" && pwd)"
 PY="${PYTHON:-python3}"
 LOGS="${LOGS:-800}" SEED="${SEED:-17}" TEST_SEED="${TEST_SEED:-1017}" TEST_LOGS="${TEST_LOGS:-160}"
 TEST_DIR="${TEST_DIR:-$OUT/test-data}"
-EPOCHS="${EPOCHS:-12}" BATCH="${BATCH:-32}" LR="${LR:-6e-4}" WARMUP="${WARMUP:-300}" NPROC="${NPROC:-2}"
+EPOCHS="${EPOCHS:-6}" EGO_EPOCHS="${EGO_EPOCHS:-12}" BATCH="${BATCH:-32}" LR="${LR:-6e-4}" WARMUP="${WARMUP:-300}" NPROC="${NPROC:-2}"
 VAL_PDMS="${VAL_PDMS:-96}" CKPT_EVERY="${CKPT_EVERY:-500}"
 if [ "${SMOKE:-0}" = 1 ]; then
-  LOGS=6 TEST_LOGS=4 EPOCHS=2 WARMUP=5 VAL_PDMS=8 CKPT_EVERY=0
+  LOGS=6 TEST_LOGS=4 EPOCHS=2 EGO_EPOCHS=2 WARMUP=5 VAL_PDMS=8 CKPT_EVERY=0
 fi
 [ -x "$TD" ] || { echo "train-demo: no trajdiff binary at $TD (build first, or set TD=...)" >&2; exit 2; }
 mkdir -p "$OUT/eval"
@@ -46,7 +46,7 @@ mkdir -p "$OUT/eval"
   --ckpt-every "$CKPT_EVERY" --log-every 20 --seed 0 --resume
 
 # The Ego-MLP baseline (ego status only) on the same data: the shortcut TrajDiff has to beat.
-"$TD" train --config small --variant ego_mlp --data "$OUT/data" --out "$OUT/ego-mlp" --epochs "$EPOCHS" \
+"$TD" train --config small --variant ego_mlp --data "$OUT/data" --out "$OUT/ego-mlp" --epochs "$EGO_EPOCHS" \
   --batch "$BATCH" --lr 1e-3 --warmup 50 --workers 1 --val-batches 16 --seed 0 --quiet --resume > /dev/null
 
 # 3. The validation curve: one CSV line per epoch (losses and validation PDMS), and a text plot.
