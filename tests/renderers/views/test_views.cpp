@@ -1,4 +1,5 @@
-// View tests: golden PNGs of every view on the fixed tiny scene/model/seed, BEV pixel placement,
+// View tests: golden PNGs of every view on the fixed tiny scene, the trained tiny test checkpoint
+// (assets/demo/tiny) and a fixed seed, BEV pixel placement,
 // camera near-plane and border clipping, colour bar ends, focal loss, recipes, the video writer,
 // and BEV samples coloured by their real PDM score on a hand-built scored scene.
 //
@@ -14,6 +15,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <opencv2/videoio.hpp>
 
 #include "engine/core/error.hpp"
@@ -42,17 +44,17 @@ imgui::OffscreenImGui& renderer() {
 }
 
 struct Fixture {
-  td::engine::model::ModelConfig cfg = td::engine::model::loadModelConfig("tiny");
-  td::studio::LoadedScene scene = testscene::testScene(cfg);
+  std::unique_ptr<rt::Planner> planner =
+      rt::Planner::load(std::string(TD_SOURCE_DIR) + "/assets/demo/tiny/trajdiff_tiny.ckpt");
+  td::studio::LoadedScene scene = testscene::testScene(planner->config());
   figure::ModelRun run;
   Fixture() {
-    auto planner = rt::Planner::fromConfig(cfg, 7);
     rt::PlanRequest req;
     req.k = 6;
     req.steps = 5;
     req.seed = 3;
     req.captureAttention = true;
-    run = td::studio::runModel(*planner, "tiny-init7", scene, req);
+    run = td::studio::runModel(*planner, "trajdiff_tiny", scene, req);
   }
 };
 const Fixture& fixture() {

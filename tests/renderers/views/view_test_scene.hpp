@@ -1,6 +1,6 @@
-// The fixed tiny scene and tiny model run shared by the view tests and the figure benchmark: a
-// hand-built stitched camera, calibration, LiDAR histogram and target, and a random-init "tiny"
-// TrajDiff (fixed init seed) planned with a fixed seed.
+// The fixed tiny scene shared by the view tests and the figure benchmark: a hand-built stitched
+// camera, calibration, LiDAR histogram and target for a `tiny` model config (the view tests plan it
+// with the trained tiny test checkpoint, the benchmark with a random-init model).
 #pragma once
 #include <Eigen/Geometry>
 #include <cmath>
