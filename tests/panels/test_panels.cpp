@@ -287,7 +287,8 @@ class StudioHeadless : public ::testing::Test {
     o.width = 1280;
     o.height = 720;
     o.session.dataDir = s_dir + "/data";
-    o.session.checkpoints = {"random-init:tiny"};
+    // The trained tiny test checkpoint (assets/demo/tiny): the screenshots show a trained model.
+    o.session.checkpoints = {std::string(TD_SOURCE_DIR) + "/assets/demo/tiny/trajdiff_tiny.ckpt"};
     o.session.params.k = 4;
     o.session.params.steps = 3;
     o.session.params.seed = 1;
