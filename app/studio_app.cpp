@@ -22,6 +22,7 @@
 #include "renderers/figure/figure.hpp"
 #include "renderers/figure/figure_render.hpp"
 #include "renderers/gl/gl_api.hpp"
+#include "renderers/imgui/draw_passes.hpp"
 #include "renderers/imgui/imgui_gl3.hpp"
 
 namespace td::app {
@@ -38,6 +39,7 @@ struct StudioApp::Gl {
   bool glfwBackend = false;
   std::unique_ptr<R::imgui::GlTexture> camera;
   const fig::SceneVisual* cameraScene = nullptr;
+  std::unique_ptr<R::imgui::OpaqueImageCopier> copier;
 };
 
 namespace {
@@ -99,6 +101,16 @@ StudioApp::StudioApp(StudioOptions o) : m_options(std::move(o)), m_gl(std::make_
   if (!R::imgui::gl3Init("#version 330 core"))
     throw Error("ImGui OpenGL3 backend failed to initialise");
   ImGui::StyleColorsDark();
+  // The studio's text is ImGui's default font at its own size: sampled nearest, the same pixels.
+  if (!R::imgui::gl3UseNearestFontSampling()) throw Error("ImGui OpenGL3 backend: no font texture");
+  // An opaque window background: the dark style's (0.06, 0.06, 0.06, 0.94) over the old clear
+  // colour (0.09, 0.09, 0.11), which the frame now clears to, so that a panel window with nothing
+  // beneath it may leave its background to the clear (renderers/imgui/draw_passes.hpp).
+  ImVec4& windowBg = ImGui::GetStyle().Colors[ImGuiCol_WindowBg];
+  windowBg = {windowBg.x * windowBg.w + 0.09f * (1 - windowBg.w),
+              windowBg.y * windowBg.w + 0.09f * (1 - windowBg.w),
+              windowBg.z * windowBg.w + 0.11f * (1 - windowBg.w), 1.0f};
+  m_gl->copier = std::make_unique<R::imgui::OpaqueImageCopier>();
 
   Session::Options so = m_options.session;
   so.recent = m_settings.recent;
@@ -128,6 +140,7 @@ StudioApp::~StudioApp() {
   m_gl->context->makeCurrent();
   ImGui::SetCurrentContext(m_gl->imgui);
   m_gl->camera.reset();
+  m_gl->copier.reset();
   ImGui::SetCurrentContext(m_gl->imgui);
   m_panels.clear();  // their render caches hold GL textures of this context
   R::imgui::gl3Shutdown();
@@ -444,13 +457,15 @@ bool StudioApp::frame() {
   for (int i = 0; i < ImGui::GetDrawData()->CmdListsCount; ++i)
     prof.drawCalls += ImGui::GetDrawData()->CmdLists[i]->CmdBuffer.Size;
   glViewport(0, 0, m_gl->context->width(), m_gl->context->height());
-  // The clear colour is ImGui's window background over the old (0.09, 0.09, 0.11): canvas windows
-  // (panels/canvas.hpp) leave their border and resize-grip corner to it.
+  // The clear colour is ImGui's (opaque) window background: panel windows (panels/canvas.hpp)
+  // leave their resize-grip corner to it, and their whole background where nothing lies beneath.
   const ImVec4 bg = ImGui::GetStyle().Colors[ImGuiCol_WindowBg];
-  glClearColor(bg.x * bg.w + 0.09f * (1 - bg.w), bg.y * bg.w + 0.09f * (1 - bg.w),
-               bg.z * bg.w + 0.11f * (1 - bg.w), 1.0f);
+  glClearColor(bg.x, bg.y, bg.z, 1.0f);
   glClear(GL_COLOR_BUFFER_BIT);
-  R::imgui::gl3RenderDrawData(ImGui::GetDrawData());
+  ImDrawData* drawData = ImGui::GetDrawData();
+  prof.backgroundsSkipped = R::imgui::dropRedundantBackgrounds(*drawData);
+  prof.imagesCopied = m_gl->copier->copyOpaqueImagesFirst(*drawData);
+  R::imgui::gl3RenderDrawData(drawData);
   if (m_options.finishGl) glFinish();
   const auto tRender = Clock::now();
   prof.render = msBetween(tBuild, tRender);

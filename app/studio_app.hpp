@@ -47,11 +47,13 @@ struct FrameProfile {
   double cpu = 0;       // CPU time of the UI thread during frame() (CLOCK_THREAD_CPUTIME_ID)
   double session = 0;   // Session::beginFrame (completions, intents) + texture uploads
   double build = 0;     // ImGui NewFrame .. Render: every panel's draw() and ImGui's own work
-  double render = 0;    // GL clear + ImGui draw data (+ glFinish with finishGl)
+  double render = 0;    // GL clear + the draw passes + ImGui draw data (+ glFinish with finishGl)
   double present = 0;   // read-back for screenshots + buffer swap
   double waitGate = 0;  // waiting for an export frame to leave the shared ImGui/GL state
   int vertices = 0;     // ImGui vertices drawn
   int drawCalls = 0;    // ImGui draw commands (one GL draw call each)
+  int imagesCopied = 0;        // opaque canvas images copied into the window, not drawn as quads
+  int backgroundsSkipped = 0;  // panel backgrounds left to the clear colour
   std::vector<std::pair<std::string, double>> panels;  // each open panel's draw(), menu order
 };
 

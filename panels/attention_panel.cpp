@@ -19,7 +19,6 @@ namespace R = td::render;
 namespace {
 class AttentionPanel : public Panel {
  public:
-  bool canvasWindow() const override { return true; }
   const char* name() const override { return "Attention"; }
   void drawContent(const Session& s, CommandQueue& q, const PanelContext& ctx) override {
     const int m = s.firstPlanModel();

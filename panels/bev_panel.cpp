@@ -18,7 +18,6 @@ namespace R = td::render;
 namespace {
 class BevPanel : public Panel {
  public:
-  bool canvasWindow() const override { return true; }
   const char* name() const override { return "BEV"; }
   void drawContent(const Session& s, CommandQueue& q, const PanelContext& ctx) override {
     const auto& view = s.view();

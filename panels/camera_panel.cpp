@@ -13,7 +13,6 @@ namespace R = td::render;
 namespace {
 class CameraPanel : public Panel {
  public:
-  bool canvasWindow() const override { return true; }
   const char* name() const override { return "Cameras"; }
   void drawContent(const Session& s, CommandQueue&, const PanelContext& ctx) override {
     Canvas cv = beginCanvas("canvas");

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "panels/probe.hpp"
+#include "renderers/imgui/draw_passes.hpp"
 
 namespace td::panels {
 
@@ -30,17 +31,17 @@ Canvas beginCanvas(const std::string& id, float height) {
 }
 
 namespace {
-struct CanvasWindowState {
-  bool split = false;  // between beginCanvasWindow (not collapsed) and endCanvasWindow
+struct PanelWindowState {
+  bool split = false;  // between beginPanelWindow (not collapsed) and endPanelWindow
   std::vector<td::render::Rect> opaque;
 };
-CanvasWindowState g_canvasWindow;
+PanelWindowState g_panelWindow;
 }  // namespace
 
-bool beginCanvasWindow(const char* name, bool* open) {
+bool beginPanelWindow(const char* name, bool* open) {
   const bool shown = ImGui::Begin(name, open, ImGuiWindowFlags_NoBackground);
-  g_canvasWindow.opaque.clear();
-  g_canvasWindow.split = shown;
+  g_panelWindow.opaque.clear();
+  g_panelWindow.split = shown;
   // Widgets go to channel 1; the background pieces, known only at the end, to channel 0 below.
   if (shown) {
     ImGui::GetWindowDrawList()->ChannelsSplit(2);
@@ -50,12 +51,12 @@ bool beginCanvasWindow(const char* name, bool* open) {
 }
 
 void markOpaque(const td::render::Rect& r) {
-  if (g_canvasWindow.split) g_canvasWindow.opaque.push_back(r);
+  if (g_panelWindow.split) g_panelWindow.opaque.push_back(r);
 }
 
-void endCanvasWindow() {
-  if (g_canvasWindow.split) {
-    g_canvasWindow.split = false;
+void endPanelWindow() {
+  if (g_panelWindow.split) {
+    g_panelWindow.split = false;
     ImGuiWindow* win = ImGui::GetCurrentWindow();
     ImDrawList* dl = win->DrawList;
     dl->ChannelsSetCurrent(0);
@@ -63,7 +64,7 @@ void endCanvasWindow() {
     // canvases: split into horizontal bands at their edges, each band minus the canvases in it.
     // Around the resize grip, which Begin drew before this (the app's clear colour there is the
     // background's, see StudioApp::frame). ImGui draws no outer border on a NoBackground window:
-    // drawn below, over the background, as RenderWindowOuterBorders does.
+    // drawn after the background, as RenderWindowOuterBorders does.
     const float x0 = win->Pos.x, x1 = win->Pos.x + win->Size.x;
     const float y0 = win->Pos.y + win->TitleBarHeight(), y1 = win->Pos.y + win->Size.y;
     const float grip = std::floor(std::max(
@@ -73,7 +74,7 @@ void endCanvasWindow() {
     std::vector<td::render::Rect> holes;
     const ImVec4 clip =
         dl->_ClipRectStack.Size ? dl->_ClipRectStack.back() : ImVec4(x0, y0, x1, y1);
-    for (const auto& r : g_canvasWindow.opaque) {
+    for (const auto& r : g_panelWindow.opaque) {
       const float a = std::max({r.x, x0, clip.x}), b = std::min({r.x + r.w, x1, clip.z});
       const float c = std::max({r.y, y0, clip.y}), d = std::min({r.y + r.h, y1, clip.w});
       if (b > a && d > c) holes.push_back({a, c, b - a, d - c});
@@ -81,6 +82,7 @@ void endCanvasWindow() {
     // ImGui paints its background under the window's outer clip, not the inner one widgets get.
     dl->PushClipRect(win->Pos, {x1, y1}, false);
     holes.push_back({x1 - grip, y1 - grip, grip, grip});
+    td::render::imgui::beginClearColouredBackground(*dl);
     std::vector<float> ys = {y0, y1};
     for (const auto& h : holes) ys.push_back(h.y), ys.push_back(h.y + h.h);
     std::sort(ys.begin(), ys.end());
@@ -99,6 +101,7 @@ void endCanvasWindow() {
       }
       if (x < x1) dl->AddRectFilled({x, ya}, {x1, yb}, col);
     }
+    td::render::imgui::endClearColouredBackground(*dl);
     if (win->WindowBorderSize > 0)
       dl->AddRect(win->Pos, {x1, y1}, ImGui::GetColorU32(ImGuiCol_Border), win->WindowRounding, 0,
                   win->WindowBorderSize);

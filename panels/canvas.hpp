@@ -18,14 +18,16 @@ struct Canvas {
 };
 // `height` <= 0: all the remaining height (at least 40 px).
 Canvas beginCanvas(const std::string& id, float height = 0);
-// A panel window whose canvases paint themselves opaquely (views start with their background):
-// ImGui's window background is drawn only around them, not under them. On llvmpipe the frame is
-// fill-bound (half the pixels per frame at 800x450 took a third of the time), and a blended
-// background under a canvas that covers it is wasted. Use instead of ImGui::Begin / ImGui::End
-// (every End of such a window); same pixels as a plain window.
-bool beginCanvasWindow(const char* name, bool* open);
-void endCanvasWindow();
-// Inside a canvas window: `r` (screen pixels) is painted opaquely this frame.
+// A panel's window (the panel base opens every panel with these instead of ImGui::Begin / End):
+// ImGui's window background is drawn by us, around the window's opaque canvases instead of under
+// them, and marked as the frame's clear colour (renderers/imgui/draw_passes.hpp), so a frame with
+// nothing beneath the window skips it altogether. On llvmpipe the frame's cost is the pixels it
+// shades (docs/results.md, issue 19); a blended background under a canvas that covers it, or over
+// a clear of the same colour, is wasted. Same pixels as a plain window (the studio's window
+// background is opaque and equal to the clear colour).
+bool beginPanelWindow(const char* name, bool* open);
+void endPanelWindow();
+// Inside a panel window: `r` (screen pixels) is painted opaquely this frame.
 void markOpaque(const td::render::Rect& r);
 
 // Before a checkbox labelled `label`: ImGui::SameLine() when it still fits on the current row,

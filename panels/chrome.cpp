@@ -1,5 +1,6 @@
 // The always-on parts of the studio window: menu bar (panel toggles), status bar (worker progress,
 // plan latency, frame time), error banner and the help overlay listing the shortcuts.
+#include <algorithm>
 #include <filesystem>
 #include <string>
 
@@ -7,6 +8,7 @@
 #include "panels/layout.hpp"
 #include "panels/panel.hpp"
 #include "panels/probe.hpp"
+#include "renderers/imgui/draw_passes.hpp"
 
 namespace td::panels {
 
@@ -72,10 +74,30 @@ void drawStatusBar(const Session& s, const PanelContext& ctx) {
   const float h = statusBarHeight();
   ImGui::SetNextWindowPos({0, io.DisplaySize.y - h});
   ImGui::SetNextWindowSize({io.DisplaySize.x, h});
+  // The background and the border drawn here instead of by ImGui: the background as the frame's
+  // clear colour (skipped when nothing lies beneath, renderers/imgui/draw_passes.hpp), the border
+  // as whole pixel rows and columns inside the window. ImGui's anti-aliased border reaches half a
+  // pixel into the panels above, which then would lie on top of it.
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowBorderSize, 0.0f);
   ImGui::Begin("##status", nullptr,
                ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove |
                    ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoFocusOnAppearing |
-                   ImGuiWindowFlags_NoBringToFrontOnFocus);
+                   ImGuiWindowFlags_NoBringToFrontOnFocus | ImGuiWindowFlags_NoBackground);
+  ImGui::PopStyleVar();
+  {
+    ImDrawList* dl = ImGui::GetWindowDrawList();
+    const ImVec2 p = ImGui::GetWindowPos(), sz = ImGui::GetWindowSize();
+    const ImVec2 q{p.x + sz.x, std::min(p.y + sz.y, io.DisplaySize.y)};
+    dl->PushClipRect(p, q, false);  // the window's whole rectangle, not its content region
+    td::render::imgui::beginClearColouredBackground(*dl);
+    dl->AddRectFilled(p, q, ImGui::GetColorU32(ImGuiCol_WindowBg));
+    td::render::imgui::endClearColouredBackground(*dl);
+    const ImU32 border = ImGui::GetColorU32(ImGuiCol_Border);
+    dl->AddRectFilled(p, {q.x, p.y + 1}, border);
+    dl->AddRectFilled({p.x, p.y + 1}, {p.x + 1, q.y}, border);
+    dl->AddRectFilled({q.x - 1, p.y + 1}, q, border);
+    dl->PopClipRect();
+  }
   const auto w = s.workerStatus();
   if (!w.running.empty()) {
     ImGui::ProgressBar(float(w.progress), ImVec2(120, 0));

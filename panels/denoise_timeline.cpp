@@ -19,7 +19,6 @@ namespace R = td::render;
 namespace {
 class DenoiseTimeline : public Panel {
  public:
-  bool canvasWindow() const override { return true; }
   const char* name() const override { return "Denoising timeline"; }
   void drawContent(const Session& s, CommandQueue& q, const PanelContext& ctx) override {
     const int n = s.numSteps();

@@ -32,7 +32,6 @@ bool heatmapCellAt(const R::Rect& r, const R::HeatmapView& v, const R::Style& s,
 namespace {
 class HeatmapPanel : public Panel {
  public:
-  bool canvasWindow() const override { return true; }
   const char* name() const override { return "Heatmaps"; }
   void drawContent(const Session& s, CommandQueue&, const PanelContext& ctx) override {
     Canvas cv = beginCanvas("canvas");

@@ -33,14 +33,13 @@ class Panel {
   // The window title (also the first part of every widget id path, "Scene browser/scene3").
   virtual const char* name() const = 0;
   // The window: placed by the tiling layout (panels/layout.hpp), then Begin, drawContent when it
-  // is not collapsed, End. Does nothing while closed.
+  // is not collapsed, End (beginPanelWindow / endPanelWindow, panels/canvas.hpp). Does nothing
+  // while closed.
   void draw(const Session& s, CommandQueue& q, const PanelContext& ctx);
   bool open = true;
 
  protected:
   virtual void drawContent(const Session& s, CommandQueue& q, const PanelContext& ctx) = 0;
-  // Panels whose canvases paint themselves opaquely get a canvas window (panels/canvas.hpp).
-  virtual bool canvasWindow() const { return false; }
 };
 
 // Every panel of the studio, in menu order (panels/registry.cpp).

@@ -8,13 +8,8 @@ namespace td::panels {
 void Panel::draw(const Session& s, CommandQueue& q, const PanelContext& ctx) {
   if (!open) return;
   placeWindow(name());
-  const bool canvas = canvasWindow();
-  const bool shown = canvas ? beginCanvasWindow(name(), &open) : ImGui::Begin(name(), &open);
-  if (shown) drawContent(s, q, ctx);
-  if (canvas)
-    endCanvasWindow();
-  else
-    ImGui::End();
+  if (beginPanelWindow(name(), &open)) drawContent(s, q, ctx);
+  endPanelWindow();
 }
 
 std::unique_ptr<Panel> makeSceneBrowser();

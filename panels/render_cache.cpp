@@ -4,11 +4,13 @@
 
 #include "panels/canvas.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 
 #include "renderers/gl/gl_api.hpp"
+#include "renderers/imgui/draw_passes.hpp"
 #include "renderers/imgui/imgui_gl3.hpp"
 
 namespace td::panels {
@@ -22,8 +24,17 @@ bool initialEnabled() {
 }
 bool g_enabled = initialEnabled();
 
-void disableBlend(const ImDrawList*, const ImDrawCmd*) {
-  glDisable(GL_BLEND);
+GLuint newTexture(int w, int h) {
+  GLuint t = 0;
+  glGenTextures(1, &t);
+  glBindTexture(GL_TEXTURE_2D, t);
+  // Nearest: the texture is drawn 1:1 onto the same pixel grid it was rendered on.
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+  return t;
 }
 }  // namespace
 
@@ -59,10 +70,15 @@ void RenderCache::evictOldest() {
 
 RenderCache::~RenderCache() {
   clear();
-  if (m_fbo) {
-    GLuint f = m_fbo;
-    glDeleteFramebuffers(1, &f);
+  if (m_scratch) {
+    GLuint t = m_scratch;
+    glDeleteTextures(1, &t);
   }
+  for (unsigned f : {m_fbo, m_copyFbo})
+    if (f) {
+      GLuint g = f;
+      glDeleteFramebuffers(1, &g);
+    }
 }
 
 void RenderCache::clear() {
@@ -79,31 +95,40 @@ void RenderCache::clear() {
 bool RenderCache::renderInto(Entry& e, int w, int h, float rw, float rh,
                              const std::function<void(ImDrawList&, const R::Rect&)>& draw) {
   if (!m_fbo) {
-    GLuint f = 0;
-    glGenFramebuffers(1, &f);
-    m_fbo = f;
+    GLuint f[2] = {0, 0};
+    glGenFramebuffers(2, f);
+    m_fbo = f[0];
+    m_copyFbo = f[1];
   }
   if (!e.texture || e.width != w || e.height != h) {
-    if (!e.texture) {
-      GLuint t = 0;
-      glGenTextures(1, &t);
-      e.texture = t;
+    if (e.texture) {
+      GLuint t = e.texture;
+      glDeleteTextures(1, &t);
     }
-    glBindTexture(GL_TEXTURE_2D, e.texture);
-    // Nearest: the texture is drawn 1:1 onto the same pixel grid it was rendered on.
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+    e.texture = newTexture(w, h);
     e.width = w;
     e.height = h;
   }
+  // Drawn into a scratch texture first (GL's rows run bottom-up there), then copied upside down
+  // into the entry's texture, whose rows then run top-down like the window framebuffer's memory:
+  // the frame can copy it into the window row for row (renderers/imgui/draw_passes.hpp).
+  if (!m_scratch || m_scratchWidth < w || m_scratchHeight < h) {
+    if (m_scratch) {
+      GLuint t = m_scratch;
+      glDeleteTextures(1, &t);
+    }
+    m_scratchWidth = std::max(w, m_scratchWidth);
+    m_scratchHeight = std::max(h, m_scratchHeight);
+    m_scratch = newTexture(m_scratchWidth, m_scratchHeight);
+  }
   GLint previous = 0;
   glGetIntegerv(GL_FRAMEBUFFER_BINDING, &previous);
-  glBindFramebuffer(GL_FRAMEBUFFER, m_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, m_copyFbo);
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, e.texture, 0);
-  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+  const bool copyOk = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  glBindFramebuffer(GL_FRAMEBUFFER, m_fbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, m_scratch, 0);
+  if (!copyOk || glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
     glBindFramebuffer(GL_FRAMEBUFFER, GLuint(previous));
     return false;
   }
@@ -130,6 +155,10 @@ bool RenderCache::renderInto(Entry& e, int w, int h, float rw, float rh,
   data.DisplaySize = {float(w), float(h)};
   data.FramebufferScale = {1, 1};
   td::render::imgui::gl3RenderDrawData(&data);
+  glDisable(GL_SCISSOR_TEST);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, m_fbo);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, m_copyFbo);
+  glBlitFramebuffer(0, 0, w, h, 0, h, w, 0, GL_COLOR_BUFFER_BIT, GL_NEAREST);
   glBindFramebuffer(GL_FRAMEBUFFER, GLuint(previous));
   return true;
 }
@@ -173,15 +202,11 @@ void RenderCache::draw(ImDrawList& dl, const R::Rect& r, const std::string& key,
     }
   }
   const auto tex = reinterpret_cast<ImTextureID>(static_cast<intptr_t>(it->second.texture));
-  // The texture is opaque: drawn without blending, llvmpipe writes it without reading the
-  // framebuffer first (the backend's state comes back with ResetRenderState).
-  dl.AddCallback(&disableBlend, nullptr);
-  // Framebuffer rows run bottom-up: flip v.
+  // Opaque: drawn without blending, or copied into the window before the frame is drawn.
   dl.PushClipRect(r.min(), r.max(), true);
-  dl.AddImage(tex, r.min(), {r.x + float(w), r.y + float(h)}, {0, 1}, {1, 0});
+  td::render::imgui::addOpaqueImage(dl, tex, r.min(), w, h);
   dl.PopClipRect();
   markOpaque(r);
-  dl.AddCallback(ImDrawCallback_ResetRenderState, nullptr);
 }
 
 }  // namespace td::panels

@@ -58,7 +58,9 @@ class RenderCache {
   size_t m_capacity, m_maxBytes, m_bytes = 0;
   std::unordered_map<std::string, Entry> m_entries;
   std::list<std::string> m_lru;  // front: most recently used
-  unsigned m_fbo = 0;
+  unsigned m_fbo = 0, m_copyFbo = 0;
+  unsigned m_scratch = 0;  // what renderInto draws into before the upside-down copy
+  int m_scratchWidth = 0, m_scratchHeight = 0;
   size_t m_hits = 0, m_misses = 0;
 };
 

@@ -39,6 +39,7 @@ add_library(td_renderers STATIC
   sensor/ground_mesh.cpp
   sensor/sensor_renderer.cpp
   imgui/imgui_impl_gl3_custom.cpp
+  imgui/draw_passes.cpp
   imgui/offscreen_imgui.cpp
   figure/figure_render.cpp
 )

@@ -18,6 +18,15 @@ bool gl3Init(const char* glslVersion = "#version 330 core");
 void gl3Shutdown();
 void gl3NewFrame();
 void gl3RenderDrawData(ImDrawData* data);
+// Samples the font atlas nearest instead of bilinear, and draws anti-aliased lines as geometry
+// instead of from the atlas's baked line texture (ImGuiStyle::AntiAliasedLinesUseTex off). Call
+// after gl3Init, in the ImGui context to change. On llvmpipe bilinear sampling is a fifth of a
+// studio frame (docs/results.md, issue 19), and ImGui samples the atlas for every fill and glyph.
+// Nearest shows the same pixels as long as every sample lands on a texel centre: fills use the
+// white texel's centre, and the default font (ProggyClean, no oversampling, pixel-snapped) drawn at
+// its own size puts every glyph texel on one pixel; the baked lines were the one thing sampled
+// between texels. Text drawn scaled (another font size) would look blocky: not for figures.
+bool gl3UseNearestFontSampling();
 
 // An RGBA8 GL texture usable as an ImTextureID. Needs a current GL context to create and destroy.
 class GlTexture {

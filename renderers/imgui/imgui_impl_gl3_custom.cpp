@@ -30,4 +30,20 @@ void gl3NewFrame() {
 void gl3RenderDrawData(ImDrawData* data) {
   tdImGuiGl3_RenderDrawData(data);
 }
+bool gl3UseNearestFontSampling() {
+  // The font texture is made with the device objects (else on the first gl3NewFrame).
+  const ImGui_ImplOpenGL3_Data* bd = ImGui_ImplOpenGL3_GetBackendData();
+  if (bd == nullptr) return false;
+  if (bd->ShaderHandle == 0 && !tdImGuiGl3_CreateDeviceObjects()) return false;
+  const auto font = GLuint(reinterpret_cast<intptr_t>(ImGui::GetIO().Fonts->TexID));
+  if (font == 0) return false;
+  GLint previous = 0;
+  glGetIntegerv(GL_TEXTURE_BINDING_2D, &previous);
+  glBindTexture(GL_TEXTURE_2D, font);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glBindTexture(GL_TEXTURE_2D, GLuint(previous));
+  ImGui::GetStyle().AntiAliasedLinesUseTex = false;
+  return true;
+}
 }  // namespace td::render::imgui

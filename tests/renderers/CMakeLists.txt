@@ -22,6 +22,9 @@ td_add_test(NAME test_renderers_ground_mesh SOURCES test_ground_mesh.cpp
 td_add_test(NAME test_renderers_golden SOURCES test_sensor_golden.cpp
             LIBS td::renderers td::engine_world LABELS renderers TIMEOUT 60)
 
+td_add_test(NAME test_renderers_draw_passes SOURCES test_draw_passes.cpp
+            LIBS td::renderers LABELS renderers TIMEOUT 60)
+
 td_add_test(NAME test_renderers_color SOURCES test_color.cpp
             LIBS td::renderers LABELS renderers TIMEOUT 60)
 

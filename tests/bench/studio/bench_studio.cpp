@@ -152,7 +152,8 @@ int main(int argc, char** argv) {
     const int n = s.numSteps();
     if (n <= 0) throw engine::Error("no plan to scrub");
 
-    std::vector<double> total, cpu, sessionMs, build, render, present, verts, calls, cold;
+    std::vector<double> total, cpu, sessionMs, build, render, present, verts, calls, cold, copied,
+        skipped;
     std::map<std::string, std::vector<double>> panels;
     for (int f = 0; f < warmup + frames; ++f) {
       a.commands().push(td::studio::cmd::SetStep{f % (n + 1)});  // scrub: a new step every frame
@@ -168,6 +169,8 @@ int main(int argc, char** argv) {
       present.push_back(p.present);
       verts.push_back(p.vertices);
       calls.push_back(p.drawCalls);
+      copied.push_back(p.imagesCopied);
+      skipped.push_back(p.backgroundsSkipped);
       for (const auto& [name, ms] : p.panels) panels[name].push_back(ms);
     }
     nlohmann::json out;
@@ -190,6 +193,8 @@ int main(int argc, char** argv) {
     out["present_ms"] = toJson(summarise(present));
     out["vertices"] = summarise(verts).median;
     out["draw_calls"] = summarise(calls).median;
+    out["images_copied"] = summarise(copied).median;
+    out["backgrounds_skipped"] = summarise(skipped).median;
     nlohmann::json pj;
     for (const auto& [name, v] : panels) pj[name] = toJson(summarise(v));
     out["panel_ms"] = pj;

@@ -1,0 +1,46 @@
+// Two passes over a finished ImGui frame (ImDrawData) before the GL backend draws it, for a
+// software rasteriser (Mesa's llvmpipe, where the studio frame's cost is the pixels shaded):
+// opaque images become plain copies into the framebuffer, and window backgrounds with only the
+// clear colour beneath are dropped. Both keep the pixels exactly; without the passes the same
+// draw lists draw the same frame through the backend alone (off-screen renders, figure exports).
+#pragma once
+#include <imgui.h>
+
+namespace td::render::imgui {
+
+// An opaque RGBA8 texture of `width` x `height` texels whose rows run top-down (row 0 is the top
+// of the image, the memory order of a window's framebuffer), drawn 1:1 with its top-left at `pos`
+// under the current clip rectangle. Without blending; drawn by the backend as a textured quad, or
+// copied by copyOpaqueImagesFirst.
+void addOpaqueImage(ImDrawList& dl, ImTextureID texture, ImVec2 pos, int width, int height);
+
+// What is drawn between begin and end is a background of exactly the frame's clear colour: a
+// frame that has nothing else beneath it may skip it (dropRedundantBackgrounds).
+void beginClearColouredBackground(ImDrawList& dl);
+void endClearColouredBackground(ImDrawList& dl);
+
+// Drops the marked backgrounds under which nothing was drawn earlier in `data` (the framebuffer
+// there still holds the clear colour they would paint). Returns how many were dropped.
+int dropRedundantBackgrounds(ImDrawData& data);
+
+// Copies opaque images (addOpaqueImage) into the currently bound draw framebuffer (of the frame's
+// display size) before the frame is drawn, and removes their quads from `data`: each one
+// that nothing drawn earlier in `data` overlaps (so drawing it first changes no pixel) and whose
+// placement and clip rectangle are whole pixels. llvmpipe does such a copy as a memory copy
+// (glBlitFramebuffer between resources of one format, no scaling, no scissor; the texture's
+// top-down rows matching the window framebuffer's), instead of shading every pixel of a quad.
+// Call after the clear, with the GL state the backend sets up anyway; leaves the scissor test off.
+class OpaqueImageCopier {
+ public:
+  OpaqueImageCopier() = default;
+  ~OpaqueImageCopier();  // needs the GL context it copied in to be current
+  OpaqueImageCopier(const OpaqueImageCopier&) = delete;
+  OpaqueImageCopier& operator=(const OpaqueImageCopier&) = delete;
+  // Returns how many images were copied; those left are drawn by the backend as quads.
+  int copyOpaqueImagesFirst(ImDrawData& data);
+
+ private:
+  unsigned m_readFbo = 0;
+};
+
+}  // namespace td::render::imgui
