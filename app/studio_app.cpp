@@ -19,6 +19,7 @@
 #include "panels/file_browser.hpp"
 #include "panels/layout.hpp"
 #include "panels/probe.hpp"
+#include "panels/render_cache.hpp"
 #include "renderers/figure/figure.hpp"
 #include "renderers/figure/figure_render.hpp"
 #include "renderers/gl/gl_api.hpp"
@@ -464,7 +465,11 @@ bool StudioApp::frame() {
   glClear(GL_COLOR_BUFFER_BIT);
   ImDrawData* drawData = ImGui::GetDrawData();
   prof.backgroundsSkipped = R::imgui::dropRedundantBackgrounds(*drawData);
+  // Unchanged windows from textures too, unless the canvas cache is off (--no-cache,
+  // TD_STUDIO_NO_RENDER_CACHE=1: everything drawn every frame).
+  m_gl->copier->cacheUnchangedWindows(td::panels::RenderCache::enabled(), bg);
   prof.imagesCopied = m_gl->copier->copyOpaqueImagesFirst(*drawData);
+  prof.windowsCopied = m_gl->copier->windowsCopied();
   R::imgui::gl3RenderDrawData(drawData);
   if (m_options.finishGl) glFinish();
   const auto tRender = Clock::now();

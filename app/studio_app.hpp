@@ -53,6 +53,7 @@ struct FrameProfile {
   int vertices = 0;     // ImGui vertices drawn
   int drawCalls = 0;    // ImGui draw commands (one GL draw call each)
   int imagesCopied = 0;        // opaque canvas images copied into the window, not drawn as quads
+  int windowsCopied = 0;       // unchanged windows copied from their textures, not drawn
   int backgroundsSkipped = 0;  // panel backgrounds left to the clear colour
   std::vector<std::pair<std::string, double>> panels;  // each open panel's draw(), menu order
 };

@@ -3,9 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "renderers/gl/gl_api.hpp"
+#include "renderers/imgui/imgui_gl3.hpp"
 
 namespace td::render::imgui {
 
@@ -126,6 +128,39 @@ bool whole(float v) {
   return v == std::floor(v) && std::abs(v) < 1e7f;
 }
 
+// FNV-1a, 64 bits, over raw bytes.
+struct Hash {
+  uint64_t h = 1469598103934665603ull;
+  void add(const void* p, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  }
+  template <class T>
+  void add(const T& v) {
+    add(&v, sizeof v);
+  }
+};
+
+GLuint newTexture(int w, int h) {
+  GLuint t = 0;
+  glGenTextures(1, &t);
+  glBindTexture(GL_TEXTURE_2D, t);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+  return t;
+}
+
+void deleteTexture(unsigned& t) {
+  if (t) {
+    GLuint g = t;
+    glDeleteTextures(1, &g);
+    t = 0;
+  }
+}
+
 }  // namespace
 
 void addOpaqueImage(ImDrawList& dl, ImTextureID texture, ImVec2 pos, int width, int height) {
@@ -177,13 +212,82 @@ int dropRedundantBackgrounds(ImDrawData& data) {
 }
 
 OpaqueImageCopier::~OpaqueImageCopier() {
-  if (m_readFbo) {
-    GLuint f = m_readFbo;
-    glDeleteFramebuffers(1, &f);
+  freeWindows();
+  deleteTexture(m_scratch);
+  for (unsigned f : {m_readFbo, m_drawFbo, m_copyFbo})
+    if (f) {
+      GLuint g = f;
+      glDeleteFramebuffers(1, &g);
+    }
+}
+
+void OpaqueImageCopier::freeWindows() {
+  for (auto& [name, w] : m_windows) deleteTexture(w.texture);
+  m_windows.clear();
+}
+
+void OpaqueImageCopier::cacheUnchangedWindows(bool on, const ImVec4& clearColour) {
+  if (!on || clearColour.x != m_clear.x || clearColour.y != m_clear.y ||
+      clearColour.z != m_clear.z || clearColour.w != m_clear.w)
+    freeWindows();
+  m_cacheWindows = on;
+  m_clear = clearColour;
+}
+
+void OpaqueImageCopier::renderWindow(Window& w, ImDrawList* const* lists, int count, int x0, int y0,
+                                     int width, int height) {
+  if (!m_drawFbo) {
+    GLuint f[2] = {0, 0};
+    glGenFramebuffers(2, f);
+    m_drawFbo = f[0];
+    m_copyFbo = f[1];
   }
+  if (!w.texture || w.width != width || w.height != height) {
+    deleteTexture(w.texture);
+    w.texture = newTexture(width, height);
+    w.width = width;
+    w.height = height;
+  }
+  if (!m_scratch || m_scratchWidth < width || m_scratchHeight < height) {
+    deleteTexture(m_scratch);
+    m_scratchWidth = std::max(m_scratchWidth, width);
+    m_scratchHeight = std::max(m_scratchHeight, height);
+    m_scratch = newTexture(m_scratchWidth, m_scratchHeight);
+  }
+  GLint drawFb = 0, readFb = 0;
+  glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &drawFb);
+  glGetIntegerv(GL_READ_FRAMEBUFFER_BINDING, &readFb);
+  // Drawn as in the window (the same backend, the same lists, the same clear colour under them)
+  // into the scratch texture, whose rows run bottom-up, then copied upside down into the window's.
+  glBindFramebuffer(GL_FRAMEBUFFER, m_drawFbo);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, m_scratch, 0);
+  glDisable(GL_SCISSOR_TEST);
+  glViewport(0, 0, width, height);
+  glClearColor(m_clear.x, m_clear.y, m_clear.z, m_clear.w);
+  glClear(GL_COLOR_BUFFER_BIT);
+  ImDrawData d;
+  d.Valid = true;
+  d.CmdLists = const_cast<ImDrawList**>(lists);
+  d.CmdListsCount = count;
+  for (int i = 0; i < count; ++i) {
+    d.TotalVtxCount += lists[i]->VtxBuffer.Size;
+    d.TotalIdxCount += lists[i]->IdxBuffer.Size;
+  }
+  d.DisplayPos = {float(x0), float(y0)};
+  d.DisplaySize = {float(width), float(height)};
+  d.FramebufferScale = {1, 1};
+  gl3RenderDrawData(&d);
+  glDisable(GL_SCISSOR_TEST);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, m_copyFbo);
+  glFramebufferTexture2D(GL_DRAW_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, w.texture, 0);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, m_drawFbo);
+  glBlitFramebuffer(0, 0, width, height, 0, height, width, 0, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, GLuint(drawFb));
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, GLuint(readFb));
 }
 
 int OpaqueImageCopier::copyOpaqueImagesFirst(ImDrawData& data) {
+  m_windowsCopied = 0;
   if (data.DisplayPos.x != 0 || data.DisplayPos.y != 0 || data.FramebufferScale.x != 1 ||
       data.FramebufferScale.y != 1)
     return 0;
@@ -193,9 +297,81 @@ int OpaqueImageCopier::copyOpaqueImagesFirst(ImDrawData& data) {
     int sx, sy, dx0, dy0, dx1, dy1;  // source top-left texel; destination pixels, y down
   };
   std::vector<Copy> copies;
+  for (auto& [name, w] : m_windows) w.seen = false;
   const FrameIndex index(data);
+  const ImTextureID font = ImGui::GetIO().Fonts->TexID;
   for (int l = 0; l < data.CmdListsCount; ++l) {
     ImDrawList& dl = *data.CmdLists[l];
+    if (m_cacheWindows && dl._OwnerName && *dl._OwnerName) {
+      // The window and its child windows (ImGui draws a child's list right after its parent's).
+      const std::string name = dl._OwnerName, prefix = name + "/";
+      int end = l + 1;
+      while (end < data.CmdListsCount && data.CmdLists[end]->_OwnerName &&
+             std::string(data.CmdLists[end]->_OwnerName).rfind(prefix, 0) == 0)
+        ++end;
+      bool cacheable = true;
+      Box region{1e30f, 1e30f, -1e30f, -1e30f};
+      for (int k = l; k < end && cacheable; ++k)
+        for (const ImDrawCmd& c : data.CmdLists[k]->CmdBuffer) {
+          if (c.UserCallback) {
+            cacheable =
+                c.UserCallback == &backgroundBeginMarker || c.UserCallback == &backgroundEndMarker;
+          } else if (c.ElemCount > 0) {
+            cacheable = c.TextureId == font;
+            for (unsigned t = 0; t < c.ElemCount / 3; ++t) {
+              const Box b = triangleBox(*data.CmdLists[k], c, t);
+              if (b.empty()) continue;
+              region = {std::min(region.x0, b.x0), std::min(region.y0, b.y0),
+                        std::max(region.x1, b.x1), std::max(region.y1, b.y1)};
+            }
+          }
+          if (!cacheable) break;
+        }
+      // Whole pixels around everything the window draws; nothing drawn before it there.
+      const Box px = Box{std::floor(region.x0), std::floor(region.y0), std::ceil(region.x1),
+                         std::ceil(region.y1)}
+                         .clippedTo(ImVec4(0, 0, float(fbW), float(fbH)));
+      // Copies made so far count as drawn before it: the window's texture holds the clear colour
+      // wherever the window itself draws nothing.
+      bool onCopy = false;
+      for (const Copy& k : copies)
+        onCopy = onCopy || Box{float(k.dx0), float(k.dy0), float(k.dx1), float(k.dy1)}.overlaps(px);
+      if (cacheable && !px.empty() && !onCopy && !index.drawnBefore(l, 0, px)) {
+        Hash h;
+        h.add(px);
+        h.add(m_clear);
+        for (int k = l; k < end; ++k) {
+          const ImDrawList& kl = *data.CmdLists[k];
+          h.add(kl.VtxBuffer.Data, size_t(kl.VtxBuffer.Size) * sizeof(ImDrawVert));
+          h.add(kl.IdxBuffer.Data, size_t(kl.IdxBuffer.Size) * sizeof(ImDrawIdx));
+          for (const ImDrawCmd& c : kl.CmdBuffer) {
+            h.add(c.ClipRect);
+            h.add(c.TextureId);
+            h.add(c.VtxOffset);
+            h.add(c.IdxOffset);
+            h.add(c.ElemCount);
+            h.add(c.UserCallback);
+          }
+        }
+        Window& w = m_windows[name];
+        w.seen = true;
+        if (w.previous == h.h) {  // unchanged since the last frame
+          const int x0 = int(px.x0), y0 = int(px.y0), x1 = int(px.x1), y1 = int(px.y1);
+          if (w.drawn != h.h || !w.texture) {
+            renderWindow(w, data.CmdLists + l, end - l, x0, y0, x1 - x0, y1 - y0);
+            w.drawn = h.h;
+          }
+          copies.push_back({GLuint(w.texture), 0, 0, x0, y0, x1, y1});
+          for (int k = l; k < end; ++k)
+            for (ImDrawCmd& c : data.CmdLists[k]->CmdBuffer)
+              if (!c.UserCallback) c.ElemCount = 0;
+          ++m_windowsCopied;
+        }
+        w.previous = h.h;
+        l = end - 1;
+        continue;
+      }
+    }
     for (int i = 0; i + 1 < dl.CmdBuffer.Size; ++i) {
       if (dl.CmdBuffer[i].UserCallback != &opaqueImageMarker) continue;
       ImDrawCmd& quad = dl.CmdBuffer[i + 1];
@@ -232,6 +408,13 @@ int OpaqueImageCopier::copyOpaqueImagesFirst(ImDrawData& data) {
       quad.ElemCount = 0;
     }
   }
+  for (auto it = m_windows.begin(); it != m_windows.end();)
+    if (!it->second.seen) {
+      deleteTexture(it->second.texture);
+      it = m_windows.erase(it);
+    } else {
+      ++it;
+    }
   if (copies.empty()) return 0;
   GLint readFb = 0;
   glGetIntegerv(GL_READ_FRAMEBUFFER_BINDING, &readFb);
@@ -252,7 +435,7 @@ int OpaqueImageCopier::copyOpaqueImagesFirst(ImDrawData& data) {
   }
   glFramebufferTexture2D(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, 0, 0);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, GLuint(readFb));
-  return int(copies.size());
+  return int(copies.size()) - m_windowsCopied;
 }
 
 }  // namespace td::render::imgui

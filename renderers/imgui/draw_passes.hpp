@@ -6,6 +6,10 @@
 #pragma once
 #include <imgui.h>
 
+#include <cstdint>
+#include <string>
+#include <unordered_map>
+
 namespace td::render::imgui {
 
 // An opaque RGBA8 texture of `width` x `height` texels whose rows run top-down (row 0 is the top
@@ -39,8 +43,33 @@ class OpaqueImageCopier {
   // Returns how many images were copied; those left are drawn by the backend as quads.
   int copyOpaqueImagesFirst(ImDrawData& data);
 
+  // With `on`, copyOpaqueImagesFirst also copies windows: a top-level window's draw list with its
+  // child windows' (named "<window>/..."), drawn with the font texture only, over nothing drawn
+  // earlier, whose lists are byte for byte those of the previous frame is drawn from a texture
+  // made when they stopped changing (rendered on `clearColour`, the frame's clear). A scene list
+  // or a metrics table repeats its glyphs frame after frame; on llvmpipe a copy of their pixels
+  // is a memory copy, drawing them shades every glyph again. Off: the textures are freed.
+  void cacheUnchangedWindows(bool on, const ImVec4& clearColour);
+  int windowsCopied() const { return m_windowsCopied; }  // by the last copyOpaqueImagesFirst
+
  private:
-  unsigned m_readFbo = 0;
+  struct Window {
+    unsigned texture = 0;  // the window's pixels over the clear colour, rows top-down
+    int width = 0, height = 0;
+    uint64_t drawn = 0;     // hash of the lists the texture shows
+    uint64_t previous = 0;  // hash of the lists of the previous frame
+    bool seen = false;
+  };
+  void renderWindow(Window& w, ImDrawList* const* lists, int count, int x0, int y0, int width,
+                    int height);
+  void freeWindows();
+
+  unsigned m_readFbo = 0, m_drawFbo = 0, m_copyFbo = 0, m_scratch = 0;
+  int m_scratchWidth = 0, m_scratchHeight = 0;
+  bool m_cacheWindows = false;
+  ImVec4 m_clear{0, 0, 0, 1};
+  std::unordered_map<std::string, Window> m_windows;
+  int m_windowsCopied = 0;
 };
 
 }  // namespace td::render::imgui

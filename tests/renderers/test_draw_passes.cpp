@@ -64,6 +64,7 @@ class Gl {
     std::vector<ImDrawList*> ptrs;
     for (ImDrawList* l : lists) {
       clones.emplace_back(l->CloneOutput());
+      clones.back()->_OwnerName = l->_OwnerName;  // the window's name (CloneOutput drops it)
       ptrs.push_back(clones.back().get());
     }
     ImDrawData d;
@@ -192,6 +193,55 @@ TEST(DrawPasses, BackgroundsWithOnlyTheClearBeneathAreDropped) {
   EXPECT_EQ(dropped, 3);  // w1, w2 and w4; w3 covers w1's text
   EXPECT_EQ(plain, passed);
   EXPECT_EQ(pixel(passed, 4, 4), pixel(passed, 90, 50));  // w3 hides the text: the clear colour
+}
+
+TEST(DrawPasses, UnchangedWindowsAreCopiedFromTexturesWithTheSamePixels) {
+  Gl gl;
+  const GLuint tex = quadrantTexture();
+  auto window = [&](const char* name, const char* text, float x) {
+    auto l = gl.list();
+    l->_OwnerName = name;
+    l->AddRectFilled({x, 2}, {x + 40, 14}, IM_COL32(200, 60, 30, 160));
+    l->AddText({x + 2, 2}, IM_COL32(255, 255, 255, 255), text);
+    l->AddCircleFilled({x + 30, 30}, 6.5f, IM_COL32(0, 200, 255, 200));
+    return l;
+  };
+  // "A" with a child window list "A/list" (drawn after it), "B" beside it, "C" with an image (not
+  // cached: its texture could change under the same id), "D" over A's rectangle (not cached).
+  auto a = window("A", "ab", 2);
+  auto child = window("A/list", "cd", 6);
+  auto b = window("B", "ef", 50);
+  auto c = gl.list();
+  c->_OwnerName = "C";
+  imgui::addOpaqueImage(*c, id(tex), {60, 44}, 20, 12);
+  c->AddText({62, 46}, IM_COL32(0, 0, 0, 255), "g");
+  auto d = window("D", "h", 10);
+  imgui::OpaqueImageCopier copier;
+  copier.cacheUnchangedWindows(true, kClear);
+  const std::vector<ImDrawList*> frame = {a.get(), child.get(), b.get(), c.get(), d.get()};
+  const auto plain = gl.draw(frame, nullptr);
+  int copied = -1;
+  EXPECT_EQ(gl.draw(frame, &copier, &copied), plain);  // first sight: drawn
+  EXPECT_EQ(copier.windowsCopied(), 0);
+  EXPECT_EQ(copied, 1);                                // C's image
+  EXPECT_EQ(gl.draw(frame, &copier, &copied), plain);  // unchanged: A (with its child) and B copied
+  EXPECT_EQ(copier.windowsCopied(), 2);
+  EXPECT_EQ(gl.draw(frame, &copier, &copied), plain);  // from the same textures
+  EXPECT_EQ(copier.windowsCopied(), 2);
+  // B's text changes: drawn this frame, copied again from the next one, with its new pixels.
+  auto b2 = window("B", "EF", 50);
+  const std::vector<ImDrawList*> frame2 = {a.get(), child.get(), b2.get(), c.get(), d.get()};
+  const auto plain2 = gl.draw(frame2, nullptr);
+  EXPECT_NE(plain2, plain);
+  EXPECT_EQ(gl.draw(frame2, &copier, &copied), plain2);
+  EXPECT_EQ(copier.windowsCopied(), 1);
+  EXPECT_EQ(gl.draw(frame2, &copier, &copied), plain2);
+  EXPECT_EQ(copier.windowsCopied(), 2);
+  copier.cacheUnchangedWindows(false, kClear);
+  EXPECT_EQ(gl.draw(frame2, &copier, &copied), plain2);
+  EXPECT_EQ(copier.windowsCopied(), 0);
+  GLuint t = tex;
+  glDeleteTextures(1, &t);
 }
 
 TEST(DrawPasses, NearestFontSamplingDrawsTextAndFillsAsBilinearDoes) {

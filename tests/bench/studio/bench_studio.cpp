@@ -153,7 +153,7 @@ int main(int argc, char** argv) {
     if (n <= 0) throw engine::Error("no plan to scrub");
 
     std::vector<double> total, cpu, sessionMs, build, render, present, verts, calls, cold, copied,
-        skipped;
+        skipped, windows;
     std::map<std::string, std::vector<double>> panels;
     for (int f = 0; f < warmup + frames; ++f) {
       a.commands().push(td::studio::cmd::SetStep{f % (n + 1)});  // scrub: a new step every frame
@@ -171,6 +171,7 @@ int main(int argc, char** argv) {
       calls.push_back(p.drawCalls);
       copied.push_back(p.imagesCopied);
       skipped.push_back(p.backgroundsSkipped);
+      windows.push_back(p.windowsCopied);
       for (const auto& [name, ms] : p.panels) panels[name].push_back(ms);
     }
     nlohmann::json out;
@@ -195,6 +196,7 @@ int main(int argc, char** argv) {
     out["draw_calls"] = summarise(calls).median;
     out["images_copied"] = summarise(copied).median;
     out["backgrounds_skipped"] = summarise(skipped).median;
+    out["windows_copied"] = summarise(windows).median;
     nlohmann::json pj;
     for (const auto& [name, v] : panels) pj[name] = toJson(summarise(v));
     out["panel_ms"] = pj;
