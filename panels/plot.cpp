@@ -44,6 +44,49 @@ bool plotRange(const std::vector<PlotSeries>& series, bool logY, double& x0, dou
   return anyX && anyY;
 }
 
+PlotLayout plotLayout(const R::Rect& r, const std::vector<PlotSeries>& series,
+                      const PlotOptions& opt, const R::Style& st) {
+  const float lineH = R::textSize(st, "Ag").y;
+  bool have[2] = {false, false};
+  for (const auto& s : series) have[s.axis == 1] |= !s.points.empty();
+  // The legend: in a column of its own right of the axes, from under the title down, when the plot
+  // is wide enough (so it covers neither the lines nor the x ticks), in as many columns as its
+  // entries need to fit the height; else in rows across the plot above the axes.
+  PlotLayout L;
+  float entryW = 0;
+  for (const auto& s : series) entryW = std::max(entryW, R::textSize(st, s.label).x);
+  entryW += 8;
+  L.entryWidth = entryW;
+  const int n = int(series.size());
+  const float legendTop = r.y + lineH + 6;
+  float aboveH = 0;
+  if (n > 0) {
+    const int rowsFit = std::max(1, int((r.y + r.h - legendTop - 6) / (lineH + 2)));
+    const int cols = (n + rowsFit - 1) / rowsFit;
+    L.legendBeside = r.w >= 2.5f * float(cols) * entryW;
+    if (L.legendBeside) {
+      L.legendCols = cols;
+      L.legendRows = (n + cols - 1) / cols;
+      L.legend = {r.x + r.w - cols * entryW - 6, legendTop, cols * entryW,
+                  L.legendRows * (lineH + 2) + 4};
+    } else {
+      L.legendCols = std::max(1, std::min(n, int((r.w - 12) / entryW)));
+      L.legendRows = (n + L.legendCols - 1) / L.legendCols;
+      L.legend = {r.x + 6, legendTop, L.legendCols * entryW, L.legendRows * (lineH + 2) + 4};
+      aboveH = L.legend.h + 4;
+    }
+  }
+  // Margins wide enough for the tick labels of each axis in use (and the legend column).
+  const float left = 10 + R::textSize(st, "-0.000e+00").x * (have[0] ? 0.75f : 0.0f);
+  const float right = 10 + R::textSize(st, "-0.000e+00").x * (have[1] ? 0.75f : 0.0f) +
+                      (L.legendBeside ? L.legend.w + 8 : 0.0f);
+  const float top =
+      lineH + 8 + aboveH + (opt.yLabel[0].empty() && opt.yLabel[1].empty() ? 0 : lineH + 2);
+  L.axes = {r.x + left, r.y + top, std::max(10.0f, r.w - left - right),
+            std::max(10.0f, r.h - top - 2 * lineH - 8)};
+  return L;
+}
+
 void drawPlot(ImDrawList& dl, const R::Rect& r, const std::vector<PlotSeries>& series,
               const PlotOptions& opt, const R::Style& st, ImVec2 mouse) {
   dl.PushClipRect(r.min(), r.max(), true);
@@ -61,26 +104,8 @@ void drawPlot(ImDrawList& dl, const R::Rect& r, const std::vector<PlotSeries>& s
     dl.PopClipRect();
     return;
   }
-  // The legend: in a column of its own right of the axes, from under the title down, when the plot
-  // is wide enough (so it covers neither the lines nor the x ticks of a short plot), in as many
-  // columns as its entries need to fit the height; else inside the axes' top right.
-  float entryW = 0;
-  for (const auto& s : series) entryW = std::max(entryW, R::textSize(st, s.label).x);
-  entryW += 8;
-  const int n = int(series.size());
-  const float legendTop = r.y + lineH + 6;
-  const int rowsFit = std::max(1, int((r.y + r.h - legendTop - 6) / (lineH + 2)));
-  const int legendCols = n == 0 ? 0 : (n + rowsFit - 1) / rowsFit;
-  const int legendRows = legendCols == 0 ? 0 : (n + legendCols - 1) / legendCols;
-  const float legendW = legendCols * entryW;
-  const bool legendOutside = n > 0 && r.w >= 2.5f * legendW;
-  // Margins wide enough for the tick labels of each axis in use (and the legend column).
-  const float left = 10 + R::textSize(st, "-0.000e+00").x * (have[0] ? 0.75f : 0.0f);
-  const float right = 10 + R::textSize(st, "-0.000e+00").x * (have[1] ? 0.75f : 0.0f) +
-                      (legendOutside ? legendW + 8 : 0.0f);
-  const float top = lineH + 8 + (opt.yLabel[0].empty() && opt.yLabel[1].empty() ? 0 : lineH + 2);
-  const R::Rect a{r.x + left, r.y + top, std::max(10.0f, r.w - left - right),
-                  std::max(10.0f, r.h - top - 2 * lineH - 8)};
+  const PlotLayout L = plotLayout(r, series, opt, st);
+  const R::Rect& a = L.axes;
   auto px = [&](double x) { return float(a.x + (x - x0) / (x1 - x0) * a.w); };
   auto py = [&](int ax, double y) {
     return float(a.y + a.h - (y - yr[ax][0]) / (yr[ax][1] - yr[ax][0]) * a.h);
@@ -130,18 +155,15 @@ void drawPlot(ImDrawList& dl, const R::Rect& r, const std::vector<PlotSeries>& s
     if (pts.size() > 1) dl.AddPolyline(pts.data(), int(pts.size()), s.color, 0, 1.5f);
   }
   dl.PopClipRect();
-  // Legend on a backing box.
-  if (!series.empty()) {
-    // Inside the axes it is one column (a narrow plot has no room beside it either).
-    const int rows = legendOutside ? legendRows : n;
-    const ImVec2 p0 = legendOutside ? ImVec2{r.x + r.w - legendW - 6, legendTop}
-                                    : ImVec2{a.x + a.w - entryW - 4, a.y + 4};
-    const float boxW = legendOutside ? legendW : entryW;
-    const float boxH = rows * (lineH + 2) + 4;
-    dl.AddRectFilled(p0, {p0.x + boxW, p0.y + boxH}, R::withAlpha(st.panel, 220));
-    for (int i = 0; i < n; ++i)
-      R::drawText(dl, st, {p0.x + 4 + (i / rows) * entryW, p0.y + 2 + (i % rows) * (lineH + 2)},
+  // Legend on a backing box, beside or above the axes (plotLayout), never over the lines.
+  if (L.legend.w > 0) {
+    dl.AddRectFilled(L.legend.min(), L.legend.max(), R::withAlpha(st.panel, 220));
+    for (int i = 0; i < int(series.size()); ++i) {
+      const int col = L.legendBeside ? i / L.legendRows : i % L.legendCols;
+      const int row = L.legendBeside ? i % L.legendRows : i / L.legendCols;
+      R::drawText(dl, st, {L.legend.x + 4 + col * L.entryWidth, L.legend.y + 2 + row * (lineH + 2)},
                   series[size_t(i)].color, series[size_t(i)].label);
+    }
   }
   // Value under the mouse: the nearest point in x of each series, on a backing box.
   if (a.contains(mouse)) {

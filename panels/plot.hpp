@@ -33,6 +33,16 @@ std::vector<double> niceTicks(double lo, double hi, int count);
 // Data range over all series (y through log10 when logY); returns false when there is no point.
 bool plotRange(const std::vector<PlotSeries>& series, bool logY, double& x0, double& x1, double& y0,
                double& y1, int axis = -1);  // axis -1: every series
+// Where drawPlot puts the axes and the legend's box inside `r`: the legend beside the axes when `r`
+// is wide enough, else in rows above them; in both cases outside the axes, off the data.
+struct PlotLayout {
+  td::render::Rect axes, legend;  // legend.w == 0: no legend (no series)
+  bool legendBeside = false;
+  int legendRows = 0, legendCols = 0;
+  float entryWidth = 0;
+};
+PlotLayout plotLayout(const td::render::Rect& r, const std::vector<PlotSeries>& series,
+                      const PlotOptions& opt, const td::render::Style& style);
 void drawPlot(ImDrawList& dl, const td::render::Rect& r, const std::vector<PlotSeries>& series,
               const PlotOptions& opt, const td::render::Style& style, ImVec2 mouse);
 

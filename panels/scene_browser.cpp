@@ -89,8 +89,17 @@ class SceneBrowser : public Panel {
       ImGui::TableSetupScrollFreeze(0, 1);
       ImGui::TableSetupColumn("token");
       ImGui::TableSetupColumn("type");
-      for (const auto& m : s.models()) ImGui::TableSetupColumn(m.name.c_str());
-      ImGui::TableHeadersRow();
+      // A model's column is headed by what it shows (PDMS, numbered when there are several): a
+      // checkpoint name ("tiny/step 717", "random-init:tiny") is cut at 1280x720. The name is
+      // the header's tooltip.
+      for (int m = 0; m < nm; ++m) ImGui::TableSetupColumn(scoreColumnLabel(m, nm).c_str());
+      ImGui::TableNextRow(ImGuiTableRowFlags_Headers);
+      for (int c = 0; c < cols; ++c) {
+        if (!ImGui::TableSetColumnIndex(c)) continue;
+        ImGui::TableHeader(ImGui::TableGetColumnName(c));
+        if (c >= 2 && ImGui::IsItemHovered())
+          ImGui::SetTooltip("PDMS of %s", s.models()[size_t(c - 2)].name.c_str());
+      }
       ImGuiListClipper clip;
       clip.Begin(int(order.size()));
       while (clip.Step())

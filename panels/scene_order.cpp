@@ -73,4 +73,9 @@ std::vector<int> sceneOrder(const std::vector<td::studio::SceneRow>& rows, const
   return out;
 }
 
+std::string scoreColumnLabel(int m, int count) {
+  if (count <= 1) return "PDMS";
+  return "PDMS " + (m < 26 ? std::string(1, char('A' + m)) : std::to_string(m + 1));
+}
+
 }  // namespace td::panels

@@ -22,6 +22,9 @@ struct SceneFilter {
 // Indices into `rows` that pass the filter, in sort order. Unscored scenes sort last, in dataset
 // order; ties keep dataset order (stable).
 std::vector<int> sceneOrder(const std::vector<td::studio::SceneRow>& rows, const SceneFilter& f);
+// Header of model `m`'s score column in the scene browser, of `count` models: "PDMS", or "PDMS A",
+// "PDMS B", ... (the letters the sort options use) when there are several.
+std::string scoreColumnLabel(int m, int count);
 // "NC DAC" for the sub-scores that are 0 (NC 0.5 counts as failed too: a collision happened).
 std::string failedSubScores(const td::studio::SubScores& s);
 

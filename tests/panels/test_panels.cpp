@@ -21,6 +21,7 @@
 #include "engine/core/error.hpp"
 #include "panels/file_browser.hpp"
 #include "panels/layout.hpp"
+#include "panels/plot.hpp"
 #include "panels/probe.hpp"
 #include "panels/render_cache.hpp"
 #include "panels/scene_order.hpp"
@@ -46,6 +47,55 @@ engine::diffusion::StepTrace tinyTrace() {
   t.x0 = t.xt;
   t.timesteps = {10, 0};
   return t;
+}
+
+TEST(SceneOrder, ScoreColumnHeadersAreShort) {
+  // Short enough for the narrowest column (1280x720); the checkpoint's name is the tooltip.
+  EXPECT_EQ(panels::scoreColumnLabel(0, 1), "PDMS");
+  EXPECT_EQ(panels::scoreColumnLabel(0, 2), "PDMS A");
+  EXPECT_EQ(panels::scoreColumnLabel(1, 2), "PDMS B");
+  EXPECT_EQ(panels::scoreColumnLabel(26, 30), "PDMS 27");
+}
+
+TEST(Plot, LegendStaysOffTheAxesAtEveryWidth) {
+  // The training curves' four series at the widths a floating panel takes: the legend's box lies
+  // inside the plot and never over the axes (issue 19: it sat inside the axes, over the data).
+  ImGuiContext* ctx = ImGui::CreateContext();
+  ImGuiIO& io = ImGui::GetIO();
+  io.Fonts->AddFontDefault();
+  io.Fonts->Build();
+  io.DisplaySize = {800, 600};
+  io.IniFilename = nullptr;
+  ImGui::NewFrame();
+  std::vector<panels::PlotSeries> series(4);
+  const char* labels[4] = {"loss (train)", "heatmap loss", "PDMS (val)", "EP (val)"};
+  for (int i = 0; i < 4; ++i) {
+    series[size_t(i)].label = labels[i];
+    series[size_t(i)].axis = i >= 2;
+    series[size_t(i)].points = {{0, 1.0 + i}, {100, 0.5 + i}};
+  }
+  panels::PlotOptions opt;
+  opt.title = "training curves";
+  opt.yLabel[0] = "loss", opt.yLabel[1] = "PDMS";
+  const render::Style st;
+  for (float w : {180.0f, 260.0f, 420.0f, 700.0f, 1200.0f}) {
+    const render::Rect r{10, 20, w, 260};
+    const auto L = panels::plotLayout(r, series, opt, st);
+    ASSERT_GT(L.legend.w, 0) << w;
+    const auto& a = L.axes;
+    const auto& g = L.legend;
+    const bool apart = g.x + g.w <= a.x || a.x + a.w <= g.x || g.y + g.h <= a.y || a.y + a.h <= g.y;
+    EXPECT_TRUE(apart) << "width " << w << ": legend " << g.x << "," << g.y << " " << g.w << "x"
+                       << g.h << " over the axes " << a.x << "," << a.y << " " << a.w << "x" << a.h;
+    EXPECT_GE(g.x, r.x) << w;
+    EXPECT_LE(g.x + g.w, r.x + r.w + 0.5f) << w;
+    EXPECT_GT(a.h, 40) << w;  // the axes keep most of the height
+  }
+  // Wide: one column beside the axes; narrow: rows above them.
+  EXPECT_TRUE(panels::plotLayout({0, 0, 1200, 260}, series, opt, st).legendBeside);
+  EXPECT_FALSE(panels::plotLayout({0, 0, 200, 260}, series, opt, st).legendBeside);
+  ImGui::EndFrame();
+  ImGui::DestroyContext(ctx);
 }
 
 TEST(StepStats, HandComputed) {
