@@ -349,12 +349,12 @@ TEST(Checkpoint, LegacyLibTorchArchivesStillLoadWithoutTorchScript) {
   EXPECT_NE(expectInputError([&] { runtime::loadCheckpointWeights(bad, *b); }, bad).find("CRC-32"), std::string::npos);
 }
 
-// The demo checkpoint (converted to v2) and the same weights as a v1 archive plan identical numbers.
+// The demo checkpoint (format v2) and the same weights as a v1 archive plan identical numbers.
 TEST(Checkpoint, DemoPlansTheSameThroughTheLegacyAndTheNewFile) {
   const std::string demo = std::string(TD_SOURCE_DIR) + "/assets/demo/trajdiff_small.ckpt";
   auto info = runtime::readCheckpointInfo(demo);
   EXPECT_EQ(info.format, runtime::kCheckpointFormat);
-  EXPECT_EQ(info.meta.step, 504);
+  EXPECT_EQ(info.meta.step, 3360);
   model::TrajDiff net(info.config);
   runtime::loadCheckpointWeights(demo, *net);
   const auto legacy = tmpPath("demo_v1.ckpt");
