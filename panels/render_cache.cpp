@@ -23,19 +23,6 @@ bool initialEnabled() {
   return !(e && *e && std::strcmp(e, "0") != 0);
 }
 bool g_enabled = initialEnabled();
-
-GLuint newTexture(int w, int h) {
-  GLuint t = 0;
-  glGenTextures(1, &t);
-  glBindTexture(GL_TEXTURE_2D, t);
-  // Nearest: the texture is drawn 1:1 onto the same pixel grid it was rendered on.
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
-  return t;
-}
 }  // namespace
 
 void RenderCache::setEnabled(bool on) {
@@ -59,10 +46,7 @@ RenderCache::RenderCache(size_t capacity, size_t maxBytes)
 
 void RenderCache::evictOldest() {
   auto old = m_entries.find(m_lru.back());
-  if (old->second.texture) {
-    GLuint t = old->second.texture;
-    glDeleteTextures(1, &t);
-  }
+  R::imgui::deleteRenderTexture(old->second.texture);
   m_bytes -= size_t(old->second.width) * old->second.height * 4;
   m_entries.erase(old);
   m_lru.pop_back();
@@ -70,10 +54,7 @@ void RenderCache::evictOldest() {
 
 RenderCache::~RenderCache() {
   clear();
-  if (m_scratch) {
-    GLuint t = m_scratch;
-    glDeleteTextures(1, &t);
-  }
+  R::imgui::deleteRenderTexture(m_scratch);
   for (unsigned f : {m_fbo, m_copyFbo})
     if (f) {
       GLuint g = f;
@@ -82,11 +63,7 @@ RenderCache::~RenderCache() {
 }
 
 void RenderCache::clear() {
-  for (auto& [key, e] : m_entries)
-    if (e.texture) {
-      GLuint t = e.texture;
-      glDeleteTextures(1, &t);
-    }
+  for (auto& [key, e] : m_entries) R::imgui::deleteRenderTexture(e.texture);
   m_entries.clear();
   m_lru.clear();
   m_bytes = 0;
@@ -101,11 +78,8 @@ bool RenderCache::renderInto(Entry& e, int w, int h, float rw, float rh,
     m_copyFbo = f[1];
   }
   if (!e.texture || e.width != w || e.height != h) {
-    if (e.texture) {
-      GLuint t = e.texture;
-      glDeleteTextures(1, &t);
-    }
-    e.texture = newTexture(w, h);
+    R::imgui::deleteRenderTexture(e.texture);
+    e.texture = R::imgui::newRenderTexture(w, h);
     e.width = w;
     e.height = h;
   }
@@ -113,13 +87,10 @@ bool RenderCache::renderInto(Entry& e, int w, int h, float rw, float rh,
   // into the entry's texture, whose rows then run top-down like the window framebuffer's memory:
   // the frame can copy it into the window row for row (renderers/imgui/draw_passes.hpp).
   if (!m_scratch || m_scratchWidth < w || m_scratchHeight < h) {
-    if (m_scratch) {
-      GLuint t = m_scratch;
-      glDeleteTextures(1, &t);
-    }
+    R::imgui::deleteRenderTexture(m_scratch);
     m_scratchWidth = std::max(w, m_scratchWidth);
     m_scratchHeight = std::max(h, m_scratchHeight);
-    m_scratch = newTexture(m_scratchWidth, m_scratchHeight);
+    m_scratch = R::imgui::newRenderTexture(m_scratchWidth, m_scratchHeight);
   }
   GLint previous = 0;
   glGetIntegerv(GL_FRAMEBUFFER_BINDING, &previous);

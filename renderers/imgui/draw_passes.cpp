@@ -141,7 +141,9 @@ struct Hash {
   }
 };
 
-GLuint newTexture(int w, int h) {
+}  // namespace
+
+unsigned newRenderTexture(int width, int height) {
   GLuint t = 0;
   glGenTextures(1, &t);
   glBindTexture(GL_TEXTURE_2D, t);
@@ -149,19 +151,17 @@ GLuint newTexture(int w, int h) {
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, width, height, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
   return t;
 }
 
-void deleteTexture(unsigned& t) {
-  if (t) {
-    GLuint g = t;
+void deleteRenderTexture(unsigned& texture) {
+  if (texture) {
+    GLuint g = texture;
     glDeleteTextures(1, &g);
-    t = 0;
+    texture = 0;
   }
 }
-
-}  // namespace
 
 void addOpaqueImage(ImDrawList& dl, ImTextureID texture, ImVec2 pos, int width, int height) {
   dl.AddCallback(&opaqueImageMarker, nullptr);
@@ -213,7 +213,7 @@ int dropRedundantBackgrounds(ImDrawData& data) {
 
 OpaqueImageCopier::~OpaqueImageCopier() {
   freeWindows();
-  deleteTexture(m_scratch);
+  deleteRenderTexture(m_scratch);
   for (unsigned f : {m_readFbo, m_drawFbo, m_copyFbo})
     if (f) {
       GLuint g = f;
@@ -222,7 +222,7 @@ OpaqueImageCopier::~OpaqueImageCopier() {
 }
 
 void OpaqueImageCopier::freeWindows() {
-  for (auto& [name, w] : m_windows) deleteTexture(w.texture);
+  for (auto& [name, w] : m_windows) deleteRenderTexture(w.texture);
   m_windows.clear();
 }
 
@@ -243,16 +243,16 @@ void OpaqueImageCopier::renderWindow(Window& w, ImDrawList* const* lists, int co
     m_copyFbo = f[1];
   }
   if (!w.texture || w.width != width || w.height != height) {
-    deleteTexture(w.texture);
-    w.texture = newTexture(width, height);
+    deleteRenderTexture(w.texture);
+    w.texture = newRenderTexture(width, height);
     w.width = width;
     w.height = height;
   }
   if (!m_scratch || m_scratchWidth < width || m_scratchHeight < height) {
-    deleteTexture(m_scratch);
+    deleteRenderTexture(m_scratch);
     m_scratchWidth = std::max(m_scratchWidth, width);
     m_scratchHeight = std::max(m_scratchHeight, height);
-    m_scratch = newTexture(m_scratchWidth, m_scratchHeight);
+    m_scratch = newRenderTexture(m_scratchWidth, m_scratchHeight);
   }
   GLint drawFb = 0, readFb = 0;
   glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &drawFb);
@@ -410,7 +410,7 @@ int OpaqueImageCopier::copyOpaqueImagesFirst(ImDrawData& data) {
   }
   for (auto it = m_windows.begin(); it != m_windows.end();)
     if (!it->second.seen) {
-      deleteTexture(it->second.texture);
+      deleteRenderTexture(it->second.texture);
       it = m_windows.erase(it);
     } else {
       ++it;

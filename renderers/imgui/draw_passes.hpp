@@ -12,6 +12,13 @@
 
 namespace td::render::imgui {
 
+// An empty RGBA8 texture to render into and copy from 1:1 (the render cache's canvases, the window
+// copies): nearest filtering and clamped edges, since it is drawn onto the same pixel grid it was
+// rendered on. Needs a current GL context; bound to GL_TEXTURE_2D on return.
+unsigned newRenderTexture(int width, int height);
+// Deletes `texture` (0 is ignored) and sets it to 0.
+void deleteRenderTexture(unsigned& texture);
+
 // An opaque RGBA8 texture of `width` x `height` texels whose rows run top-down (row 0 is the top
 // of the image, the memory order of a window's framebuffer), drawn 1:1 with its top-left at `pos`
 // under the current clip rectangle. Without blending; drawn by the backend as a textured quad, or
