@@ -37,7 +37,8 @@ namespace {
 constexpr const char* kEvalHelp =
     "usage: trajdiff eval --data DIR --split NAME --planner P --csv OUT.csv [--json OUT.json]\n"
     "                     [--ckpt FILE [--select single|medoid|oracle] [--k K] [--steps S]\n"
-    "                      [--seed N] [--device cpu] [--precision fp32|bf16]]\n"
+    "                      [--seed N] [--device cpu] [--precision fp32|bf16]\n"
+    "                      [--clip-sample C] [--noise-scale S]]\n"
     "                     [--shard i/n] [--limit N] [--quiet]\n"
     "  Scores a planner on every scene of a split with the NAVSIM v1.1 PDM score\n"
     "  (docs/metrics.md) and writes one CSV row per scene with NAVSIM's column names:\n"
@@ -70,6 +71,11 @@ constexpr const char* kEvalHelp =
     "                K-sample plan is the same for every K\n"
     "  --k K, --steps S, --device D   ckpt sampling: samples (see --select), DDIM steps (config),\n"
     "                device (cpu, cuda, cuda:N)\n"
+    "  --clip-sample C   ckpt: clamp each step's predicted x0 to +-C in normalised units (0 = off;\n"
+    "                default: the checkpoint's diffusion.clip_sample)\n"
+    "  --noise-scale S   ckpt: draw x_T from N(0, S^2 I) (default: the checkpoint's\n"
+    "                diffusion.noise_scale, 1 = the paper's sampler); S < 1 is a sampling\n"
+    "                temperature, a departure from the paper, reported as such\n"
     "  --precision fp32|bf16   ckpt: float inference (default) or bfloat16 backbone and matrix\n"
     "                products (CPU only; faster, not bit-identical to fp32; docs/model.md)\n"
     "  --split NAME  train, val, test, all or a scene filter such as test.curated (trajdiff curate)\n"
@@ -106,7 +112,7 @@ int cmdEval(int argc, char** argv) {
     return 0;
   }
   args.allowOnly({"data", "split", "planner", "ckpt", "k", "steps", "seed", "device", "precision", "csv", "json",
-                  "shard", "limit", "quiet", "select", "strict"});
+                  "clip-sample", "noise-scale", "shard", "limit", "quiet", "select", "strict"});
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional().front() + "'");
   const std::string dir = args.require("data");
@@ -133,7 +139,7 @@ int cmdEval(int argc, char** argv) {
   const bool anyCkpt = std::find(plannerNames.begin(), plannerNames.end(), "ckpt") != plannerNames.end();
   if (anyCkpt && !args.has("ckpt")) throw UsageError("--planner ckpt needs --ckpt FILE");
   if (!anyCkpt) {
-    for (const char* f : {"ckpt", "k", "steps", "seed", "device", "precision", "select"})
+    for (const char* f : {"ckpt", "k", "steps", "seed", "device", "precision", "select", "clip-sample", "noise-scale"})
       if (args.has(f)) throw UsageError(std::string("--") + f + " only applies to --planner ckpt");
   }
   const Shard shard = parseShard(args.get("shard", "0/1"));
@@ -148,6 +154,10 @@ int cmdEval(int argc, char** argv) {
   const int seedArg = args.getInt("seed", 0);
   if (seedArg < 0) throw UsageError("--seed must be a non-negative integer");
   req.precision = args.getChoice("precision", engine::runtime::precisionNames(), "fp32");
+  req.clipSample = args.getDouble("clip-sample", -1.0);
+  if (args.has("clip-sample") && !(req.clipSample >= 0)) throw UsageError("--clip-sample must be >= 0 (0 = off)");
+  req.noiseScale = args.getDouble("noise-scale", -1.0);
+  if (args.has("noise-scale") && !(req.noiseScale > 0)) throw UsageError("--noise-scale must be > 0");
 
   std::unique_ptr<engine::runtime::Planner> planner;
   if (anyCkpt) planner = engine::runtime::Planner::load(args.get("ckpt"), args.get("device", "cpu"));
@@ -220,6 +230,8 @@ int cmdEval(int argc, char** argv) {
                      {"seed", seedArg},
                      {"device", args.get("device", "cpu")},
                      {"precision", req.precision},
+                     {"clip_sample", req.clipSample >= 0 ? req.clipSample : planner->config().diffusion.clipSample},
+                     {"noise_scale", req.noiseScale > 0 ? req.noiseScale : planner->config().diffusion.noiseScale},
                      {"select", selectionName(select)},
                      {"plans_per_second", out.planSeconds > 0 ? double(out.plans) / out.planSeconds : 0.0},
                      {"plan_ms_mean", out.plans > 0 ? 1000.0 * out.planSeconds / double(out.plans) : 0.0}};

@@ -22,9 +22,10 @@ int cmdPlan(int argc, char** argv) {
         << "usage: trajdiff plan --data DIR [--split test] [--token T | --index N]\n"
            "                    (--ckpt FILE | --random-init CONFIG [--init-seed S])\n"
            "                    [--k 10] [--steps 20] [--eta 0] [--seed 0] [--sampler ddim|ddpm]\n"
-           "                    [--device cpu|cuda] [--precision fp32|bf16] [--json] [--trace]\n"
+           "                    [--device cpu|cuda] [--precision fp32|bf16] [--noise-scale S] [--json] [--trace]\n"
            "  Plans one scene: K trajectories of 8 poses (x, y, heading) at 0.5 s in the ego frame\n"
            "  (x forward, y left, metres). The chosen plan is the medoid of the K samples.\n"
+           "  --noise-scale S draws x_T from N(0, S^2 I) (default: the checkpoint's, 1 = the paper's sampler).\n"
            "  --random-init plans with an untrained model of a preset (for testing the pipeline).\n"
            "  --precision bf16 runs the backbone and the matrix products in bfloat16 (CPU; faster on a CPU\n"
            "  with AVX512_BF16, trajectories within centimetres of fp32; docs/model.md \"Precision\").\n"
@@ -32,7 +33,7 @@ int cmdPlan(int argc, char** argv) {
     return 0;
   }
   args.allowOnly({"data", "split", "token", "index", "ckpt", "random-init", "init-seed", "k", "steps",
-                  "eta", "seed", "sampler", "device", "precision", "json", "trace"});
+                  "eta", "seed", "sampler", "device", "precision", "json", "trace", "noise-scale"});
   const std::string dataDir = args.require("data");
   if (!args.has("ckpt") && !args.has("random-init"))
     throw UsageError("give a checkpoint (--ckpt FILE) or --random-init CONFIG");
@@ -61,6 +62,8 @@ int cmdPlan(int argc, char** argv) {
   req.seed = static_cast<uint64_t>(args.getInt("seed", 0, 0, std::numeric_limits<int>::max()));
   req.sampler = args.get("sampler", "ddim");
   req.precision = args.getChoice("precision", engine::runtime::precisionNames(), "fp32");
+  req.noiseScale = args.getDouble("noise-scale", -1.0);
+  if (args.has("noise-scale") && !(req.noiseScale > 0)) throw UsageError("--noise-scale must be > 0");
   auto r = planner->plan(runtime::planInputFrom(feats), req);
 
   auto traj = [&](int i) {

@@ -55,6 +55,8 @@ std::vector<int> samplingTimesteps(const NoiseScheduler& sched, const SampleOpti
 SampleResult sample(const NoiseScheduler& sched, const TrajectoryNormalizer& norm,
                     const Denoiser& denoiser, const SampleOptions& opt) {
   if (opt.k < 1) throw Error("sampler: K must be >= 1");
+  if (!(opt.noiseScale > 0)) throw Error("sampler: noise scale must be > 0");
+  if (opt.clipSample < 0) throw Error("sampler: clip must be >= 0 (0 = off)");
   const std::vector<int> ts = samplingTimesteps(sched, opt);
   const int S = static_cast<int>(ts.size());
   if (opt.startStep < 0 || opt.startStep >= S)
@@ -82,6 +84,7 @@ SampleResult sample(const NoiseScheduler& sched, const TrajectoryNormalizer& nor
       if (opt.eta > 0 || opt.sampler == "ddpm") (void)noise();
   } else {
     x = noise();
+    if (opt.noiseScale != 1.0) x = x * opt.noiseScale;
   }
   SampleResult r;
   StepTrace& tr = r.trace;

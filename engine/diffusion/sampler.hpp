@@ -30,6 +30,9 @@ struct SampleOptions {
   // (the evaluation protocol: one sample per scene, the best of K drawn around it).
   bool perSampleNoise = false;
   double clipSample = 0.0;  // clamp predicted x0 to ±clip (normalised); 0 = off
+  // x_T ~ N(0, noiseScale² I): below 1 the samples start nearer the normalised origin and spread less
+  // (a sampling temperature; the paper samples at 1). Only the initial draw is scaled.
+  double noiseScale = 1.0;
   int numPoses = 8;
   bool recordTrace = true;
   // Resume: start from this x_t (metres, [K, T_f, 3]) at step index `startStep` of the schedule.

@@ -104,7 +104,8 @@ void to_json(json& j, const ModelConfig& c) {
            {"diffusion", {{"train_steps", d.trainSteps}, {"schedule", d.schedule},
                           {"beta_start", d.betaStart}, {"beta_end", d.betaEnd},
                           {"sample_steps", d.sampleSteps}, {"eta", d.eta},
-                          {"clip_sample", d.clipSample}, {"train_noise_draws", d.trainNoiseDraws}}},
+                          {"clip_sample", d.clipSample}, {"noise_scale", d.noiseScale},
+                          {"train_noise_draws", d.trainNoiseDraws}}},
            {"norm", {{"x", {n.xLo, n.xHi}}, {"y", {n.yLo, n.yHi}}, {"heading", {n.hLo, n.hHi}}}},
            {"target", {{"gamma", t.gamma}, {"sigma_min", t.sigmaMin},
                        {"constant_sigma", t.constantSigma}, {"focal_alpha", t.focalAlpha},
@@ -179,6 +180,7 @@ void from_json(const json& j, ModelConfig& c) {
     get(d, "sample_steps", o.sampleSteps, sd, "diffusion.");
     get(d, "eta", o.eta, sd, "diffusion.");
     get(d, "clip_sample", o.clipSample, sd, "diffusion.");
+    get(d, "noise_scale", o.noiseScale, sd, "diffusion.");
     get(d, "train_noise_draws", o.trainNoiseDraws, sd, "diffusion.");
     checkUnknown(d, sd, "diffusion.");
   }
@@ -301,6 +303,7 @@ void ModelConfig::validate() const {
   if (!(d.betaEnd > d.betaStart)) fail("diffusion.beta_end", "must be greater than diffusion.beta_start");
   real("diffusion.eta", d.eta, 0.0, 1.0);
   real("diffusion.clip_sample", d.clipSample, 0.0, 1e6);
+  real("diffusion.noise_scale", d.noiseScale, 0.0, 100.0, true);
   range("diffusion.train_noise_draws", d.trainNoiseDraws, 1, 64);
 
   auto span = [&](const std::string& field, double lo, double hi) {

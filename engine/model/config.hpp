@@ -26,6 +26,9 @@ struct DiffusionConfig {
   int sampleSteps = 20;  // DDIM steps at inference
   double eta = 0.0;      // DDIM eta (0: deterministic)
   double clipSample = 0.0;  // clamp predicted x0 (normalised) to ±clipSample; 0 = off
+  // Sampling temperature: x_T ~ N(0, noiseScale² I). 1 is the paper's sampler; below 1 the samples
+  // spread less (docs/model.md "Diffusion"). A config file without the key reads 1.
+  double noiseScale = 1.0;
   // Training only: (t, ε) pairs drawn per scene for the diffusion loss (Eq. 13), all denoised against
   // the scene's one encoding and averaged. The loss's expectation is Eq. 13's; its variance falls ~1/M
   // for the price of M denoiser passes (the encoder, most of a step, runs once). 1: one draw, the

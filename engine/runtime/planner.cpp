@@ -173,7 +173,8 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
   opt.k = req.k;
   opt.seed = req.seed;
   opt.perSampleNoise = req.perSampleNoise;
-  opt.clipSample = cfg.diffusion.clipSample;
+  opt.clipSample = req.clipSample >= 0 ? req.clipSample : cfg.diffusion.clipSample;
+  opt.noiseScale = req.noiseScale > 0 ? req.noiseScale : cfg.diffusion.noiseScale;
   opt.numPoses = cfg.numPoses;
   opt.device = dev;
   if (!req.initialXt.empty()) {

@@ -31,6 +31,8 @@ struct PlanRequest {
   // a K = 1 plan is sample 0 of a K = 10 plan with the same seed (diffusion::SampleOptions).
   bool perSampleNoise = false;
   std::string sampler = "ddim";  // ddim | ddpm
+  double clipSample = -1.0;  // clamp x̂_0 to ±clip (normalised), 0 = off; -1: the config's default
+  double noiseScale = -1.0;  // x_T ~ N(0, noiseScale² I) (SampleOptions::noiseScale); -1: the config's
   bool captureAttention = false;
   // "fp32" (default) or "bf16": the backbone as a bf16 copy and every packed-GEMM product with bf16
   // inputs and float sums (VDPBF16PS where the CPU has AVX512_BF16); docs/model.md "Precision". CPU only.

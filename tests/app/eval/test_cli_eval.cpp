@@ -303,6 +303,17 @@ TEST_F(CliEval, CheckpointPlanner) {
   EXPECT_EQ(csvLines(bf + "a.csv"), csvLines(bf + "b.csv"));
   EXPECT_EQ(csvLines(bf + "a.csv").size(), 3u);
   EXPECT_EQ(nlohmann::json::parse(slurp(bf + "a.json"))["ckpt"]["precision"], "bf16");
+  EXPECT_EQ(nlohmann::json::parse(slurp(bf + "a.json"))["ckpt"]["noise_scale"], 1.0);  // the config's
+  // A sampling temperature: recorded in the JSON; x_T is drawn smaller, so the plans differ.
+  const std::string cool = workDir() + "/ckpt_cool";
+  const CmdResult c = trajdiff("eval --data " + dataDir() + " --split test --ckpt " + ckpt +
+                               " --k 3 --steps 2 --seed 5 --limit 2 --quiet --noise-scale 0.2 --clip-sample 1"
+                               " --csv " + cool + ".csv --json " + cool + ".json");
+  ASSERT_EQ(c.rc, 0) << c.err;
+  const auto cj = nlohmann::json::parse(slurp(cool + ".json"))["ckpt"];
+  EXPECT_EQ(cj["noise_scale"], 0.2);
+  EXPECT_EQ(cj["clip_sample"], 1.0);
+  EXPECT_EQ(csvLines(cool + ".csv").size(), 3u);
 }
 
 TEST_F(CliEval, SingleSampleProtocolAndSelections) {
@@ -398,6 +409,9 @@ TEST_F(CliEval, EvalUsageErrors) {
       {base + "--planner expert --k 4", "only applies to --planner ckpt"},
       {base + "--planner expert --precision bf16", "only applies to --planner ckpt"},
       {base + "--planner ckpt --ckpt x.ckpt --precision fp16", "--precision must be one of fp32, bf16"},
+      {base + "--planner expert --noise-scale 0.5", "only applies to --planner ckpt"},
+      {base + "--planner ckpt --ckpt x.ckpt --noise-scale 0", "--noise-scale must be > 0"},
+      {base + "--planner ckpt --ckpt x.ckpt --clip-sample -1", "--clip-sample must be >= 0"},
       {base + "--planner ckpt", "needs --ckpt"},
       {base, "--planner"},
       {"eval --data " + dataDir() + " --split nope --planner expert --csv " + workDir() + "/u.csv",

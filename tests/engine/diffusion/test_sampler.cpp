@@ -123,3 +123,51 @@ TEST(Sampler, SamplingTimestepsAreTheOnesSampleVisits) {
   o.sampler = "euler";
   EXPECT_THROW(samplingTimesteps(f.sched, o), Error);
 }
+
+TEST(Sampler, NoiseScaleScalesTheStartAndALinearSampler) {
+  Fixture f;
+  // ε = c·x_t makes every DDIM (η = 0) step linear in x_t, so scaling x_T by s scales every x_t and
+  // the result by s (normalised units): x_T ~ N(0, s² I) is the only thing noiseScale changes.
+  Denoiser d = [](const torch::Tensor& xt, const torch::Tensor&, int) { return 0.4 * xt; };
+  SampleOptions o;
+  o.k = 3;
+  o.seed = 9;
+  o.steps = 5;
+  auto one = sample(f.sched, f.norm, d, o);
+  o.noiseScale = 0.25;
+  auto quarter = sample(f.sched, f.norm, d, o);
+  auto start = [&](const SampleResult& r) {
+    return f.norm.normalize(torch::from_blob(const_cast<float*>(r.trace.xtAt(0, 0)), {3, 8, 3}).clone());
+  };
+  EXPECT_TRUE(torch::allclose(start(quarter), 0.25 * start(one), 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(f.norm.normalize(quarter.trajectories), 0.25 * f.norm.normalize(one.trajectories),
+                              1e-4, 1e-4));
+  // The oracle still lands on the target from a cooler start.
+  auto r = sample(f.sched, f.norm, f.oracle(), o);
+  EXPECT_TRUE(torch::allclose(r.trajectories, f.target.expand({3, 8, 3}), 1e-3, 1e-3));
+  o.noiseScale = 0.0;
+  EXPECT_THROW(sample(f.sched, f.norm, d, o), Error);
+  o.noiseScale = 1.0;
+  o.clipSample = -1.0;
+  EXPECT_THROW(sample(f.sched, f.norm, d, o), Error);
+}
+
+TEST(Sampler, ClipSampleClampsThePredictedCleanTrajectory) {
+  Fixture f;
+  // ε = 0: x̂_0 = x_t / sqrt(ᾱ_t), far outside ±1 at the first steps; clipped to ±0.5 it stays inside.
+  Denoiser zero = [](const torch::Tensor& xt, const torch::Tensor&, int) { return torch::zeros_like(xt); };
+  SampleOptions o;
+  o.k = 4;
+  o.seed = 1;
+  o.steps = 4;
+  o.clipSample = 0.5;
+  auto r = sample(f.sched, f.norm, zero, o);
+  for (int s = 0; s < 4; ++s) {
+    auto x0 = f.norm.normalize(torch::from_blob(const_cast<float*>(r.trace.x0At(s, 0)), {4, 8, 3}).clone());
+    EXPECT_LE(x0.abs().max().item<float>(), 0.5f + 1e-4f) << s;
+  }
+  o.clipSample = 0.0;
+  auto free = sample(f.sched, f.norm, zero, o);
+  auto x0 = f.norm.normalize(torch::from_blob(const_cast<float*>(free.trace.x0At(0, 0)), {4, 8, 3}).clone());
+  EXPECT_GT(x0.abs().max().item<float>(), 1.0f);
+}
