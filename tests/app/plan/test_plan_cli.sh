@@ -12,6 +12,10 @@ BASE=(plan --data "$WORK/data" --random-init tiny --k 2 --steps 2)
 "$BIN" "${BASE[@]}" --json > "$WORK/p.json"
 /usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); assert len(j['trajectories'])==2" "$WORK/p.json" \
   || fail "plan --json is not the expected JSON"
+# --noise-scale reaches the sampler: the same seed from a smaller x_T plans other trajectories.
+"$BIN" "${BASE[@]}" --json --noise-scale 0.2 > "$WORK/cool.json"
+/usr/bin/python3 -c "import json,sys; a,b=(json.load(open(f))['trajectories'] for f in sys.argv[1:]); assert a!=b" \
+  "$WORK/p.json" "$WORK/cool.json" || fail "plan --noise-scale 0.2 planned the same trajectories as S = 1"
 
 expect_usage() {  # expected message, then the extra flags
   local want="$1"; shift
@@ -23,6 +27,7 @@ expect_usage "--eta expects a finite number, got 'nan'" --eta nan       # was si
 expect_usage "--eta expects a finite number, got 'inf'" --eta inf
 expect_usage "--index must be in [0, 2147483647], got '-1'" --index -1  # was echoed as 18446744073709551615
 expect_usage "--seed must be in [0, 2147483647], got '-3'" --seed -3
+expect_usage "--noise-scale must be > 0" --noise-scale 0
 expect_usage "--k must be an integer that fits in 32 bits, got '99999999999'" --k 99999999999
 ! grep -q 18446744073709551615 "$WORK/err.txt" || fail "a wrapped index was printed"
 
