@@ -14,6 +14,7 @@
 #include "engine/core/dir_lock.hpp"
 #include "engine/core/error.hpp"
 #include "engine/model/config.hpp"
+#include "engine/runtime/checkpoint.hpp"
 #include "engine/runtime/planner.hpp"
 #include "engine/train/distributed.hpp"
 #include "engine/train/trainer.hpp"
@@ -100,6 +101,7 @@ int cmdTrain(int argc, char** argv) {
   if (args.help()) {
     std::cout
         << "usage: trajdiff train --config small|tiny|paper|FILE --data DIR --out RUN [options]\n"
+           "       trajdiff train --from CKPT --data DIR --out RUN [options]   (fine-tuning)\n"
            "  Trains with AdamW, linear warm-up then cosine decay, gradient clipping and the paper's loss\n"
            "  weights (200 focal + 10 diffusion; Ego-MLP: L1 on the poses). Writes RUN/train.jsonl,\n"
            "  RUN/config.json, RUN/command.txt, RUN/last.ckpt (+ last.state), RUN/best.ckpt (lowest\n"
@@ -126,6 +128,11 @@ int cmdTrain(int argc, char** argv) {
            "  --focal-reduction sum|mean|positives  --w-bev W1  --w-diff W2\n"
            "  --init FILE  a torchvision/timm ResNet state_dict (torch.save) for the image encoder of a new\n"
            "      run; matched, missing and unexpected tensors are reported and written to RUN/init.json\n"
+           "  --from CKPT  a new run starting from a trained checkpoint's weights (fine-tuning): the model\n"
+           "      (config, variant, ablations) is the checkpoint's, so --config is not needed; the optimiser,\n"
+           "      step count and schedule start afresh; the loss flags above still apply\n"
+           "  --train-split NAME (train)  the split or scene filter trained on, e.g. train.curated\n"
+           "      (`trajdiff curate --data DIR --split train`: NAVSIM's navtrain is such a filter)\n"
            "  --cache DIR|none (default DATA/.cache/<preset>)\n"
            "  data scaling (docs/model.md): --resample P  --resample-shift S (0.5)  --resample-lateral M (0.5)\n"
            "      --resample-heading RAD (0.05)  --noise-inject P  --noise-sigma M (0.5)\n"
@@ -136,7 +143,7 @@ int cmdTrain(int argc, char** argv) {
                   "max-steps", "save-every", "save-minutes", "log-every", "val-split", "val-batches", "seed", "device", "workers", "threads",
                   "resume", "quiet", "variant", "ablation", "const-sigma", "cache", "resample", "resample-shift",
                   "resample-lateral", "resample-heading", "noise-inject", "noise-sigma", "val-pdms", "val-k", "nproc",
-                  "focal-reduction", "w-bev", "w-diff", "init", "help", "h"});
+                  "focal-reduction", "w-bev", "w-diff", "init", "from", "train-split", "help", "h"});
   const int nproc = args.getInt("nproc", 1);
   if (nproc < 1 || nproc > 256) throw engine::UsageError("--nproc must be in [1, 256]");
   engine::train::DistributedOptions dopt;
@@ -171,7 +178,20 @@ int cmdTrain(int argc, char** argv) {
   if (!isRank || dopt.rank == 0) outLock = engine::DirLock(o.outDir);
   o.resume = args.has("resume");
   const bool haveRun = train::runHasCheckpoint(o.outDir);
-  if (!(o.resume && haveRun)) {
+  if (!(o.resume && haveRun) && args.has("from")) {
+    // Fine-tuning: the checkpoint's model (config, variant, ablations) with its weights; only the loss
+    // weights and the training options are this run's.
+    for (const char* f : {"config", "variant", "ablation", "const-sigma", "init"})
+      if (args.has(f))
+        throw engine::UsageError(std::string("--from takes the model from the checkpoint; --") + f +
+                                 " cannot change it (drop --" + f + ")");
+    o.fromCheckpoint = args.get("from");
+    const auto info = engine::runtime::readCheckpointInfo(o.fromCheckpoint);
+    o.model = info.config;
+    if (info.meta.extra.contains("ablations") && info.meta.extra["ablations"].is_array())
+      for (const auto& a : info.meta.extra["ablations"])
+        if (a.is_string()) o.ablations.push_back(a.get<std::string>());
+  } else if (!(o.resume && haveRun)) {
     o.model = engine::model::loadModelConfig(args.require("config"));
     o.model.variant = args.get("variant", "trajdiff");
     const double constSigma = args.getDouble("const-sigma", 2.0);
@@ -181,13 +201,15 @@ int cmdTrain(int argc, char** argv) {
       applyAblation(a, o.model, constSigma);
       o.ablations.push_back(a);
     }
+  }
+  if (!(o.resume && haveRun)) {
     auto& t = o.model.target;
     t.focalReduction = args.getChoice("focal-reduction", {"sum", "mean", "positives"}, t.focalReduction);
     t.wBev = args.getDouble("w-bev", t.wBev);
     t.wDiff = args.getDouble("w-diff", t.wDiff);
     if (!(t.wBev >= 0) || !(t.wDiff > 0)) throw engine::UsageError("--w-bev must be >= 0 and --w-diff > 0");
     o.initFile = args.get("init", "");
-    if (!o.ablations.empty() || o.model.variant != "trajdiff") {
+    if (o.fromCheckpoint.empty() && (!o.ablations.empty() || o.model.variant != "trajdiff")) {
       std::string name = o.model.name;
       if (o.model.variant != "trajdiff") name += "+" + o.model.variant;
       for (const auto& a : o.ablations) name += "+" + a;
@@ -205,6 +227,7 @@ int cmdTrain(int argc, char** argv) {
   o.saveEvery = getInt64(args, "save-every", o.saveEvery);
   o.saveMinutes = args.getDouble("save-minutes", o.saveMinutes);
   o.logEvery = getInt64(args, "log-every", o.logEvery);
+  o.trainSplit = args.get("train-split", "train");
   o.valSplit = args.get("val-split", "val");
   o.valBatches = args.getInt("val-batches", 0);
   o.seed = static_cast<uint64_t>(getInt64(args, "seed", 0));
@@ -225,10 +248,10 @@ int cmdTrain(int argc, char** argv) {
   o.commandLine = joinCommand(argc, argv);
   if (o.resume && haveRun &&
       (args.has("config") || args.has("variant") || args.has("ablation") || args.has("focal-reduction") ||
-       args.has("w-bev") || args.has("w-diff") || args.has("init")))
+       args.has("w-bev") || args.has("w-diff") || args.has("init") || args.has("from")))
     std::cerr << "trajdiff train: --resume uses the model config and weights saved in "
               << train::lastCheckpointPath(o.outDir)
-              << "; --config/--variant/--ablation/--focal-reduction/--w-bev/--w-diff/--init are ignored\n";
+              << "; --config/--variant/--ablation/--focal-reduction/--w-bev/--w-diff/--init/--from are ignored\n";
 
   g_stop.store(false);
   o.stop = &g_stop;

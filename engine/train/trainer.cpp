@@ -68,6 +68,7 @@ nlohmann::json optionsJson(const TrainOptions& o) {
           {"threads", o.threads},
           {"device", o.device},
           {"init", o.initFile},
+          {"from", o.fromCheckpoint},
           {"world", o.dist ? o.dist->world() : 1},
           {"augment",
            {{"resample_p", o.augment.resampleProb},
@@ -178,15 +179,32 @@ struct Trainer::Impl {
                   {"encoder_tensors", r.encoderTensors}};
   }
 
+  // A new run's --from: every weight from a trained checkpoint (after --init, which it then overrides).
+  void applyFrom() {
+    if (opt.fromCheckpoint.empty()) return;
+    const auto info = runtime::readCheckpointInfo(opt.fromCheckpoint);
+    if (info.config.variant != opt.model.variant)
+      throw InputError(opt.fromCheckpoint, "is a " + info.config.variant + " checkpoint; this run trains " +
+                                               opt.model.variant);
+    runtime::loadCheckpointWeights(opt.fromCheckpoint, module());
+    TD_INFO("--from " << opt.fromCheckpoint << ": " << info.config.name << " at step " << info.meta.step
+                      << " (" << info.meta.datasetId << ")");
+    initReport["from"] = {{"file", opt.fromCheckpoint},
+                          {"step", info.meta.step},
+                          {"config", info.config.name},
+                          {"dataset", info.meta.datasetId}};
+  }
+
   void buildModel(bool fresh = false) {
     opt.model.validate();
     torch::manual_seed(opt.seed);  // the initial weights depend on the seed only
     if (opt.model.variant == "ego_mlp") {
       mlp = model::EgoMlp(opt.model);
+      if (fresh) applyFrom();
       mlp->to(device);
     } else {
       net = model::TrajDiff(opt.model);
-      if (fresh) applyInit();
+      if (fresh) applyInit(), applyFrom();
       net->to(device);
     }
     sched = std::make_unique<diffusion::NoiseScheduler>(opt.model.diffusion);

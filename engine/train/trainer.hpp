@@ -48,6 +48,11 @@ struct TrainOptions {
   // A torchvision / timm ResNet state_dict (torch.save) for the image encoder of a new run (`--init`):
   // its matched, missing and unexpected tensors go to RUN/init.json and the log. Not used on resume.
   std::string initFile;
+  // A TrajDiff or Ego-MLP checkpoint whose weights a new run starts from (`--from`: fine-tuning), with a
+  // fresh optimiser, step 0 and this run's own warm-up and cosine schedule. `model` must be the
+  // checkpoint's config (`trajdiff train` reads it from the file); a mismatch is an error naming the
+  // tensor. Recorded in RUN/init.json and the checkpoints' metadata; not used on resume.
+  std::string fromCheckpoint;
   bool resume = false;
   bool progress = true;       // progress bar on stderr
   AugmentConfig augment;

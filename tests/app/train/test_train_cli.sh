@@ -105,6 +105,24 @@ grep -q "r34.pt.*conv1.weight' has shape \[64, 3, 7, 7\]" "$W/out_init34.txt" ||
 "$TD" train "${common[@]}" --out "$W/mlp" --variant ego_mlp --epochs 2 >/dev/null
 grep -q '"variant": *"ego_mlp"' "$W/mlp/config.json" || fail "ego_mlp variant not recorded"
 
+# --from: fine-tuning a trained checkpoint, a new run with its own step count and warm-up; the model is the
+# checkpoint's (no --config). --train-split picks the split or scene filter trained on.
+ft=(--data "$W/ds" --batch 4 --warmup 2 --log-every 1 --workers 1 --threads 1 --quiet)
+"$TD" train "${ft[@]}" --out "$W/ft" --from "$W/run/last.ckpt" --max-steps 2 --lr 1e-4 --train-split train >/dev/null
+[ "$(grep -c '"loss"' "$W/ft/train.jsonl")" = 2 ] || fail "--from run should log its own 2 steps"
+grep -q '"step":1,' "$W/ft/train.jsonl" || fail "--from run does not start at step 1"
+grep -q '"from": *".*/run/last.ckpt"' "$W/ft/config.json" || fail "--from not recorded in config.json"
+grep -q '"name": *"tiny"' "$W/ft/config.json" || fail "--from did not take the checkpoint's model config"
+grep -q '"from"' "$W/ft/init.json" || fail "--from not reported in RUN/init.json"
+set +e
+"$TD" train "${ft[@]}" --out "$W/x" --from "$W/run/last.ckpt" --config tiny >/dev/null 2>&1; rc=$?
+[ $rc = 2 ] || fail "--from with --config should exit 2, got $rc"
+"$TD" train "${ft[@]}" --out "$W/x" --from "$W/nosuch.ckpt" >/dev/null 2>"$W/from.err"; rc=$?
+[ $rc = 1 ] && grep -q "nosuch.ckpt" "$W/from.err" || fail "a missing --from file should exit 1 naming it, got $rc"
+"$TD" train "${common[@]}" --out "$W/x" --max-steps 1 --train-split train.nosuch >/dev/null 2>"$W/split.err"; rc=$?
+[ $rc = 1 ] && grep -q "train.nosuch.txt" "$W/split.err" || fail "a missing --train-split filter should exit 1 naming it, got $rc"
+set -e
+
 # Validation PDMS each epoch: val_pdms lines in the log.
 "$TD" train "${common[@]}" --out "$W/vp" --epochs 2 --val-pdms 3 --val-k 2 >/dev/null
 [ "$(grep -c '"val_pdms"' "$W/vp/train.jsonl")" = 2 ] || fail "expected 2 val_pdms lines"

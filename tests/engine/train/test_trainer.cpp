@@ -306,6 +306,59 @@ TEST(Trainer, AblationsAndEgoMlpBuildTheRightModel) {
   EXPECT_EQ(p->config().variant, "ego_mlp");
 }
 
+// --from: a new run starts from a trained checkpoint's weights (fine-tuning) with a fresh schedule.
+TEST(Trainer, FromCheckpointStartsANewRunFromItsWeights) {
+  auto src = tinyOptions(freshDir("from_source"));
+  src.maxSteps = 3;
+  src.valSplit = "none";
+  { train::Trainer t(src); t.run(); }
+  const std::string ckpt = src.outDir + "/last.ckpt";
+  model::TrajDiff trained(runtime::readCheckpointInfo(ckpt).config);
+  runtime::loadCheckpointWeights(ckpt, *trained);
+
+  auto o = tinyOptions(freshDir("from_run"));
+  o.fromCheckpoint = ckpt;
+  o.maxSteps = 2;
+  o.valSplit = "none";
+  o.seed = 99;  // another seed would initialise other weights: the checkpoint's must win
+  train::Trainer t(o);
+  expectSameParameters(t.module(), *trained);  // before the first step
+  auto s = t.run();
+  EXPECT_EQ(s.steps, 2);  // its own step count, not the source's 3 + 2
+  // Its own warm-up: the first step's lr is 6e-4 · 1/2 again.
+  EXPECT_NEAR(nlohmann::json::parse(lines(o.outDir + "/train.jsonl")[0])["lr"].get<double>(), 3e-4, 1e-12);
+  const auto init = nlohmann::json::parse(readFile(o.outDir + "/init.json"));
+  EXPECT_EQ(init["from"]["file"], ckpt);
+  EXPECT_EQ(init["from"]["step"], 3);
+  EXPECT_EQ(runtime::readCheckpointInfo(o.outDir + "/last.ckpt").meta.extra["train"]["from"], ckpt);
+  // The weights moved on from the source's.
+  bool moved = false;
+  auto pt = trained->named_parameters(true);
+  for (const auto& p : t.module().named_parameters(true))
+    if (!torch::equal(p.value(), pt[p.key()])) moved = true;
+  EXPECT_TRUE(moved);
+
+  // A checkpoint of another architecture or variant is refused naming the file.
+  auto bad = tinyOptions(freshDir("from_bad"));
+  bad.fromCheckpoint = ckpt;
+  bad.model.useTrajBev = false;  // the checkpoint has trajbev.* tensors this model lacks
+  try {
+    train::Trainer x(bad);
+    ADD_FAILURE() << "a mismatched --from loaded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(ckpt), std::string::npos) << e.what();
+  }
+  auto mlp = tinyOptions(freshDir("from_mlp"));
+  mlp.fromCheckpoint = ckpt;
+  mlp.model.variant = "ego_mlp";
+  try {
+    train::Trainer x(mlp);
+    ADD_FAILURE() << "a trajdiff checkpoint loaded into the Ego-MLP";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("trajdiff checkpoint"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Trainer, StopFlagSavesAResumableRun) {
   const std::string out = freshDir("stopped");
   std::atomic<bool> stop{false};
