@@ -354,7 +354,7 @@ TEST(Checkpoint, DemoPlansTheSameThroughTheLegacyAndTheNewFile) {
   const std::string demo = std::string(TD_SOURCE_DIR) + "/assets/demo/trajdiff_small.ckpt";
   auto info = runtime::readCheckpointInfo(demo);
   EXPECT_EQ(info.format, runtime::kCheckpointFormat);
-  EXPECT_EQ(info.meta.step, 3360);
+  EXPECT_EQ(info.meta.step, 2112);  // stage 2 of scripts/train-demo.sh (a --from run)
   model::TrajDiff net(info.config);
   runtime::loadCheckpointWeights(demo, *net);
   const auto legacy = tmpPath("demo_v1.ckpt");
