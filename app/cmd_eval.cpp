@@ -38,7 +38,7 @@ constexpr const char* kEvalHelp =
     "usage: trajdiff eval --data DIR --split NAME --planner P --csv OUT.csv [--json OUT.json]\n"
     "                     [--ckpt FILE [--select single|medoid|oracle] [--k K] [--steps S]\n"
     "                      [--seed N] [--device cpu] [--precision fp32|bf16]\n"
-    "                      [--clip-sample C] [--noise-scale S]]\n"
+    "                      [--clip-sample C] [--noise-scale S] [--sensors recorded|blank|other-log]]\n"
     "                     [--shard i/n] [--limit N] [--quiet]\n"
     "  Scores a planner on every scene of a split with the NAVSIM v1.1 PDM score\n"
     "  (docs/metrics.md) and writes one CSV row per scene with NAVSIM's column names:\n"
@@ -76,6 +76,10 @@ constexpr const char* kEvalHelp =
     "  --noise-scale S   ckpt: draw x_T from N(0, S^2 I) (default: the checkpoint's\n"
     "                diffusion.noise_scale, 1 = the paper's sampler); S < 1 is a sampling\n"
     "                temperature, a departure from the paper, reported as such\n"
+    "  --sensors P   ckpt: what the model sees, a probe of how much its score owes the sensors\n"
+    "                (docs/metrics.md \"Sensor probes\"): recorded (default, the evaluation), blank\n"
+    "                (black camera, empty LiDAR) or other-log (another log's camera and LiDAR);\n"
+    "                the ego status is always the scene's own\n"
     "  --precision fp32|bf16   ckpt: float inference (default) or bfloat16 backbone and matrix\n"
     "                products (CPU only; faster, not bit-identical to fp32; docs/model.md)\n"
     "  --split NAME  train, val, test, all or a scene filter such as test.curated (trajdiff curate)\n"
@@ -112,7 +116,7 @@ int cmdEval(int argc, char** argv) {
     return 0;
   }
   args.allowOnly({"data", "split", "planner", "ckpt", "k", "steps", "seed", "device", "precision", "csv", "json",
-                  "clip-sample", "noise-scale", "shard", "limit", "quiet", "select", "strict"});
+                  "clip-sample", "noise-scale", "sensors", "shard", "limit", "quiet", "select", "strict"});
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional().front() + "'");
   const std::string dir = args.require("data");
@@ -139,13 +143,14 @@ int cmdEval(int argc, char** argv) {
   const bool anyCkpt = std::find(plannerNames.begin(), plannerNames.end(), "ckpt") != plannerNames.end();
   if (anyCkpt && !args.has("ckpt")) throw UsageError("--planner ckpt needs --ckpt FILE");
   if (!anyCkpt) {
-    for (const char* f : {"ckpt", "k", "steps", "seed", "device", "precision", "select", "clip-sample", "noise-scale"})
+    for (const char* f : {"ckpt", "k", "steps", "seed", "device", "precision", "select", "clip-sample", "noise-scale", "sensors"})
       if (args.has(f)) throw UsageError(std::string("--") + f + " only applies to --planner ckpt");
   }
   const Shard shard = parseShard(args.get("shard", "0/1"));
   const int limit = args.getInt("limit", -1);
   if (args.has("limit") && limit < 1) throw UsageError("--limit must be a positive integer");
   const Selection select = selection(args.get("select", "single"));
+  const SensorProbe probe = sensorProbe(args.get("sensors", "recorded"));
   engine::runtime::PlanRequest req;
   req.k = args.getInt("k", select == Selection::Single ? 1 : 10);
   req.steps = args.getInt("steps", req.steps);
@@ -175,6 +180,7 @@ int cmdEval(int argc, char** argv) {
     const bool ckpt = plannerKind(name) == PlannerKind::Checkpoint;
     job.planner = ckpt ? planner.get() : nullptr;
     job.select = ckpt ? select : Selection::Single;
+    job.sensors = ckpt ? probe : SensorProbe::Recorded;
     outcomes.push_back(runEval(job));
   }
   // Every planner on the same scene set: a scene that one planner skipped (a planner failure; data
@@ -233,6 +239,7 @@ int cmdEval(int argc, char** argv) {
                      {"clip_sample", req.clipSample >= 0 ? req.clipSample : planner->config().diffusion.clipSample},
                      {"noise_scale", req.noiseScale > 0 ? req.noiseScale : planner->config().diffusion.noiseScale},
                      {"select", selectionName(select)},
+                     {"sensors", sensorProbeName(probe)},
                      {"plans_per_second", out.planSeconds > 0 ? double(out.plans) / out.planSeconds : 0.0},
                      {"plan_ms_mean", out.plans > 0 ? 1000.0 * out.planSeconds / double(out.plans) : 0.0}};
       if (!out.sampleScoreStd.empty()) {
@@ -268,6 +275,11 @@ int cmdEval(int argc, char** argv) {
       std::cout << "select " << selectionName(select) << " (K = " << req.k << ")"
                 << (select == Selection::Single ? ": one sample per scene, the paper's protocol\n"
                                                 : ": a departure from the paper's single-sample protocol\n");
+    if (kind == PlannerKind::Checkpoint && probe != SensorProbe::Recorded)
+      std::cout << "sensors " << sensorProbeName(probe)
+                << ": a probe, not the evaluation (the model sees "
+                << (probe == SensorProbe::Blank ? "a black camera and an empty LiDAR" : "another log's camera and LiDAR")
+                << ", its own ego status)\n";
     printSummaryTable(std::cout, summary);
     if (out.bySelection.size() > 1) {
       // The other selections over the same samples, one line each (overall means).

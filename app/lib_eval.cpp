@@ -192,6 +192,21 @@ Selection selection(const std::string& name) {
   throw UsageError("--select must be single, medoid or oracle, got '" + name + "'");
 }
 
+SensorProbe sensorProbe(const std::string& name) {
+  if (name == "recorded") return SensorProbe::Recorded;
+  if (name == "blank") return SensorProbe::Blank;
+  if (name == "other-log") return SensorProbe::OtherLog;
+  throw UsageError("--sensors must be recorded, blank or other-log, got '" + name + "'");
+}
+
+const char* sensorProbeName(SensorProbe p) {
+  switch (p) {
+    case SensorProbe::Recorded: return "recorded";
+    case SensorProbe::Blank: return "blank";
+    default: return "other-log";
+  }
+}
+
 const char* selectionName(Selection s) {
   switch (s) {
     case Selection::Single: return "single";

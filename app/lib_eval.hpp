@@ -81,6 +81,17 @@ enum class Selection { Single, Medoid, Oracle };
 Selection selection(const std::string& name);
 const char* selectionName(Selection s);
 
+// What a checkpoint sees in an evaluation (`eval --sensors`; docs/metrics.md "Sensor probes"): a
+// diagnostic of how much of its score comes from the camera and LiDAR rather than the ego status.
+//   Recorded  the scene's own camera and LiDAR: the evaluation proper
+//   Blank     a black camera image and an empty LiDAR histogram; the ego status is the scene's
+//   OtherLog  the camera and LiDAR of a scene of another log (the scene half the split away in split
+//             order, or the next one after it from another log); the ego status is the scene's
+enum class SensorProbe { Recorded, Blank, OtherLog };
+// recorded | blank | other-log; throws UsageError otherwise.
+SensorProbe sensorProbe(const std::string& name);
+const char* sensorProbeName(SensorProbe p);
+
 // One evaluation: a planner over (a shard of) a split.
 struct EvalJob {
   std::string dataDir, split;
@@ -97,6 +108,7 @@ struct EvalJob {
   // ckpt: which of the K samples gives the rows. With K > 1 every sample is scored and the other
   // selections are kept too (EvalOutcome::bySelection).
   Selection select = Selection::Single;
+  SensorProbe sensors = SensorProbe::Recorded;  // ckpt only
   // false (default): a scene whose log, sensor files or scorer input cannot be read, or that the planner
   // fails on, is reported in EvalOutcome::skipped and the rest is scored (NAVSIM run_pdm_score's
   // per-token isolation). true: the first such scene aborts the evaluation (Error naming it).

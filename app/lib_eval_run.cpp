@@ -41,6 +41,8 @@ EvalOutcome runEval(const EvalJob& job) {
     throw UsageError(std::string("--select ") + selectionName(job.select) + " applies to --planner ckpt only");
   if (kind == PlannerKind::Checkpoint && (!job.planner || !job.request))
     throw engine::Error("runEval: a ckpt evaluation needs a planner and a request");
+  if (job.sensors != SensorProbe::Recorded && kind != PlannerKind::Checkpoint)
+    throw UsageError(std::string("--sensors ") + sensorProbeName(job.sensors) + " applies to --planner ckpt only");
   if (kind == PlannerKind::Checkpoint && job.select != Selection::Single && job.request->k < 2)
     throw UsageError(std::string("--select ") + selectionName(job.select) + " needs --k >= 2 samples");
   EvalOutcome out;
@@ -78,6 +80,19 @@ EvalOutcome runEval(const EvalJob& job) {
   struct ModelMismatch : engine::Error {
     using engine::Error::Error;
   };
+  // --sensors other-log: the sensor index of the scene half the split away (in split order, so the same
+  // for any --limit or --shard), or of the first scene after it that belongs to another log and has
+  // usable sensors.
+  auto otherLogSensors = [&](size_t j) -> size_t {
+    const size_t n = set.size();
+    for (size_t step = 0; step < n; ++step) {
+      const size_t k = (j + n / 2 + step) % n;
+      if (set.scene(k).log->name == set.scene(j).log->name) continue;
+      const auto it = sensorIndex.find(set.scene(k).token);
+      if (it != sensorIndex.end()) return it->second;
+    }
+    throw UsageError("--sensors other-log needs scenes of at least two logs in split '" + job.split + "'");
+  };
   for (size_t j : mine) {
     const data::Scene& scene = set.scene(j);
     bar.advance(0, scene.token);
@@ -105,7 +120,15 @@ EvalOutcome runEval(const EvalJob& job) {
     // The scene's own failures (unreadable sensor bytes, scorer input, the planner) skip this scene only.
     bool sensorStage = true;
     try {
-      const data::SceneFeatures features = sensors.load(sit->second);
+      data::SceneFeatures features = sensors.load(sit->second);
+      if (kind == PlannerKind::Checkpoint && job.sensors == SensorProbe::Blank) {
+        std::fill(features.camera.rgb.begin(), features.camera.rgb.end(), uint8_t(0));
+        std::fill(features.lidar.data.begin(), features.lidar.data.end(), 0.0f);
+      } else if (kind == PlannerKind::Checkpoint && job.sensors == SensorProbe::OtherLog) {
+        const data::SceneFeatures other = sensors.load(otherLogSensors(j));
+        features.camera = other.camera;
+        features.lidar = other.lidar;
+      }
       sensorStage = false;
       const std::shared_ptr<const eval::MetricCache> cache = eval::sceneMetricCache(scene);
       std::vector<Pose2> poses;

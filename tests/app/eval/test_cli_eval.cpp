@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -441,6 +442,65 @@ std::string replaceFirst(std::string s, const std::string& from, const std::stri
   return s;
 }
 }  // namespace
+
+// --sensors: what the checkpoint sees. Checked against datasets whose sensor files were rewritten:
+// blank ignores the files (the same rows when every scene carries another scene's files), and other-log
+// is exactly the recorded evaluation of a copy in which each scene carries the files of the scene half
+// the split away from another log.
+TEST_F(CliEval, SensorProbesBlankAndOtherLog) {
+  // The trained tiny checkpoint: its plans follow what it sees, so other sensors change the scores.
+  const std::string ckpt = std::string(TD_SOURCE_DIR) + "/assets/demo/tiny/trajdiff_tiny.ckpt";
+  const data::EvalSet orig = data::EvalSet::open(dataDir(), "all");  // both logs
+  const size_t n = orig.size();
+  ASSERT_GT(n, 4u);
+  auto sensorFiles = [](const data::Scene& sc) {
+    std::vector<std::string> f;
+    for (const auto& c : sc.current().cameraFiles) f.push_back(sc.log->folder + "/" + c);
+    f.push_back(sc.log->folder + "/" + sc.current().lidarFile);
+    return f;
+  };
+  // Each scene's files replaced by those of scene `source(j)` of the original dataset.
+  auto rewritten = [&](const std::string& name, const std::function<size_t(size_t)>& source) {
+    const std::string d = copyDataset(name);
+    const data::EvalSet copy = data::EvalSet::open(d, "all");
+    for (size_t j = 0; j < n; ++j) {
+      const auto from = sensorFiles(orig.scene(source(j))), to = sensorFiles(copy.scene(j));
+      for (size_t f = 0; f < from.size(); ++f) fs::copy_file(from[f], to[f], fs::copy_options::overwrite_existing);
+    }
+    return d;
+  };
+  const std::string run = " --split all --ckpt " + ckpt + " --seed 6 --quiet ";
+  auto eval = [&](const std::string& data, const std::string& probe, const std::string& out) {
+    const CmdResult r = trajdiff("eval --data " + data + run + "--sensors " + probe + " --csv " + out + " --json " + out + ".json");
+    EXPECT_EQ(r.rc, 0) << r.err;
+    return csvLines(out);
+  };
+  const std::string w = workDir() + "/probe";
+  const auto recorded = eval(dataDir(), "recorded", w + "_rec.csv");
+  const auto blank = eval(dataDir(), "blank", w + "_blank.csv");
+  ASSERT_EQ(recorded.size(), n + 1);
+  EXPECT_NE(blank, recorded);  // the model uses its sensors
+  EXPECT_EQ(nlohmann::json::parse(slurp(w + "_blank.csv.json"))["ckpt"]["sensors"], "blank");
+  const std::string allFirst = rewritten("probe_first", [](size_t) { return size_t(0); });
+  EXPECT_EQ(eval(allFirst, "blank", w + "_blank2.csv"), blank);
+  EXPECT_NE(eval(allFirst, "recorded", w + "_rec2.csv"), recorded);
+
+  auto otherLog = [&](size_t j) {
+    for (size_t step = 0; step < n; ++step) {
+      const size_t k = (j + n / 2 + step) % n;
+      if (orig.scene(k).log->name != orig.scene(j).log->name) return k;
+    }
+    ADD_FAILURE() << "the dataset has one log";
+    return j;
+  };
+  const std::string swapped = rewritten("probe_swapped", otherLog);
+  EXPECT_EQ(eval(dataDir(), "other-log", w + "_other.csv"), eval(swapped, "recorded", w + "_swapped.csv"));
+
+  const CmdResult bad = trajdiff("eval --data " + dataDir() + run + "--sensors dark --csv " + w + "_x.csv");
+  EXPECT_EQ(bad.rc, 2);
+  EXPECT_NE(bad.err.find("--sensors must be recorded, blank or other-log"), std::string::npos) << bad.err;
+  EXPECT_EQ(trajdiff("eval --data " + dataDir() + " --split test --planner expert --sensors blank --csv " + w + "_x.csv").rc, 2);
+}
 
 TEST_F(CliEval, UnreadableLogIsReportedAndTheRestScored) {
   const std::string d = copyDataset("badlog");
