@@ -83,6 +83,12 @@ EvalOutcome runEval(const EvalJob& job) {
   // --sensors other-log: the sensor index of the scene half the split away (in split order, so the same
   // for any --limit or --shard), or of the first scene after it that belongs to another log and has
   // usable sensors.
+  if (job.sensors == SensorProbe::OtherLog) {
+    // Checked before the loop: inside it, a throw would only skip each scene in turn.
+    bool twoLogs = false;
+    for (size_t k = 1; k < set.size() && !twoLogs; ++k) twoLogs = set.scene(k).log->name != set.scene(0).log->name;
+    if (!twoLogs) throw UsageError("--sensors other-log needs scenes of at least two logs in split '" + job.split + "'");
+  }
   auto otherLogSensors = [&](size_t j) -> size_t {
     const size_t n = set.size();
     for (size_t step = 0; step < n; ++step) {
@@ -91,7 +97,7 @@ EvalOutcome runEval(const EvalJob& job) {
       const auto it = sensorIndex.find(set.scene(k).token);
       if (it != sensorIndex.end()) return it->second;
     }
-    throw UsageError("--sensors other-log needs scenes of at least two logs in split '" + job.split + "'");
+    throw engine::Error("scene " + set.scene(j).token + ": no scene of another log has usable sensors");
   };
   for (size_t j : mine) {
     const data::Scene& scene = set.scene(j);

@@ -500,6 +500,9 @@ TEST_F(CliEval, SensorProbesBlankAndOtherLog) {
   EXPECT_EQ(bad.rc, 2);
   EXPECT_NE(bad.err.find("--sensors must be recorded, blank or other-log"), std::string::npos) << bad.err;
   EXPECT_EQ(trajdiff("eval --data " + dataDir() + " --split test --planner expert --sensors blank --csv " + w + "_x.csv").rc, 2);
+  const CmdResult oneLog = trajdiff("eval --data " + dataDir() + " --split test --ckpt " + ckpt + " --sensors other-log --quiet --csv " + w + "_x.csv");
+  EXPECT_EQ(oneLog.rc, 2);  // the test split is one log: a usage error, not every scene skipped
+  EXPECT_NE(oneLog.err.find("at least two logs"), std::string::npos) << oneLog.err;
 }
 
 TEST_F(CliEval, UnreadableLogIsReportedAndTheRestScored) {
