@@ -39,7 +39,7 @@ constexpr const char* kEvalHelp =
     "                     [--ckpt FILE [--select single|medoid|oracle] [--k K] [--steps S]\n"
     "                      [--seed N] [--device cpu] [--precision fp32|bf16]\n"
     "                      [--clip-sample C] [--noise-scale S] [--sensors recorded|blank|other-log]]\n"
-    "                     [--shard i/n] [--limit N] [--quiet]\n"
+    "                     [--samples-csv FILE] [--shard i/n] [--limit N] [--quiet]\n"
     "  Scores a planner on every scene of a split with the NAVSIM v1.1 PDM score\n"
     "  (docs/metrics.md) and writes one CSV row per scene with NAVSIM's column names:\n"
     "    token, valid, no_at_fault_collisions, drivable_area_compliance, ego_progress,\n"
@@ -65,7 +65,10 @@ constexpr const char* kEvalHelp =
     "                oracle  the best of K samples by PDMS (best-of-K, paper Table 5; privileged)\n"
     "                With K > 1 every sample is scored and all three are reported (sample 0 is the\n"
     "                single sample; the JSON has each summary and the mean over scenes of the\n"
-    "                standard deviation of the K samples' PDMS). The CSV holds the selected one.\n"
+    "                standard deviation of the K samples' PDMS, overall and per scenario type).\n"
+    "                The CSV holds the selected one.\n"
+    "  --samples-csv FILE   ckpt with K > 1: every sample's row, the CSV's columns with `sample`\n"
+    "                (0..K-1, 0 = the single sample) after the token: for studying the spread\n"
     "  --seed N      ckpt: the noise of a scene is seeded from its token and N (0), so a scene plans\n"
     "                the same samples whatever the split order, --limit or --shard; sample i of a\n"
     "                K-sample plan is the same for every K\n"
@@ -102,6 +105,23 @@ constexpr const char* kMergeHelp =
     "  that no token appears twice, writes the joined CSV and recomputes the summary (table on\n"
     "  stdout, JSON with --json).\n";
 
+// K > 1: the mean over scenes of the K samples' PDMS standard deviation, over all scenes ("all") and per
+// scenario type. sampleScoreStd and the "single" selection's rows are pushed together, scene by scene.
+std::map<std::string, double> sampleSpread(const EvalOutcome& out) {
+  const std::vector<EvalRow>& single = out.bySelection.at("single");
+  std::map<std::string, std::pair<double, size_t>> acc;
+  for (size_t i = 0; i < out.sampleScoreStd.size() && i < single.size(); ++i) {
+    const std::string& type = single[i].scenarioType;
+    for (const std::string& key : {std::string("all"), type.empty() ? std::string("unknown") : type}) {
+      acc[key].first += out.sampleScoreStd[i];
+      ++acc[key].second;
+    }
+  }
+  std::map<std::string, double> mean;
+  for (const auto& [key, v] : acc) mean[key] = v.first / double(v.second);
+  return mean;
+}
+
 void writeSummaryJson(const std::string& path, nlohmann::json j, const EvalSummary& s) {
   j["summary"] = summaryJson(s);
   engine::writeFileAtomic(path, j.dump(2) + "\n");
@@ -116,7 +136,8 @@ int cmdEval(int argc, char** argv) {
     return 0;
   }
   args.allowOnly({"data", "split", "planner", "ckpt", "k", "steps", "seed", "device", "precision", "csv", "json",
-                  "clip-sample", "noise-scale", "sensors", "shard", "limit", "quiet", "select", "strict"});
+                  "clip-sample", "noise-scale", "sensors", "shard", "limit", "quiet", "select", "strict",
+                  "samples-csv"});
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional().front() + "'");
   const std::string dir = args.require("data");
@@ -143,7 +164,8 @@ int cmdEval(int argc, char** argv) {
   const bool anyCkpt = std::find(plannerNames.begin(), plannerNames.end(), "ckpt") != plannerNames.end();
   if (anyCkpt && !args.has("ckpt")) throw UsageError("--planner ckpt needs --ckpt FILE");
   if (!anyCkpt) {
-    for (const char* f : {"ckpt", "k", "steps", "seed", "device", "precision", "select", "clip-sample", "noise-scale", "sensors"})
+    for (const char* f : {"ckpt", "k", "steps", "seed", "device", "precision", "select", "clip-sample", "noise-scale", "sensors",
+                          "samples-csv"})
       if (args.has(f)) throw UsageError(std::string("--") + f + " only applies to --planner ckpt");
   }
   const Shard shard = parseShard(args.get("shard", "0/1"));
@@ -163,6 +185,7 @@ int cmdEval(int argc, char** argv) {
   if (args.has("clip-sample") && !(req.clipSample >= 0)) throw UsageError("--clip-sample must be >= 0 (0 = off)");
   req.noiseScale = args.getDouble("noise-scale", -1.0);
   if (args.has("noise-scale") && !(req.noiseScale > 0)) throw UsageError("--noise-scale must be > 0");
+  if (args.has("samples-csv") && req.k < 2) throw UsageError("--samples-csv needs --k >= 2 samples");
 
   std::unique_ptr<engine::runtime::Planner> planner;
   if (anyCkpt) planner = engine::runtime::Planner::load(args.get("ckpt"), args.get("device", "cpu"));
@@ -174,6 +197,7 @@ int cmdEval(int argc, char** argv) {
   job.shard = shard;
   job.progress = !args.has("quiet");
   job.strict = args.has("strict");
+  job.keepSamples = args.has("samples-csv");
   std::vector<EvalOutcome> outcomes;
   for (const std::string& name : plannerNames) {
     job.plannerName = name;
@@ -225,6 +249,8 @@ int cmdEval(int argc, char** argv) {
     };
     const std::string csvFile = outPath(csvPath);
     engine::writeFileAtomic(csvFile, csvText(rows));
+    if (kind == PlannerKind::Checkpoint && job.keepSamples)
+      engine::writeFileAtomic(args.get("samples-csv"), samplesCsvText(out.sampleRows, req.k));
     const EvalSummary summary = summarize(rows);
     if (args.has("json")) {
       nlohmann::json j;
@@ -243,9 +269,10 @@ int cmdEval(int argc, char** argv) {
                      {"plans_per_second", out.planSeconds > 0 ? double(out.plans) / out.planSeconds : 0.0},
                      {"plan_ms_mean", out.plans > 0 ? 1000.0 * out.planSeconds / double(out.plans) : 0.0}};
       if (!out.sampleScoreStd.empty()) {
-        double m = 0;
-        for (double v : out.sampleScoreStd) m += v;
-        j["mean_sample_pdms_std"] = m / double(out.sampleScoreStd.size());
+        auto spread = sampleSpread(out);
+        j["mean_sample_pdms_std"] = spread.at("all");
+        spread.erase("all");
+        j["mean_sample_pdms_std_by_type"] = spread;
       }
       if (!out.bySelection.empty()) {
         j["selections"] = nlohmann::json::object();
@@ -290,9 +317,12 @@ int cmdEval(int argc, char** argv) {
                     name == selectionName(select) ? "  (the rows above)" : "");
       }
       if (!out.sampleScoreStd.empty()) {
-        double m = 0;
-        for (double v : out.sampleScoreStd) m += v;
-        std::printf("mean std of the %d samples' PDMS: %.4f\n", req.k, m / double(out.sampleScoreStd.size()));
+        const auto spread = sampleSpread(out);
+        std::printf("mean std of the %d samples' PDMS: %.4f (", req.k, spread.at("all"));
+        const char* sep = "";
+        for (const auto& [type, v] : spread)
+          if (type != "all") std::printf("%s%s %.3f", sep, type.c_str(), v), sep = ", ";
+        std::printf(")\n");
       }
       std::fflush(stdout);
     }

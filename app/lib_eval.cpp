@@ -77,6 +77,23 @@ std::string csvText(const std::vector<EvalRow>& rows) {
   return os.str();
 }
 
+std::string samplesCsvText(const std::vector<EvalRow>& rows, int k) {
+  if (k < 1 || rows.size() % size_t(k) != 0)
+    throw engine::Error("samplesCsvText: " + std::to_string(rows.size()) + " rows are not K = " + std::to_string(k) +
+                        " samples a scene");
+  std::string header = csvHeader();
+  header.insert(header.find(','), ",sample");
+  std::ostringstream os;
+  os << header << "\n" << std::setprecision(17);
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const EvalRow& r = rows[i];
+    os << checkedField(r.token) << "," << i % size_t(k) << ",True";
+    for (int c = 0; c < kNumMetricColumns; ++c) os << "," << r.metrics[kCsvOrder[c]];
+    os << "," << checkedField(r.logName) << "," << checkedField(r.scenarioType) << "\n";
+  }
+  return os.str();
+}
+
 std::vector<EvalRow> parseCsv(const std::string& text, const std::string& file) {
   std::istringstream is(text);
   std::string line;

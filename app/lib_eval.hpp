@@ -37,6 +37,9 @@ std::string csvHeader();
 std::string csvText(const std::vector<EvalRow>& rows);
 // Parses a CSV written by csvText. Throws InputError(file, "line N: ...") on any problem.
 std::vector<EvalRow> parseCsv(const std::string& text, const std::string& file);
+// The per-sample CSV of `eval --samples-csv`: the columns of csvText with `sample` (0..K-1; sample 0
+// is the single-sample protocol's plan) after the token, K rows a scene in `rows` order.
+std::string samplesCsvText(const std::vector<EvalRow>& rows, int k);
 
 // Means of every metric column over a group of rows.
 struct GroupSummary {
@@ -113,6 +116,8 @@ struct EvalJob {
   // fails on, is reported in EvalOutcome::skipped and the rest is scored (NAVSIM run_pdm_score's
   // per-token isolation). true: the first such scene aborts the evaluation (Error naming it).
   bool strict = false;
+  // ckpt with K > 1: keep every sample's row in EvalOutcome::sampleRows (`eval --samples-csv`).
+  bool keepSamples = false;
 };
 // A scene left out of an evaluation: its token, the file at fault and the problem.
 struct SkippedToken {
@@ -128,6 +133,8 @@ struct EvalOutcome {
   double planSeconds = 0;  // ckpt: wall time inside Planner::plan, summed over the scored scenes
   size_t plans = 0;
   std::vector<double> sampleScoreStd;  // K > 1: per scene, the standard deviation of the K samples' PDMS
+  // K > 1: every sample's row, scene by scene in the order of `rows`, sample k of a scene at k (keepSamples).
+  std::vector<EvalRow> sampleRows;
   // Every scene left out, in split order. Tokens of a log that cannot be read are reported by shard 0
   // only (they have no place in the scene order the shards divide).
   std::vector<SkippedToken> skipped;

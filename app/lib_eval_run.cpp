@@ -180,6 +180,8 @@ EvalOutcome runEval(const EvalJob& job) {
           }
           const double mean = sum / plan.k;
           out.sampleScoreStd.push_back(std::sqrt(std::max(0.0, sum2 / plan.k - mean * mean)));
+          if (job.keepSamples)
+            for (int k = 0; k < plan.k; ++k) out.sampleRows.push_back(rowOf(scene, scored[size_t(k)]));
           const std::map<Selection, int> pick{
               {Selection::Single, 0}, {Selection::Medoid, plan.chosen}, {Selection::Oracle, best}};
           for (const auto& [sel, k] : pick)

@@ -28,76 +28,32 @@ BUILD="${BUILD:-build}"
 TD="${TD:-$BUILD/app/trajdiff}"
 HERE="$(cd "$(dirname "$0")" && pwd)"
 PY="${PYTHON:-python3}"
-LOGS="${LOGS:-800}" SEED="${SEED:-17}" TEST_SEED="${TEST_SEED:-1017}" TEST_LOGS="${TEST_LOGS:-160}"
 TEST_DIR="${TEST_DIR:-$OUT/test-data}"
-EPOCHS="${EPOCHS:-6}" EGO_EPOCHS="${EGO_EPOCHS:-12}" BATCH="${BATCH:-32}" LR="${LR:-6e-4}" WARMUP="${WARMUP:-300}" NPROC="${NPROC:-2}"
-VAL_PDMS="${VAL_PDMS:-96}" CKPT_EVERY="${CKPT_EVERY:-500}"
-FT_LOGS="${FT_LOGS:-960}" FT_SEED="${FT_SEED:-18}" FT_EPOCHS="${FT_EPOCHS:-11}" FT_LR="${FT_LR:-3e-4}" FT_WARMUP="${FT_WARMUP:-100}"
-if [ "${SMOKE:-0}" = 1 ]; then
-  LOGS=6 TEST_LOGS=4 EPOCHS=2 EGO_EPOCHS=2 WARMUP=5 VAL_PDMS=8 CKPT_EVERY=0 FT_LOGS=8 FT_EPOCHS=2 FT_WARMUP=2
-fi
+EGO_EPOCHS="${EGO_EPOCHS:-12}"
+if [ "${SMOKE:-0}" = 1 ]; then EGO_EPOCHS=2; fi
+# The recipe's commands and knobs (shared with scripts/paper-tables.sh).
+source "$HERE/recipe.sh"
 [ -x "$TD" ] || { echo "train-demo: no trajdiff binary at $TD (build first, or set TD=...)" >&2; exit 2; }
 mkdir -p "$OUT/eval"
 
-# 1. Data: the training world (train / val / test splits by log) and a held-out test world with a fresh
-#    seed, and its curated split. `gen` keeps finished logs, so an interrupted generation continues.
-"$TD" gen --out "$OUT/data" --logs "$LOGS" --seed "$SEED" --config small --quiet
-"$TD" gen --out "$TEST_DIR" --logs "$TEST_LOGS" --seed "$TEST_SEED" --config small --split-ratios 0,0,1 --quiet
-[ -f "$TEST_DIR/splits/test.curated.txt" ] || "$TD" curate --data "$TEST_DIR" --split test --quiet
+# 1. Data: the training world (train / val / test splits by log), a held-out test world with a fresh
+#    seed and its curated split, and stage 2's world with its curated train and val filters.
+recipe_data "$OUT/data" "$TEST_DIR" "$OUT/ft-data"
 
-# 2. Training: 2 ranks (c10d Gloo, one thread each: the fastest launch on 2 cores, docs/results.md),
-#    global batch 32, AdamW at the paper's 6e-4 with warm-up and cosine decay over all epochs, the
-#    presets' loss (docs/model.md "Losses"), validation loss every epoch on 16 batches and the
-#    single-sample PDMS of VAL_PDMS validation scenes. --resume starts a new run when there is none.
-"$TD" train --config small --data "$OUT/data" --out "$OUT/run" --nproc "$NPROC" --epochs "$EPOCHS" \
-  --batch "$BATCH" --lr "$LR" --warmup "$WARMUP" --workers 1 --val-batches 16 --val-pdms "$VAL_PDMS" \
-  --ckpt-every "$CKPT_EVERY" --log-every 20 --seed 0 --resume
+# 2. Stage 1 from random weights on every scene of the training world.
+recipe_stage1 "$OUT/data" "$OUT/run"
 
 # The Ego-MLP baseline (ego status only) on the same data: the shortcut TrajDiff has to beat.
 "$TD" train --config small --variant ego_mlp --data "$OUT/data" --out "$OUT/ego-mlp" --epochs "$EGO_EPOCHS" \
   --batch "$BATCH" --lr 1e-3 --warmup 50 --workers 1 --val-batches 16 --seed 0 --quiet --resume > /dev/null
 
-# 2b. Stage 2: a second world (another seed, 90 % training logs), its training and validation splits
-#     curated as the test split is (docs/metrics.md "Curated splits"), and `train --from` stage 1's last
-#     checkpoint on train.curated, validating on val.curated. A new run: fresh AdamW moments, its own
-#     warm-up and cosine decay.
-"$TD" gen --out "$OUT/ft-data" --logs "$FT_LOGS" --seed "$FT_SEED" --config small --split-ratios 0.9,0.1,0 --quiet
-for S in train val; do
-  [ -f "$OUT/ft-data/splits/$S.curated.txt" ] || "$TD" curate --data "$OUT/ft-data" --split "$S" --quiet
-done
-"$TD" train --from "$OUT/run/last.ckpt" --data "$OUT/ft-data" --train-split train.curated --val-split val.curated \
-  --out "$OUT/run-ft" --nproc "$NPROC" --epochs "$FT_EPOCHS" --batch "$BATCH" --lr "$FT_LR" --warmup "$FT_WARMUP" \
-  --workers 1 --val-batches 16 --val-pdms "$VAL_PDMS" --ckpt-every "$CKPT_EVERY" --log-every 20 --seed 0 --resume
+# 2b. Stage 2: `train --from` stage 1's last checkpoint on the stage-2 world's train.curated, validating
+#     on val.curated; the demo checkpoint is its last.ckpt.
+recipe_stage2 "$OUT/run/last.ckpt" "$OUT/ft-data" "$OUT/run-ft"
 
 # 3. The validation curves of both stages: one CSV line per epoch (losses and validation PDMS), and a text plot.
-for RUN in run run-ft; do
-"$PY" - "$OUT/$RUN/train.jsonl" "$OUT/$RUN/val_curve.csv" <<'PYEOF'
-import json, os, sys
-src, dst = sys.argv[1], sys.argv[2]
-epochs = {}
-for line in open(src):
-    line = line.strip()
-    if not line:
-        continue
-    j = json.loads(line)
-    if "val_loss" in j or "val_pdms" in j:
-        epochs.setdefault(int(round(j["epoch"])), {}).update(j)
-cols = ["epoch", "step", "time", "val_loss", "val_loss_bev", "val_loss_diffusion", "val_focal_per_positive",
-        "val_pdms", "val_nc", "val_dac", "val_ep"]
-with open(dst + ".tmp", "w") as f:
-    f.write(",".join(cols) + "\n")
-    for e in sorted(epochs):
-        f.write(",".join(str(epochs[e].get(c, "")) for c in cols) + "\n")
-os.replace(dst + ".tmp", dst)
-print(f"validation curve: {dst}")
-for e in sorted(epochs):
-    j = epochs[e]
-    pd = j.get("val_pdms")
-    bar = "#" * int(round(40 * pd)) if pd is not None else ""
-    print(f"  epoch {e:3d}  step {j.get('step', 0):6d}  L_diff {j.get('val_loss_diffusion', float('nan')):.4f}"
-          f"  focal/pos {j.get('val_focal_per_positive', float('nan')):.3f}  PDMS {pd if pd is not None else float('nan'):.3f} {bar}")
-PYEOF
-done
+recipe_curve "$OUT/run"
+recipe_curve "$OUT/run-ft"
 
 # 4. Held-out evaluation, one sample per scene, on the curated split (the headline) and on the whole
 #    test split; best-of-10 and the samples' spread as Table 5 does; the baselines on the same scenes;

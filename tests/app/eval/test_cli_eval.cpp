@@ -367,7 +367,8 @@ TEST_F(CliEval, SingleSampleProtocolAndSelections) {
   EXPECT_TRUE(anyDiffers);
 
   // K = 4: every sample scored; single (sample 0) as in the K = 1 run, oracle >= single and >= medoid.
-  const CmdResult o = trajdiff(test + "--k 4 --select oracle --csv " + d + "_oracle.csv --json " + d + "_oracle.json");
+  const CmdResult o = trajdiff(test + "--k 4 --select oracle --csv " + d + "_oracle.csv --json " + d + "_oracle.json" +
+                               " --samples-csv " + d + "_samples.csv");
   ASSERT_EQ(o.rc, 0) << o.err;
   EXPECT_NE(o.out.find("a departure from the paper's single-sample protocol"), std::string::npos) << o.out;
   ASSERT_EQ(trajdiff(test + "--k 4 --select medoid --csv " + d + "_medoid.csv").rc, 0);
@@ -389,6 +390,38 @@ TEST_F(CliEval, SingleSampleProtocolAndSelections) {
   EXPECT_NEAR(sel["single"]["overall"]["score"].get<double>(), js["summary"]["overall"]["score"].get<double>(), 1e-9);
   EXPECT_NEAR(sel["oracle"]["overall"]["score"].get<double>(), j["summary"]["overall"]["score"].get<double>(), 1e-12);
   EXPECT_GE(sel["oracle"]["overall"]["score"].get<double>(), sel["single"]["overall"]["score"].get<double>() - 1e-12);
+
+  // --samples-csv: K rows a scene (sample 0..3); sample 0 is the single sample, the best is the oracle's
+  // row, and the population standard deviation of the four scores, averaged, is the JSON's spread.
+  const auto samples = csvLines(d + "_samples.csv");
+  ASSERT_EQ(samples.size(), 1u + 4 * 4);
+  EXPECT_EQ(samples[0].rfind("token,sample,valid,no_at_fault_collisions,", 0), 0u) << samples[0];
+  std::map<std::string, std::vector<double>> perScene;
+  for (size_t i = 1; i < samples.size(); ++i) {
+    const std::string& line = samples[i];
+    const std::string token = line.substr(0, line.find(','));
+    const std::string rest = line.substr(token.size() + 1);
+    EXPECT_EQ(std::stoi(rest.substr(0, rest.find(','))), int(perScene[token].size())) << line;
+    perScene[token].push_back(scoreOf(token + "," + rest.substr(rest.find(',') + 1)));
+  }
+  ASSERT_EQ(perScene.size(), 4u);
+  double spread = 0;
+  for (const auto& [token, v] : perScene) {
+    ASSERT_EQ(v.size(), 4u);
+    EXPECT_NEAR(v[0], oneScores.at(token), 1e-12) << token;
+    EXPECT_NEAR(*std::max_element(v.begin(), v.end()), best.at(token), 1e-12) << token;
+    double m = 0, m2 = 0;
+    for (double x : v) m += x / 4, m2 += x * x / 4;
+    spread += std::sqrt(std::max(0.0, m2 - m * m)) / 4;
+  }
+  EXPECT_NEAR(j["mean_sample_pdms_std"].get<double>(), spread, 1e-9);
+  double byType = 0;  // the per-type spreads, weighted by their scenes, give the overall one
+  for (const auto& [type, v] : j["mean_sample_pdms_std_by_type"].items())
+    byType += v.get<double>() * j["summary"]["per_scenario_type"][type]["scenes"].get<double>() / 4;
+  EXPECT_NEAR(byType, spread, 1e-9);
+  const CmdResult noK = trajdiff(test + "--samples-csv " + d + "_x.csv --csv " + d + "_x.csv");
+  EXPECT_EQ(noK.rc, 2);
+  EXPECT_NE(noK.err.find("--samples-csv needs --k >= 2"), std::string::npos) << noK.err;
 
   EXPECT_EQ(trajdiff(test + "--select best").rc, 2);
   const CmdResult renamed = trajdiff(test + "--select chosen --csv " + d + "_x.csv");
