@@ -36,6 +36,17 @@ def table(title, rows, metrics=("NC", "DAC", "TTC", "EP", "PDMS"), first="planne
         print(f"| {label} | " + " | ".join(f"{100 * o[METRICS[m]]:.1f}" for m in metrics) + f" | {s1} |")
 
 
+def cells(first, j, metrics, last=None):
+    """One row of Table 5 or 6: FIRST, the metrics × 100, then LAST(overall, json) if given."""
+    n = len(metrics) + (1 if last else 0)
+    if j is None:
+        print(f"| {first} | not run |" + " |" * (n - 1))
+        return
+    o = j["summary"]["overall"]
+    vals = [f"{100 * o[METRICS[m]]:.1f}" for m in metrics] + ([last(o, j)] if last else [])
+    print(f"| {first} | " + " | ".join(vals) + " |")
+
+
 def main():
     n = load("expert")
     print(f"test.curated: {n['scenes_scored'] if n else '?'} scenes; one sample per scene unless a row says otherwise")
@@ -53,12 +64,7 @@ def main():
     print("|---|---|---|---|---|---|")
     for k in (1, 3, 5, 10):
         j = load("trajdiff" if k == 1 else f"oracle-k{k}")
-        if j is None:
-            print(f"| {k} | not run | | | | |")
-            continue
-        o = j["summary"]["overall"]
-        print(f"| {k} | " + " | ".join(f"{100 * o[METRICS[m]]:.1f}" for m in ("NC", "DAC", "TTC", "EP")) +
-              f" | {100 * o['score']:.1f} (±{j.get('mean_sample_pdms_std', 0):.3f}) |")
+        cells(k, j, ("NC", "DAC", "TTC", "EP"), lambda o, j: f"{100 * o['score']:.1f} (±{j.get('mean_sample_pdms_std', 0):.3f})")
     j = load("medoid-k10")
     if j is not None:
         print(f"\nMedoid of 10 samples (a departure from the paper's protocol): PDMS "
@@ -67,13 +73,7 @@ def main():
     print("| steps | NC | DAC | Comf | PDMS |")
     print("|---|---|---|---|---|")
     for s in (3, 12, 20, 40):
-        j = load("trajdiff" if s == 20 else f"steps-{s}")
-        if j is None:
-            print(f"| {s} | not run | | | |")
-            continue
-        o = j["summary"]["overall"]
-        print(f"| {s} | " + " | ".join(f"{100 * o[METRICS[m]]:.1f}" for m in ("NC", "DAC", "Comf", "PDMS")) + " |")
-
+        cells(s, load("trajdiff" if s == 20 else f"steps-{s}"), ("NC", "DAC", "Comf", "PDMS"))
 
 if __name__ == "__main__":
     main()
