@@ -217,21 +217,16 @@ int cmdEval(int argc, char** argv) {
       EvalOutcome& o = outcomes[i];
       std::set<std::string> own;
       for (const auto& t : o.skipped) own.insert(t.token);
-      std::vector<EvalRow> kept;
-      for (EvalRow& r : o.rows) {
-        const auto it = anySkip.find(r.token);
-        if (it == anySkip.end()) {
-          kept.push_back(std::move(r));
-          continue;
-        }
-        SkippedToken t = it->second.second;
-        t.reason = "skipped for planner " + it->second.first + " (all planners are scored on one scene set): " +
-                   t.reason;
+      const auto other = [&](const std::string& tok) { return !own.count(tok) && anySkip.count(tok); };
+      const int k = plannerKind(plannerNames[i]) == PlannerKind::Checkpoint ? req.k : 1;
+      for (const std::string& token : dropScenes(o, other, k)) {
+        const auto& [by, why] = anySkip.at(token);
+        SkippedToken t = why;
+        t.reason = "skipped for planner " + by + " (all planners are scored on one scene set): " + t.reason;
         TD_WARN("scene " << t.token << " dropped for planner " << plannerNames[i] << ": " << t.reason);
         o.skipped.push_back(t);
         ++o.skippedInvalid;
       }
-      o.rows = std::move(kept);
     }
   }
 

@@ -3,6 +3,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <ostream>
@@ -145,5 +146,12 @@ struct EvalOutcome {
 // (job.strict: the first one throws). Unknown or duplicate split tokens are InputErrors naming the
 // split file.
 EvalOutcome runEval(const EvalJob& job);
+
+// Removes the scenes that `drop` selects (by token) from everything the outcome holds per scene:
+// `rows`, every selection's rows, `sampleScoreStd` (one a scene, in the order of the "single" rows)
+// and `sampleRows` (k a scene, in the same order). Returns the dropped tokens in row order. Used when
+// several planners are scored on one scene set and another planner failed on a scene.
+std::vector<std::string> dropScenes(EvalOutcome& out,
+                                    const std::function<bool(const std::string&)>& drop, int k);
 
 }  // namespace td::app

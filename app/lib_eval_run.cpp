@@ -210,4 +210,43 @@ EvalOutcome runEval(const EvalJob& job) {
   return out;
 }
 
+std::vector<std::string> dropScenes(EvalOutcome& out,
+                                    const std::function<bool(const std::string&)>& drop, int k) {
+  auto filter = [&](std::vector<EvalRow>& rows) {
+    std::vector<EvalRow> kept;
+    for (EvalRow& r : rows)
+      if (!drop(r.token)) kept.push_back(std::move(r));
+    rows = std::move(kept);
+  };
+  std::vector<std::string> gone;
+  for (const EvalRow& r : out.rows)
+    if (drop(r.token)) gone.push_back(r.token);
+  // The per-sample vectors follow the "single" rows scene by scene: filter them by its tokens first.
+  const auto single = out.bySelection.find("single");
+  if (single != out.bySelection.end()) {
+    const std::vector<EvalRow>& scenes = single->second;
+    const size_t per = size_t(std::max(k, 1));
+    if (!out.sampleScoreStd.empty() && out.sampleScoreStd.size() != scenes.size())
+      throw engine::Error("dropScenes: " + std::to_string(out.sampleScoreStd.size()) +
+                          " sample spreads for " + std::to_string(scenes.size()) + " scenes");
+    if (!out.sampleRows.empty() && out.sampleRows.size() != scenes.size() * per)
+      throw engine::Error("dropScenes: " + std::to_string(out.sampleRows.size()) +
+                          " sample rows for " + std::to_string(scenes.size()) + " scenes of " +
+                          std::to_string(per) + " samples");
+    std::vector<double> spreads;
+    std::vector<EvalRow> samples;
+    for (size_t i = 0; i < scenes.size(); ++i) {
+      if (drop(scenes[i].token)) continue;
+      if (!out.sampleScoreStd.empty()) spreads.push_back(out.sampleScoreStd[i]);
+      if (!out.sampleRows.empty())
+        for (size_t s = 0; s < per; ++s) samples.push_back(std::move(out.sampleRows[i * per + s]));
+    }
+    out.sampleScoreStd = std::move(spreads);
+    out.sampleRows = std::move(samples);
+  }
+  filter(out.rows);
+  for (auto& [name, rows] : out.bySelection) filter(rows);
+  return gone;
+}
+
 }  // namespace td::app

@@ -3,3 +3,7 @@
 td_add_test(NAME test_app_eval SOURCES test_cli_eval.cpp LIBS td::engine LABELS app TIMEOUT 600)
 add_dependencies(test_app_eval trajdiff)
 target_compile_definitions(test_app_eval PRIVATE TD_TRAJDIFF_BIN="$<TARGET_FILE:trajdiff>")
+# app/lib_eval's pure functions (no binary, no dataset).
+if(TARGET td_app_lib)
+  td_add_test(NAME test_app_eval_lib SOURCES test_eval_lib.cpp LIBS td_app_lib LABELS app TIMEOUT 120)
+endif()
