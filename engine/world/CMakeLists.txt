@@ -2,6 +2,9 @@
 add_library(td_engine_world STATIC
   geometry.cpp
   road_network.cpp
+  scenario_setup.cpp
+  traffic_model.cpp
+  expert.cpp
   simulator.cpp
   sensors.cpp
   log_generator.cpp
