@@ -67,6 +67,7 @@ const char* kHelp =
     "                       [--out fig.png] [--video out.mp4 [--video-mode steps|scenes] [--fps "
     "4]]\n"
     "                       [--size WxH] [--step S] [--k K] [--seed N] [--steps S] [--eta E]\n"
+    "                       [--noise-scale S (sampling temperature)]\n"
     "                       [--color-by sample|step|score] [--annotations] [--colormap viridis]\n"
     "                       [--bev-span M] [--show-x0] [--attn-module M --attn-layer L --attn-head H|-1\n"
     "                        --attn-query Q --attn-step S | --rollout]\n"
@@ -157,6 +158,10 @@ int cmdRender(int argc, char** argv) {
   if (args.has("seed")) r.seed = uint64_t(args.getInt("seed", 0, 0, std::numeric_limits<int>::max()));
   if (args.has("steps")) r.steps = args.getInt("steps", -1);
   if (args.has("eta")) r.eta = args.getDouble("eta", -1);
+  if (args.has("noise-scale")) {
+    r.noiseScale = args.getDouble("noise-scale", -1);
+    if (!(r.noiseScale > 0)) throw UsageError("--noise-scale must be > 0");
+  }
   if (args.has("color-by"))
     r.figure.coloring = td::render::parseSampleColoring(args.get("color-by"));
   if (args.has("annotations")) r.figure.annotations = true;

@@ -18,7 +18,7 @@ const char* kHelp =
     "usage: trajdiff studio [--data DIR] [--ckpt A] [--ckpt B ...] [--random-init CONFIG]\n"
     "                       [--run RUN_DIR|train.jsonl ...] [--backend glfw|osmesa|auto]\n"
     "                       [--size WxH] [--k K] [--seed N] [--steps S] [--eta E] [--init-seed N]\n"
-    "                       [--precision fp32|bf16]\n"
+    "                       [--precision fp32|bf16] [--noise-scale S]\n"
     "                       [--frames N] [--script FILE] [--screenshot OUT.png]\n"
     "                       [--dump-state FILE.json] [--settings-dir DIR | --no-settings]\n"
     "  Opens the workstation: scene browser, cameras, BEV, heatmaps, attention, denoising\n"
@@ -31,6 +31,8 @@ const char* kHelp =
     "  --frames N stops after N frames; --screenshot writes the last one; --script drives\n"
     "  scripted input (see app/studio_script.hpp); --dump-state writes the session state at exit.\n"
     "  --precision bf16 plans in bfloat16 (backbone and products; also a What-if checkbox).\n"
+    "  --noise-scale S samples at temperature S: x_T ~ N(0, S^2 I) (default: the checkpoint's, 1 =\n"
+    "  the paper's sampler; also a What-if slider).\n"
     "  Layout (imgui.ini) and settings (studio.json) persist in --settings-dir (default\n"
     "  $TD_STUDIO_CONFIG_DIR or ~/.config/trajdiff).\n"
     "  Exit codes: 0 ok, 1 runtime error (no GL context, failed script), 2 bad usage.\n";
@@ -84,6 +86,10 @@ int cmdStudio(int argc, char** argv) {
   if (args.has("seed")) o.session.params.seed = uint64_t(args.getInt("seed", 0));
   if (args.has("steps")) o.session.params.steps = args.getInt("steps", -1);
   if (args.has("eta")) o.session.params.eta = args.getDouble("eta", -1);
+  if (args.has("noise-scale")) {
+    o.session.params.noiseScale = args.getDouble("noise-scale", -1);
+    if (!(o.session.params.noiseScale > 0)) throw UsageError("--noise-scale must be > 0");
+  }
   if (args.has("precision"))
     o.session.params.precision = args.getChoice("precision", engine::runtime::precisionNames(), "fp32");
   o.session.initSeed = uint64_t(args.getInt("init-seed", 0));

@@ -31,6 +31,7 @@ json settingsToJson(const StudioSettings& s) {
   j["checkpoints"] = s.checkpoints;
   j["params"] = {{"k", s.params.k},       {"steps", s.params.steps},
                  {"eta", s.params.eta},   {"seed", s.params.seed},
+                 {"noise_scale", s.params.noiseScale},
                  {"command", s.params.command}, {"speed", s.params.speed},
                  {"precision", s.params.precision}};
   j["panels"] = s.panelsOpen;
@@ -53,6 +54,7 @@ StudioSettings settingsFromJson(const json& j, const std::string& file) {
       s.params.k = p.value("k", s.params.k);
       s.params.steps = p.value("steps", s.params.steps);
       s.params.eta = p.value("eta", s.params.eta);
+      s.params.noiseScale = p.value("noise_scale", s.params.noiseScale);
       s.params.seed = p.value("seed", s.params.seed);
       s.params.command = p.value("command", s.params.command);
       s.params.speed = p.value("speed", s.params.speed);
@@ -78,6 +80,8 @@ StudioSettings settingsFromJson(const json& j, const std::string& file) {
   const auto& precisions = engine::runtime::precisionNames();
   if (std::find(precisions.begin(), precisions.end(), s.params.precision) == precisions.end())
     throw InputError(file, field("params.precision") + " must be fp32 or bf16");
+  if (!(s.params.noiseScale > 0) && s.params.noiseScale != -1.0)
+    throw InputError(file, field("params.noise_scale") + " must be > 0 (or -1 for the model's)");
   return s;
 }
 

@@ -193,6 +193,7 @@ nlohmann::json StudioApp::stateJson() const {
   j["seed"] = s.params().seed;
   j["steps"] = s.params().steps;
   j["eta"] = s.params().eta;
+  j["noise_scale"] = s.params().noiseScale;
   j["precision"] = s.params().precision;
   j["command"] = s.params().command;
   j["speed"] = s.params().speed;
@@ -304,6 +305,7 @@ void StudioApp::saveRecipe(const ExportRequest& req) const {
   r.k = s.params().k;
   r.steps = s.params().steps;
   r.eta = s.params().eta;
+  r.noiseScale = s.params().noiseScale;
   r.seed = s.params().seed;
   r.out = std::filesystem::path(req.path).replace_extension(".png").string();
   td::engine::writeFileAtomic(req.path, fig::recipeToJson(r).dump(2) + "\n");

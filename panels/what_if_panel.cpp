@@ -1,7 +1,7 @@
-// What-if panel: change the driving command, ego speed, seed, K, number of steps or eta and replan
-// the current scene (or, with "apply to all scenes", every scene and "Evaluate all"); "Reset to
-// logged" returns to the log's inputs; drag a waypoint of the highlighted sample at the current
-// step and resume denoising from there (PlanRequest.initialXt / startStep).
+// What-if panel: change the driving command, ego speed, seed, K, number of steps, eta or the
+// sampling temperature and replan the current scene (or, with "apply to all scenes", every scene and
+// "Evaluate all"); "Reset to logged" returns to the log's inputs; drag a waypoint of the highlighted
+// sample at the current step and resume denoising from there (PlanRequest.initialXt / startStep).
 #include <algorithm>
 #include <cmath>
 
@@ -63,6 +63,20 @@ class WhatIfPanel : public Panel {
     if (ImGui::SliderFloat("eta (-1 default)", &eta, -1.0f, 1.0f, "%.2f"))
       m_edit.eta = eta, m_dirty = true;
     probe("eta");
+    // Sampling temperature (docs/model.md "Diffusion"): x_T ~ N(0, S² I). Unticked = the model's
+    // (1, the paper's sampler); S < 1 starts the samples nearer the centre and spreads them less.
+    bool temperature = m_edit.noiseScale > 0;
+    if (ImGui::Checkbox("temperature", &temperature))
+      m_edit.noiseScale = temperature ? 1.0 : -1.0, m_dirty = true;
+    probe("temperature-override");
+    if (temperature) {
+      float t = float(m_edit.noiseScale);
+      ImGui::SameLine();
+      ImGui::SetNextItemWidth(120);
+      if (ImGui::SliderFloat("x_T std", &t, 0.05f, 1.5f, "%.2f"))
+        m_edit.noiseScale = std::max(0.05f, t), m_dirty = true;
+      probe("temperature");
+    }
     // bf16 inference (docs/model.md "Precision"): replan with it on and off to see what the
     // rounding does to the samples.
     bool bf16 = m_edit.precision == "bf16";

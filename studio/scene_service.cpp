@@ -260,6 +260,7 @@ RecipePlanner::RecipePlanner(const fig::Recipe& r) : m_recipe(r) {
   m_request.k = r.k;
   m_request.steps = r.steps;
   m_request.eta = r.eta;
+  m_request.noiseScale = r.noiseScale;
   m_request.seed = r.seed;
   m_request.captureAttention =
       std::find(views.begin(), views.end(), "attention") != views.end() ||

@@ -129,6 +129,7 @@ rt::PlanRequest requestOf(const PlanParams& p, bool attention) {
   r.k = p.k;
   r.steps = p.steps;
   r.eta = p.eta;
+  r.noiseScale = p.noiseScale;
   r.seed = p.seed;
   r.precision = p.precision;
   r.captureAttention = attention;
@@ -406,6 +407,7 @@ std::vector<std::string> Session::whatIfEdits() const {
     if (p.seed != d.seed) out.push_back("seed " + std::to_string(p.seed));
     if (p.steps != d.steps) out.push_back("steps " + std::to_string(p.steps));
     if (p.eta != d.eta) out.push_back("eta " + fmt(p.eta));
+    if (p.noiseScale != d.noiseScale) out.push_back("temperature " + fmt(p.noiseScale));
     if (p.precision != d.precision) out.push_back(p.precision);
   }
   for (const auto& e : m_edits)

@@ -20,11 +20,13 @@ struct PlanParams {
   int k = 10;
   int steps = -1;     // DDIM steps; -1: the model's default
   double eta = -1;    // -1: the model's default
+  // Sampling temperature: x_T ~ N(0, noiseScale² I); -1: the model's default (1, the paper's sampler).
+  double noiseScale = -1;
   uint64_t seed = 0;
   int command = -1;   // driving command override 0..3 (left, forward, right, unknown); -1: logged
   double speed = -1;  // ego speed override in m/s; < 0: logged
   std::string precision = "fp32";  // fp32 or bf16 inference (PlanRequest::precision)
-  auto tie() const { return std::tie(k, steps, eta, seed, command, speed, precision); }
+  auto tie() const { return std::tie(k, steps, eta, noiseScale, seed, command, speed, precision); }
   bool operator<(const PlanParams& o) const { return tie() < o.tie(); }
   bool operator==(const PlanParams& o) const { return tie() == o.tie(); }
   bool operator!=(const PlanParams& o) const { return !(*this == o); }

@@ -413,7 +413,7 @@ Recipe recipeFromJson(const json& j, const std::string& file) {
   static const std::vector<std::string> known = {
       "data",  "tokens",    "token", "worst", "checkpoints", "random_init", "init_seed",
       "views", "size",      "step",  "k",     "seed",        "steps",       "eta",
-      "style", "attention", "out",   "video", "video_mode",  "fps"};
+      "style", "attention", "out",   "video", "video_mode",  "fps",  "noise_scale"};
   for (auto it = j.begin(); it != j.end(); ++it)
     if (std::find(known.begin(), known.end(), it.key()) == known.end())
       throw InputError(file, "unknown field '" + it.key() + "'");
@@ -443,6 +443,10 @@ Recipe recipeFromJson(const json& j, const std::string& file) {
     r.seed = j.value("seed", uint64_t(0));
     r.steps = j.value("steps", -1);
     r.eta = j.value("eta", -1.0);
+    r.noiseScale = j.value("noise_scale", -1.0);
+    if (!(r.noiseScale > 0) && r.noiseScale != -1.0)
+      throw InputError(file, "noise_scale must be > 0 (or -1 for the model's), not " +
+                                 std::to_string(r.noiseScale));
     if (j.contains("style")) {
       const auto& s = j.at("style");
       r.figure.coloring = parseSampleColoring(s.value("color_by", "sample"));
@@ -492,6 +496,7 @@ json recipeToJson(const Recipe& r) {
   j["seed"] = r.seed;
   j["steps"] = r.steps;
   j["eta"] = r.eta;
+  j["noise_scale"] = r.noiseScale;
   const char* by[] = {"sample", "step", "score"};
   j["style"] = {{"color_by", by[int(r.figure.coloring)]},
                 {"annotations", r.figure.annotations},

@@ -122,6 +122,7 @@ class VideoWriter {
 //   {"data": DIR, "tokens": [..] | "worst": {"csv": FILE, "n": N, "column": "score"},
 //    "checkpoints": [..], "random_init": "tiny", "init_seed": 0,
 //    "views": [..], "size": [W, H], "step": S, "k": K, "seed": N, "steps": S, "eta": E,
+//    "noise_scale": T (sampling temperature, -1 = the model's),
 //    "style": {"color_by": "sample|step|score", "annotations": bool, "colormap": "viridis",
 //              "bev_span": m, "bev_centre_x": m, "bev_centre_y": m, "font_scale": f,
 //              "show_x0": bool}, "attention":
@@ -139,6 +140,7 @@ struct Recipe {
   FigureOptions figure;
   int k = 10, steps = -1;
   double eta = -1;
+  double noiseScale = -1;  // sampling temperature (PlanRequest::noiseScale); -1: the model's
   uint64_t seed = 0;
   std::string out, video, videoMode = "steps";
   double fps = 4;

@@ -200,6 +200,7 @@ TEST(Settings, RoundTripAndBadFile) {
   s.checkpoints = {"a.pt"};
   s.params.k = 7;
   s.params.eta = 0.5;
+  s.params.noiseScale = 0.3;
   s.params.precision = "bf16";
   s.panelsOpen["BEV"] = false;
   s.windowWidth = 800;
@@ -208,10 +209,13 @@ TEST(Settings, RoundTripAndBadFile) {
   EXPECT_EQ(r.dataDir, "/d");
   EXPECT_EQ(r.params.k, 7);
   EXPECT_DOUBLE_EQ(r.params.eta, 0.5);
+  EXPECT_DOUBLE_EQ(r.params.noiseScale, 0.3);
   EXPECT_EQ(r.params.precision, "bf16");
   EXPECT_FALSE(r.panelsOpen.at("BEV"));
   EXPECT_EQ(r.windowWidth, 800);
   engine::writeFileAtomic((dir / "studio.json").string(), "{\"params\": {\"k\": 0}}");
+  EXPECT_THROW(app::loadSettings(dir.string()), engine::InputError);
+  engine::writeFileAtomic((dir / "studio.json").string(), "{\"params\": {\"noise_scale\": -0.5}}");
   EXPECT_THROW(app::loadSettings(dir.string()), engine::InputError);
   engine::writeFileAtomic((dir / "studio.json").string(), "{\"params\": {\"precision\": \"fp8\"}}");
   try {
@@ -892,7 +896,9 @@ TEST_F(StudioHeadless, GoldenScreenshotsAt1280x720And1600x900And2560x1440) {
     EXPECT_TRUE(st["errors"].empty()) << size << ": " << st["errors"].dump();
     expectTiled(st, float(w), float(h), size);
     const double d = goldenDifference(shot, "studio_" + size + ".png");
-    if (d >= 0) EXPECT_LT(d, 0.01) << size << ": " << d * 100 << " % of the pixels differ";
+    if (d >= 0) {
+      EXPECT_LT(d, 0.01) << size << ": " << d * 100 << " % of the pixels differ";
+    }
   }
 }
 

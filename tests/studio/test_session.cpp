@@ -3,6 +3,8 @@
 // scene, "Reset to logged", the outbox instead of hooks, and what the session says while it waits.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <filesystem>
 #include <unistd.h>
 
@@ -136,6 +138,39 @@ TEST_F(SessionTest, WhatIfOnSceneThreeLeavesSceneFourUntouched) {
   EXPECT_EQ(s.defaults().command, -1);
   EXPECT_EQ(s.paramsFor(t4).command, -1);
   ASSERT_TRUE(s.settle());
+}
+
+namespace {
+// The spread of a plan's samples: the mean distance of their last waypoints from the mean one (m).
+double endpointSpread(const td::engine::runtime::PlanResult& plan) {
+  double mx = 0, my = 0;
+  for (int i = 0; i < plan.k; ++i) {
+    const float* t = plan.trajectory(i) + size_t(plan.numPoses - 1) * 3;
+    mx += t[0] / plan.k, my += t[1] / plan.k;
+  }
+  double d = 0;
+  for (int i = 0; i < plan.k; ++i) {
+    const float* t = plan.trajectory(i) + size_t(plan.numPoses - 1) * 3;
+    d += std::hypot(t[0] - mx, t[1] - my) / plan.k;
+  }
+  return d;
+}
+}  // namespace
+
+TEST_F(SessionTest, WhatIfTemperatureReachesTheSampler) {
+  studio::Session s(options());
+  ASSERT_TRUE(s.settle());
+  ASSERT_TRUE(s.plan(0) && s.plan(0)->run);
+  const double atOne = endpointSpread(s.plan(0)->run->plan);
+  ASSERT_GT(atOne, 0.0);
+  studio::PlanParams p = s.params();
+  p.noiseScale = 0.1;
+  s.apply(cmd::SetParams{p});
+  ASSERT_TRUE(s.settle());
+  EXPECT_EQ(s.whatIfEdits(), std::vector<std::string>{"temperature 0.1"});
+  ASSERT_TRUE(s.plan(0) && s.plan(0)->run);
+  // The same noise draws, scaled by 0.1: the untrained model's samples move closer together.
+  EXPECT_LT(endpointSpread(s.plan(0)->run->plan), 0.5 * atOne);
 }
 
 TEST_F(SessionTest, ViewCommandsInOneFrameAllApplyAndExportsGoToTheOutbox) {

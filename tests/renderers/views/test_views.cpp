@@ -274,9 +274,14 @@ TEST(Figure, RecipeRoundTripAndWorstTokens) {
   r.figure.coloring = SampleColoring::kStep;
   r.k = 4;
   r.seed = 9;
+  r.noiseScale = 0.25;
   r.out = "x_{token}.png";
   const auto back = figure::recipeFromJson(figure::recipeToJson(r), "mem.json");
   EXPECT_EQ(figure::recipeToJson(back), figure::recipeToJson(r));
+  EXPECT_DOUBLE_EQ(back.noiseScale, 0.25);
+  EXPECT_DOUBLE_EQ(figure::recipeFromJson(nlohmann::json::object(), "f.json").noiseScale, -1.0);
+  EXPECT_THROW(figure::recipeFromJson(nlohmann::json{{"noise_scale", 0}}, "f.json"),
+               td::engine::InputError);
   EXPECT_THROW(figure::recipeFromJson(nlohmann::json{{"colour", 1}}, "f.json"),
                td::engine::InputError);
   EXPECT_EQ(figure::batchPath("x_{token}.png", "t1", true), "x_t1.png");
