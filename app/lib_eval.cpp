@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "engine/core/error.hpp"
+#include "engine/core/hash.hpp"
 
 namespace td::app {
 using engine::InputError;
@@ -193,9 +194,9 @@ nlohmann::json summaryJson(const EvalSummary& s) {
 }
 
 uint64_t sceneSeed(const std::string& token, uint64_t seed) {
-  uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a 64
-  for (unsigned char c : token) h = (h ^ c) * 0x100000001b3ULL;
-  uint64_t z = h ^ (seed + 0x9E3779B97F4A7C15ULL);  // splitmix64 finaliser
+  engine::Fnv1a fnv;
+  fnv.text(token);
+  uint64_t z = fnv.h ^ (seed + 0x9E3779B97F4A7C15ULL);  // splitmix64 finaliser
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
   return z ^ (z >> 31);

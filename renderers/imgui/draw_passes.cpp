@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/core/hash.hpp"
 #include "renderers/gl/gl_api.hpp"
 #include "renderers/imgui/imgui_gl3.hpp"
 
@@ -129,15 +130,11 @@ bool whole(float v) {
 }
 
 // FNV-1a, 64 bits, over raw bytes.
-struct Hash {
-  uint64_t h = 1469598103934665603ull;
-  void add(const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-  }
+struct Hash : td::engine::Fnv1a {
+  void add(const void* p, size_t n) { bytes(p, n); }
   template <class T>
   void add(const T& v) {
-    add(&v, sizeof v);
+    value(v);
   }
 };
 

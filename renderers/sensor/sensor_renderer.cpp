@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "engine/core/error.hpp"
+#include "engine/core/hash.hpp"
 #include "renderers/gl/gl_api.hpp"
 #include "renderers/gl/gl_context.hpp"
 #include "renderers/gl/shader.hpp"
@@ -161,16 +162,7 @@ std::string fragment(const char* tail) {
 }
 
 // FNV-1a over the bytes that define the static ground mesh.
-struct Hasher {
-  uint64_t h = 1469598103934665603ull;
-  void bytes(const void* p, size_t n) {
-    const auto* c = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ c[i]) * 1099511628211ull;
-  }
-  template <class T>
-  void value(const T& v) {
-    bytes(&v, sizeof v);
-  }
+struct Hasher : td::engine::Fnv1a {
   void points(const std::vector<Eigen::Vector2d>& pts) {
     value(pts.size());
     if (!pts.empty()) bytes(pts.data(), pts.size() * sizeof(Eigen::Vector2d));

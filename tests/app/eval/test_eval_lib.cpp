@@ -80,3 +80,17 @@ TEST(EvalLib, DropScenesRejectsMisalignedSampleVectors) {
                    o, [](const std::string&) { return false; }, 2),
                std::exception);
 }
+
+TEST(EvalLib, SceneSeedIsFnv1aOfTheTokenMixedWithTheSeed) {
+  // The per-scene noise of every evaluation in docs/results.md depends on these values: FNV-1a 64 of
+  // the token, then splitmix64's finaliser of (hash ^ (seed + golden ratio)).
+  auto expected = [](uint64_t h, uint64_t seed) {
+    uint64_t z = h ^ (seed + 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+  };
+  EXPECT_EQ(sceneSeed("a", 0), expected(0xaf63dc4c8601ec8cull, 0));
+  EXPECT_EQ(sceneSeed("foobar", 7), expected(0x85944171f73967e8ull, 7));
+  EXPECT_NE(sceneSeed("a", 0), sceneSeed("a", 1));
+}
