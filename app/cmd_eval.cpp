@@ -105,21 +105,27 @@ constexpr const char* kMergeHelp =
     "  that no token appears twice, writes the joined CSV and recomputes the summary (table on\n"
     "  stdout, JSON with --json).\n";
 
-// K > 1: the mean over scenes of the K samples' PDMS standard deviation, over all scenes ("all") and per
+// K > 1: the mean over scenes of the K samples' PDMS standard deviation, over all scenes and per
 // scenario type. sampleScoreStd and the "single" selection's rows are pushed together, scene by scene.
-std::map<std::string, double> sampleSpread(const EvalOutcome& out) {
+struct SampleSpread {
+  double overall = 0;
+  std::map<std::string, double> byType;
+};
+SampleSpread sampleSpread(const EvalOutcome& out) {
   const std::vector<EvalRow>& single = out.bySelection.at("single");
   std::map<std::string, std::pair<double, size_t>> acc;
+  double sum = 0;
+  size_t n = 0;
   for (size_t i = 0; i < out.sampleScoreStd.size() && i < single.size(); ++i) {
     const std::string& type = single[i].scenarioType;
-    for (const std::string& key : {std::string("all"), type.empty() ? std::string("unknown") : type}) {
-      acc[key].first += out.sampleScoreStd[i];
-      ++acc[key].second;
-    }
+    auto& a = acc[type.empty() ? std::string("unknown") : type];
+    a.first += out.sampleScoreStd[i], ++a.second;
+    sum += out.sampleScoreStd[i], ++n;
   }
-  std::map<std::string, double> mean;
-  for (const auto& [key, v] : acc) mean[key] = v.first / double(v.second);
-  return mean;
+  SampleSpread s;
+  s.overall = n ? sum / double(n) : 0.0;
+  for (const auto& [key, v] : acc) s.byType[key] = v.first / double(v.second);
+  return s;
 }
 
 void writeSummaryJson(const std::string& path, nlohmann::json j, const EvalSummary& s) {
@@ -264,10 +270,9 @@ int cmdEval(int argc, char** argv) {
                      {"plans_per_second", out.planSeconds > 0 ? double(out.plans) / out.planSeconds : 0.0},
                      {"plan_ms_mean", out.plans > 0 ? 1000.0 * out.planSeconds / double(out.plans) : 0.0}};
       if (!out.sampleScoreStd.empty()) {
-        auto spread = sampleSpread(out);
-        j["mean_sample_pdms_std"] = spread.at("all");
-        spread.erase("all");
-        j["mean_sample_pdms_std_by_type"] = spread;
+        const SampleSpread spread = sampleSpread(out);
+        j["mean_sample_pdms_std"] = spread.overall;
+        j["mean_sample_pdms_std_by_type"] = spread.byType;
       }
       if (!out.bySelection.empty()) {
         j["selections"] = nlohmann::json::object();
@@ -312,11 +317,10 @@ int cmdEval(int argc, char** argv) {
                     name == selectionName(select) ? "  (the rows above)" : "");
       }
       if (!out.sampleScoreStd.empty()) {
-        const auto spread = sampleSpread(out);
-        std::printf("mean std of the %d samples' PDMS: %.4f (", req.k, spread.at("all"));
+        const SampleSpread spread = sampleSpread(out);
+        std::printf("mean std of the %d samples' PDMS: %.4f (", req.k, spread.overall);
         const char* sep = "";
-        for (const auto& [type, v] : spread)
-          if (type != "all") std::printf("%s%s %.3f", sep, type.c_str(), v), sep = ", ";
+        for (const auto& [type, v] : spread.byType) std::printf("%s%s %.3f", sep, type.c_str(), v), sep = ", ";
         std::printf(")\n");
       }
       std::fflush(stdout);
