@@ -97,7 +97,7 @@ train::ValidationScorer validationScorer(const std::string& dataDir, const std::
 }
 
 int cmdTrain(int argc, char** argv) {
-  Args args(argc, argv, 1, {"resume", "quiet"});
+  Args args(argc, argv, 1, {"resume", "quiet", "freeze-backbone"});
   if (args.help()) {
     std::cout
         << "usage: trajdiff train --config small|tiny|paper|FILE --data DIR --out RUN [options]\n"
@@ -131,6 +131,9 @@ int cmdTrain(int argc, char** argv) {
            "  --from CKPT  a new run starting from a trained checkpoint's weights (fine-tuning): the model\n"
            "      (config, variant, ablations) is the checkpoint's, so --config is not needed; the optimiser,\n"
            "      step count and schedule start afresh; the loss flags above still apply\n"
+           "  --freeze-backbone  keep the scene backbone's weights (camera/LiDAR encoders, fusion, BEV head;\n"
+           "      eval mode) and train the rest: for a stage --from a trained checkpoint (give it again with\n"
+           "      --resume)\n"
            "  --train-split NAME (train)  the split or scene filter trained on, e.g. train.curated\n"
            "      (`trajdiff curate --data DIR --split train`: NAVSIM's navtrain is such a filter)\n"
            "  --cache DIR|none (default DATA/.cache/<preset>)\n"
@@ -143,7 +146,7 @@ int cmdTrain(int argc, char** argv) {
                   "max-steps", "save-every", "save-minutes", "log-every", "val-split", "val-batches", "seed", "device", "workers", "threads",
                   "resume", "quiet", "variant", "ablation", "const-sigma", "cache", "resample", "resample-shift",
                   "resample-lateral", "resample-heading", "noise-inject", "noise-sigma", "val-pdms", "val-k", "nproc",
-                  "focal-reduction", "w-bev", "w-diff", "init", "from", "train-split", "help", "h"});
+                  "focal-reduction", "w-bev", "w-diff", "init", "from", "train-split", "freeze-backbone", "help", "h"});
   const int nproc = args.getInt("nproc", 1);
   if (nproc < 1 || nproc > 256) throw engine::UsageError("--nproc must be in [1, 256]");
   engine::train::DistributedOptions dopt;
@@ -228,6 +231,7 @@ int cmdTrain(int argc, char** argv) {
   o.saveMinutes = args.getDouble("save-minutes", o.saveMinutes);
   o.logEvery = getInt64(args, "log-every", o.logEvery);
   o.trainSplit = args.get("train-split", "train");
+  o.freezeBackbone = args.has("freeze-backbone");
   o.valSplit = args.get("val-split", "val");
   o.valBatches = args.getInt("val-batches", 0);
   o.seed = static_cast<uint64_t>(getInt64(args, "seed", 0));

@@ -69,6 +69,7 @@ nlohmann::json optionsJson(const TrainOptions& o) {
           {"device", o.device},
           {"init", o.initFile},
           {"from", o.fromCheckpoint},
+          {"freeze_backbone", o.freezeBackbone},
           {"world", o.dist ? o.dist->world() : 1},
           {"augment",
            {{"resample_p", o.augment.resampleProb},
@@ -207,10 +208,14 @@ struct Trainer::Impl {
       if (fresh) applyInit(), applyFrom();
       net->to(device);
     }
+    if (opt.freezeBackbone) {
+      if (!net) throw UsageError("--freeze-backbone applies to --variant trajdiff only");
+      for (auto& p : net->backbone->parameters()) p.set_requires_grad(false);
+    }
     sched = std::make_unique<diffusion::NoiseScheduler>(opt.model.diffusion);
     norm = std::make_unique<diffusion::TrajectoryNormalizer>(opt.model.norm);
-    optim = std::make_unique<torch::optim::AdamW>(
-        module().parameters(), torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weightDecay));
+    optim = std::make_unique<torch::optim::AdamW>(trainable(),
+                                                  torch::optim::AdamWOptions(opt.lr).weight_decay(opt.weightDecay));
     lossGen = at::detail::createCPUGenerator(opt.seed ^ 0x7d1ff00dULL);
     if (world > 1) {
       // Same seed gives the same weights everywhere; broadcasting rank 0's makes it a guarantee.
@@ -219,6 +224,14 @@ struct Trainer::Impl {
       for (const auto& b : module().buffers()) state.push_back(b);
       opt.dist->broadcast(state);
     }
+  }
+
+  // The parameters the optimiser updates: all of them unless --freeze-backbone.
+  std::vector<torch::Tensor> trainable() {
+    std::vector<torch::Tensor> out;
+    for (const auto& p : module().parameters())
+      if (p.requires_grad()) out.push_back(p);
+    return out;
   }
 
   std::string cacheFor(const data::TrainingSet& set) const {
@@ -539,10 +552,11 @@ struct Trainer::Impl {
     b.trajectory = cpu.trajectory.to(device);
     b.heatmap = cpu.heatmap.to(device);
     module().train();
+    if (opt.freezeBackbone) net->backbone->eval();  // frozen: no dropout, fixed batch-norm statistics
     optim->zero_grad();
     StepResult r;
     torch::Tensor total;
-    auto params = module().parameters();
+    auto params = trainable();
     std::vector<torch::Tensor> gradBev;  // per parameter; undefined where the focal term does not reach
     if (net) {
       LossShard shard;

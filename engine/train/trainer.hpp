@@ -53,6 +53,12 @@ struct TrainOptions {
   // checkpoint's config (`trajdiff train` reads it from the file); a mismatch is an error naming the
   // tensor. Recorded in RUN/init.json and the checkpoints' metadata; not used on resume.
   std::string fromCheckpoint;
+  // TrajDiff only (`--freeze-backbone`): the scene backbone (image and LiDAR encoders, their fusion
+  // and the BEV head: `TrajDiff::backbone`) keeps its weights and runs in eval mode (no dropout,
+  // batch-norm running statistics); the optimiser holds the other parameters only. For a stage that
+  // starts `--from` a trained checkpoint: the step skips the backbone's backward pass. A resumed run
+  // must be given it again (the optimiser state is per trained parameter).
+  bool freezeBackbone = false;
   bool resume = false;
   bool progress = true;       // progress bar on stderr
   AugmentConfig augment;

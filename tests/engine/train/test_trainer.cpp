@@ -359,6 +359,58 @@ TEST(Trainer, FromCheckpointStartsANewRunFromItsWeights) {
   }
 }
 
+TEST(Trainer, FreezeBackboneKeepsItsWeightsAndBuffersAndTrainsTheRest) {
+  auto src = tinyOptions(freshDir("freeze_source"));
+  src.maxSteps = 2;
+  src.valSplit = "none";
+  { train::Trainer t(src); t.run(); }
+  const std::string ckpt = src.outDir + "/last.ckpt";
+  model::TrajDiff trained(runtime::readCheckpointInfo(ckpt).config);
+  runtime::loadCheckpointWeights(ckpt, *trained);
+
+  auto o = tinyOptions(freshDir("freeze_run"));
+  o.fromCheckpoint = ckpt;
+  o.freezeBackbone = true;
+  o.maxSteps = 3;
+  o.valSplit = "none";
+  train::Trainer t(o);
+  t.run();
+  auto& net = dynamic_cast<model::TrajDiffImpl&>(t.module());
+  // The backbone: every weight and buffer (batch-norm running statistics: eval mode) as loaded.
+  auto before = trained->backbone->named_parameters(true);
+  for (const auto& p : net.backbone->named_parameters(true))
+    EXPECT_TRUE(torch::equal(p.value(), before[p.key()])) << "backbone." << p.key() << " moved";
+  auto beforeBuf = trained->backbone->named_buffers(true);
+  for (const auto& b : net.backbone->named_buffers(true))
+    EXPECT_TRUE(torch::equal(b.value(), beforeBuf[b.key()])) << "backbone buffer " << b.key() << " moved";
+  // Everything else trains: the DiT and the TrajBEV encoder moved.
+  bool ditMoved = false, trajbevMoved = false;
+  auto all = trained->named_parameters(true);
+  for (const auto& p : net.named_parameters(true)) {
+    if (torch::equal(p.value(), all[p.key()])) continue;
+    if (p.key().rfind("dit.", 0) == 0) ditMoved = true;
+    if (p.key().rfind("trajbev.", 0) == 0) trajbevMoved = true;
+    EXPECT_NE(p.key().rfind("backbone.", 0), 0u) << p.key();
+  }
+  EXPECT_TRUE(ditMoved);
+  EXPECT_TRUE(trajbevMoved);
+  EXPECT_TRUE(runtime::readCheckpointInfo(o.outDir + "/last.ckpt").meta.extra["train"]["freeze_backbone"]);
+
+  // Resuming needs the flag again: the optimiser state holds the trained parameters only.
+  auto r = o;
+  r.resume = true;
+  r.maxSteps = 4;
+  r.freezeBackbone = false;
+  EXPECT_THROW({ train::Trainer x(r); x.run(); }, Error);
+  r.freezeBackbone = true;
+  { train::Trainer x(r); EXPECT_EQ(x.run().steps, 4); }
+
+  auto mlp = tinyOptions(freshDir("freeze_mlp"));
+  mlp.model.variant = "ego_mlp";
+  mlp.freezeBackbone = true;
+  EXPECT_THROW(train::Trainer x(mlp), UsageError);
+}
+
 TEST(Trainer, StopFlagSavesAResumableRun) {
   const std::string out = freshDir("stopped");
   std::atomic<bool> stop{false};
