@@ -133,7 +133,8 @@ int cmdTrain(int argc, char** argv) {
            "      step count and schedule start afresh; the loss flags above still apply\n"
            "  --freeze-backbone  keep the scene backbone's weights (camera/LiDAR encoders, fusion, BEV head;\n"
            "      eval mode) and train the rest: for a stage --from a trained checkpoint (give it again with\n"
-           "      --resume)\n"
+           "      --resume); each scene's F_bev is computed once and kept in memory, up to --bev-cache-mb M\n"
+           "      (4096) per rank\n"
            "  --train-split NAME (train)  the split or scene filter trained on, e.g. train.curated\n"
            "      (`trajdiff curate --data DIR --split train`: NAVSIM's navtrain is such a filter)\n"
            "  --cache DIR|none (default DATA/.cache/<preset>)\n"
@@ -146,7 +147,8 @@ int cmdTrain(int argc, char** argv) {
                   "max-steps", "save-every", "save-minutes", "log-every", "val-split", "val-batches", "seed", "device", "workers", "threads",
                   "resume", "quiet", "variant", "ablation", "const-sigma", "cache", "resample", "resample-shift",
                   "resample-lateral", "resample-heading", "noise-inject", "noise-sigma", "val-pdms", "val-k", "nproc",
-                  "focal-reduction", "w-bev", "w-diff", "init", "from", "train-split", "freeze-backbone", "help", "h"});
+                  "focal-reduction", "w-bev", "w-diff", "init", "from", "train-split", "freeze-backbone", "bev-cache-mb", "help",
+                  "h"});
   const int nproc = args.getInt("nproc", 1);
   if (nproc < 1 || nproc > 256) throw engine::UsageError("--nproc must be in [1, 256]");
   engine::train::DistributedOptions dopt;
@@ -232,6 +234,9 @@ int cmdTrain(int argc, char** argv) {
   o.logEvery = getInt64(args, "log-every", o.logEvery);
   o.trainSplit = args.get("train-split", "train");
   o.freezeBackbone = args.has("freeze-backbone");
+  const int64_t cacheMb = getInt64(args, "bev-cache-mb", 4096);
+  if (cacheMb < 0) throw engine::UsageError("--bev-cache-mb must be >= 0");
+  o.bevCacheBytes = cacheMb << 20;
   o.valSplit = args.get("val-split", "val");
   o.valBatches = args.getInt("val-batches", 0);
   o.seed = static_cast<uint64_t>(getInt64(args, "seed", 0));

@@ -6,7 +6,7 @@
 namespace td::engine::model {
 
 SceneBatch SceneBatch::to(const torch::Device& d) const {
-  return {camera.to(d), lidar.to(d), status.to(d)};
+  return {camera.to(d), lidar.to(d), status.to(d), bev.defined() ? bev.to(d) : torch::Tensor()};
 }
 
 TrajDiffImpl::TrajDiffImpl(const ModelConfig& c) : cfg(c) {
@@ -23,7 +23,9 @@ SceneEncoding TrajDiffImpl::encode(const SceneBatch& in, const ForwardContext* c
   SceneEncoding e;
   const bool bf16 = ops::matmulPrecision() == ops::MatmulPrecision::Bf16 && !torch::GradMode::is_enabled() &&
                     in.camera.device().is_cpu();
-  if (bf16) {
+  if (in.bev.defined()) {
+    e.bev = in.bev;
+  } else if (bf16) {
     e.bev = bf16Backbone()(in.camera.to(torch::kBFloat16), in.lidar.to(torch::kBFloat16)).bev.to(torch::kFloat);
   } else {
     e.bev = backbone(in.camera, in.lidar).bev;

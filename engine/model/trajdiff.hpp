@@ -18,6 +18,9 @@ struct SceneBatch {
   torch::Tensor camera;  // [B, 3, camH, camW] in [0, 1]
   torch::Tensor lidar;   // [B, 1, L, L] NAVSIM histogram, [x-bin][y-bin]
   torch::Tensor status;  // [B, 8] command one-hot(4), vx, vy, ax, ay
+  // Optional F_bev [B, C, H, W] computed before (a frozen backbone's, train --freeze-backbone):
+  // encode() then uses it and does not run the backbone on camera and LiDAR.
+  torch::Tensor bev;
   SceneBatch to(const torch::Device& d) const;
 };
 

@@ -160,7 +160,7 @@ PlanResult Planner::plan(const PlanInput& in, const PlanRequest& req) const {
   model::ops::MatmulPrecisionScope matmuls(req.precision == "bf16" ? model::ops::MatmulPrecision::Bf16
                                                                    : model::ops::MatmulPrecision::Fp32);
   auto t0 = std::chrono::steady_clock::now();
-  model::SceneBatch batch{cam.to(dev), lidar.to(dev), status.to(dev)};
+  model::SceneBatch batch{cam.to(dev), lidar.to(dev), status.to(dev), torch::Tensor()};
   auto enc = m->net->encode(batch, &ctx);
   auto cond = enc.cond.repeat(req.k);
   if (dev.is_cuda()) torch::cuda::synchronize();

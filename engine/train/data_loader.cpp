@@ -247,6 +247,7 @@ TrainBatch collate(const std::vector<CachedSample>& samples, const model::ModelC
   out.inputs.status = status;
   out.trajectory = traj;
   out.heatmap = heat;
+  for (const CachedSample& s : samples) out.tokens.push_back(s.token);
   return out;
 }
 

@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "engine/diffusion/normalization.hpp"
 #include "engine/diffusion/scheduler.hpp"
@@ -34,6 +35,7 @@ struct TrainBatch {
   model::SceneBatch inputs;
   torch::Tensor trajectory;  // [B, T_f, 3] metres, ego frame (the only supervision)
   torch::Tensor heatmap;     // [B, 1, H, W] Gaussian target (built from the trajectory)
+  std::vector<std::string> tokens;  // the scenes, in batch order (collate fills it)
 };
 
 struct LossTerms {

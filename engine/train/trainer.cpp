@@ -11,6 +11,8 @@
 #include <map>
 #include <mutex>
 #include <sstream>
+#include <unordered_map>
+#include <vector>
 
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/durable_fs.hpp"
@@ -70,6 +72,7 @@ nlohmann::json optionsJson(const TrainOptions& o) {
           {"init", o.initFile},
           {"from", o.fromCheckpoint},
           {"freeze_backbone", o.freezeBackbone},
+          {"bev_cache_bytes", o.bevCacheBytes},
           {"world", o.dist ? o.dist->world() : 1},
           {"augment",
            {{"resample_p", o.augment.resampleProb},
@@ -224,6 +227,38 @@ struct Trainer::Impl {
       for (const auto& b : module().buffers()) state.push_back(b);
       opt.dist->broadcast(state);
     }
+  }
+
+  // --freeze-backbone: F_bev by scene token, computed once by the frozen backbone (eval mode, no
+  // gradient) and kept up to opt.bevCacheBytes. The camera and LiDAR of a scene do not change between
+  // epochs (augmentation moves the ego poses only), so a kept F_bev is the one the backbone would give
+  // (up to the rounding of another batch composition).
+  std::unordered_map<std::string, torch::Tensor> bevCache;
+  int64_t bevCacheUsed = 0;
+  torch::Tensor frozenBev(const TrainBatch& b) {
+    torch::NoGradGuard ng;
+    const int64_t n = b.inputs.camera.size(0);
+    if (int64_t(b.tokens.size()) != n) return net->backbone(b.inputs.camera, b.inputs.lidar).bev;
+    std::vector<int64_t> missing;
+    for (int64_t i = 0; i < n; ++i)
+      if (!bevCache.count(b.tokens[size_t(i)])) missing.push_back(i);
+    std::vector<torch::Tensor> rows(static_cast<size_t>(n));
+    if (!missing.empty()) {
+      const auto idx = torch::tensor(missing, torch::kLong).to(b.inputs.camera.device());
+      const torch::Tensor fresh =
+          net->backbone(b.inputs.camera.index_select(0, idx), b.inputs.lidar.index_select(0, idx)).bev;
+      for (size_t j = 0; j < missing.size(); ++j) {
+        const torch::Tensor row = fresh[int64_t(j)];
+        rows[size_t(missing[j])] = row;
+        const int64_t bytes = row.numel() * int64_t(row.element_size());
+        if (bevCacheUsed + bytes > opt.bevCacheBytes) continue;
+        bevCache.emplace(b.tokens[size_t(missing[j])], row.clone());
+        bevCacheUsed += bytes;
+      }
+    }
+    for (int64_t i = 0; i < n; ++i)
+      if (!rows[size_t(i)].defined()) rows[size_t(i)] = bevCache.at(b.tokens[size_t(i)]);
+    return torch::stack(rows);
   }
 
   // The parameters the optimiser updates: all of them unless --freeze-backbone.
@@ -551,8 +586,12 @@ struct Trainer::Impl {
     b.inputs = cpu.inputs.to(device);
     b.trajectory = cpu.trajectory.to(device);
     b.heatmap = cpu.heatmap.to(device);
+    b.tokens = cpu.tokens;
     module().train();
-    if (opt.freezeBackbone) net->backbone->eval();  // frozen: no dropout, fixed batch-norm statistics
+    if (opt.freezeBackbone) {
+      net->backbone->eval();  // frozen: no dropout, fixed batch-norm statistics
+      b.inputs.bev = frozenBev(b);
+    }
     optim->zero_grad();
     StepResult r;
     torch::Tensor total;
@@ -751,6 +790,7 @@ struct Trainer::Impl {
           // Mean milliseconds per step of each phase over the interval (the rest of "time" is logging,
           // validation and checkpoints).
           for (int i = 0; i < kPhases; ++i) j[kPhaseNames[i]] = 1000.0 * phaseTime[i] / k, phaseTime[i] = 0;
+          if (opt.freezeBackbone) j["bev_cache_scenes"] = bevCache.size();  // this rank's kept F_bev
           if (r.shares) {
             // This step's split of the gradient between Eq. 14's terms (norms before clipping).
             auto share = [](double a, double b) { return a + b > 0 ? a / (a + b) : 0.0; };

@@ -59,6 +59,10 @@ struct TrainOptions {
   // starts `--from` a trained checkpoint: the step skips the backbone's backward pass. A resumed run
   // must be given it again (the optimiser state is per trained parameter).
   bool freezeBackbone = false;
+  // With freezeBackbone: each scene's F_bev is computed once by the frozen backbone and kept in memory
+  // (per rank) up to this many bytes (`--bev-cache-mb`); scenes beyond it are recomputed at every step.
+  // 0 keeps nothing. F_bev is 256 KiB a scene for `small`, 4 MiB for `paper`.
+  int64_t bevCacheBytes = int64_t(4096) << 20;
   bool resume = false;
   bool progress = true;       // progress bar on stderr
   AugmentConfig augment;

@@ -120,7 +120,7 @@ class PyTorchReference : public ::testing::Test {
 };
 
 model::SceneEncoding encodeReference(Reference& r) {
-  model::SceneBatch b{r.at("camera"), r.at("lidar"), r.at("status")};
+  model::SceneBatch b{r.at("camera"), r.at("lidar"), r.at("status"), torch::Tensor()};
   return r.net->encode(b);
 }
 

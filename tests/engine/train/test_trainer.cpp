@@ -411,6 +411,37 @@ TEST(Trainer, FreezeBackboneKeepsItsWeightsAndBuffersAndTrainsTheRest) {
   EXPECT_THROW(train::Trainer x(mlp), UsageError);
 }
 
+TEST(Trainer, FrozenBackboneFeaturesKeptInMemoryTrainAsRecomputedOnes) {
+  auto src = tinyOptions(freshDir("bevcache_source"));
+  src.maxSteps = 2;
+  src.valSplit = "none";
+  { train::Trainer t(src); t.run(); }
+  auto run = [&](const std::string& name, int64_t cacheBytes) {
+    auto o = tinyOptions(freshDir(name));
+    o.fromCheckpoint = src.outDir + "/last.ckpt";
+    o.freezeBackbone = true;
+    o.bevCacheBytes = cacheBytes;
+    o.epochs = 3;  // every scene seen three times: epochs 2 and 3 read the kept F_bev
+    o.valSplit = "none";
+    train::Trainer t(o);
+    t.run();
+    std::vector<double> losses;
+    size_t scenesKept = 0;
+    for (const auto& l : lines(o.outDir + "/train.jsonl")) {
+      const auto j = nlohmann::json::parse(l);
+      if (j.contains("loss")) losses.push_back(j["loss"].get<double>());
+      if (j.contains("bev_cache_scenes")) scenesKept = j["bev_cache_scenes"].get<size_t>();
+    }
+    EXPECT_EQ(scenesKept, cacheBytes > 0 ? 12u : 0u) << name;  // the tiny set's 12 training scenes
+    return losses;
+  };
+  const auto kept = run("bevcache_kept", int64_t(1) << 30), recomputed = run("bevcache_none", 0);
+  ASSERT_EQ(kept.size(), recomputed.size());
+  ASSERT_GE(kept.size(), 6u);
+  for (size_t i = 0; i < kept.size(); ++i)
+    EXPECT_NEAR(kept[i], recomputed[i], 1e-4 * std::abs(recomputed[i])) << "logged step " << i;
+}
+
 TEST(Trainer, StopFlagSavesAResumableRun) {
   const std::string out = freshDir("stopped");
   std::atomic<bool> stop{false};
