@@ -8,11 +8,11 @@
 # Knobs (environment, read when this file is sourced): TD (the trajdiff binary), LOGS (800) / SEED (17)
 # the stage-1 world, TEST_LOGS (160) / TEST_SEED (1017) the test world, FT_LOGS (960) / FT_SEED (18) the
 # stage-2 world; EPOCHS (6), BATCH (32), LR (6e-4), WARMUP (300), NPROC (2), VAL_PDMS (96), CKPT_EVERY
-# (500); FT_EPOCHS (11), FT_LR (3e-4), FT_WARMUP (100); SMOKE=1 shrinks everything to a few minutes.
+# (500); FT_EPOCHS (33), FT_LR (3e-4), FT_WARMUP (100); SMOKE=1 shrinks everything to a few minutes.
 LOGS="${LOGS:-800}" SEED="${SEED:-17}" TEST_SEED="${TEST_SEED:-1017}" TEST_LOGS="${TEST_LOGS:-160}"
 EPOCHS="${EPOCHS:-6}" BATCH="${BATCH:-32}" LR="${LR:-6e-4}" WARMUP="${WARMUP:-300}" NPROC="${NPROC:-2}"
 VAL_PDMS="${VAL_PDMS:-96}" CKPT_EVERY="${CKPT_EVERY:-500}"
-FT_LOGS="${FT_LOGS:-960}" FT_SEED="${FT_SEED:-18}" FT_EPOCHS="${FT_EPOCHS:-11}" FT_LR="${FT_LR:-3e-4}" FT_WARMUP="${FT_WARMUP:-100}"
+FT_LOGS="${FT_LOGS:-960}" FT_SEED="${FT_SEED:-18}" FT_EPOCHS="${FT_EPOCHS:-33}" FT_LR="${FT_LR:-3e-4}" FT_WARMUP="${FT_WARMUP:-100}"
 if [ "${SMOKE:-0}" = 1 ]; then
   LOGS=6 TEST_LOGS=4 EPOCHS=2 WARMUP=5 VAL_PDMS=8 CKPT_EVERY=0 FT_LOGS=8 FT_EPOCHS=2 FT_WARMUP=2
 fi

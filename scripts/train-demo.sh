@@ -3,9 +3,10 @@
 # curves and scores the result on a test split generated with a seed it never trained on, by the paper's
 # protocol (one sample per scene):
 #   stage 1  from random weights on every scene of an 800-log world (6 epochs, 3360 steps);
-#   stage 2  `train --from` stage 1 on the curated (hard) scenes of a second, 960-log world (11 epochs,
-#            2112 steps, half the learning rate): NAVSIM's navtrain is such a scene filter too.
-# Steps take 0.75 s (AMD EPYC) to 2.1 s (Intel Xeon, loaded) on 2 cores: 1.5 to 3.5 hours in all.
+#   stage 2  `train --from` stage 1 on the curated (hard) scenes of a second, 960-log world (33 epochs,
+#            6336 steps, half the learning rate): NAVSIM's navtrain is such a scene filter too.
+# 9696 steps of 0.72-0.75 s on 2 AMD EPYC cores: about 2.1 hours in all (an Intel Xeon that took 2.1 s a
+# step under load would need about 5.5 hours).
 #
 #   bash scripts/train-demo.sh [OUT]          (default OUT = runs/demo; BUILD=build, TD=$BUILD/app/trajdiff)
 #
@@ -15,7 +16,7 @@
 #   LOGS (800) training-set logs, SEED (17) its generation seed, TEST_SEED (1017) the held-out test set's,
 #   TEST_LOGS (160: its curated split has > 1000 scenes), TEST_DIR (OUT/test-data), EPOCHS (6), EGO_EPOCHS (12: the Ego-MLP's), BATCH (32), LR (6e-4), WARMUP (300), NPROC (2), VAL_PDMS (96) scenes
 #   scored each epoch, CKPT_EVERY (500) steps; stage 2: FT_LOGS (960) and FT_SEED (18) its world,
-#   FT_EPOCHS (11), FT_LR (3e-4), FT_WARMUP (100); SMOKE=1 (a few minutes: 6 logs, 2 epochs, to check the
+#   FT_EPOCHS (33), FT_LR (3e-4), FT_WARMUP (100); SMOKE=1 (a few minutes: 6 logs, 2 epochs, to check the
 #   recipe end to end).
 # Outputs in OUT: data/ (train/val/test splits), test-data/ (fresh seed; its scene filter test.curated,
 # the scenes constant velocity fails and the expert solves, docs/metrics.md "Curated splits"), run/ (train.jsonl, last.ckpt,

@@ -77,10 +77,10 @@ Bundle& bundle(const std::string& preset) {
     b->norm = std::make_unique<diffusion::TrajectoryNormalizer>(b->cfg.norm);
     const auto& c = b->cfg;
     b->in = {torch::rand({1, 3, c.camHeight, c.camWidth}), torch::rand({1, 1, c.lidarSize, c.lidarSize}),
-             torch::randn({1, 8})};
+             torch::randn({1, 8}), torch::Tensor()};
     if (!benchDevice().is_cpu()) {
       b->net->to(benchDevice());
-      b->in = {b->in.camera.to(benchDevice()), b->in.lidar.to(benchDevice()), b->in.status.to(benchDevice())};
+      b->in = {b->in.camera.to(benchDevice()), b->in.lidar.to(benchDevice()), b->in.status.to(benchDevice()), torch::Tensor()};
     }
   }
   return *b;

@@ -13,7 +13,7 @@ using namespace td::engine::model;
 namespace {
 SceneBatch randomBatch(const ModelConfig& c, int64_t B) {
   return {torch::rand({B, 3, c.camHeight, c.camWidth}), torch::rand({B, 1, c.lidarSize, c.lidarSize}),
-          torch::randn({B, 8})};
+          torch::randn({B, 8}), torch::Tensor()};
 }
 }  // namespace
 

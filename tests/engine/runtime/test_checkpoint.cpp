@@ -31,7 +31,7 @@ std::string tmpPath(const std::string& name) {
 model::SceneBatch batch(const model::ModelConfig& c) {
   torch::manual_seed(123);
   return {torch::rand({1, 3, c.camHeight, c.camWidth}), torch::rand({1, 1, c.lidarSize, c.lidarSize}),
-          torch::randn({1, 8})};
+          torch::randn({1, 8}), torch::Tensor()};
 }
 // What saveCheckpoint wrote before the data-only format (trajdiff-checkpoint-v1): a LibTorch archive.
 void saveLegacyCheckpoint(const std::string& path, const torch::nn::Module& module, const model::ModelConfig& cfg,
@@ -354,7 +354,7 @@ TEST(Checkpoint, DemoPlansTheSameThroughTheLegacyAndTheNewFile) {
   const std::string demo = std::string(TD_SOURCE_DIR) + "/assets/demo/trajdiff_small.ckpt";
   auto info = runtime::readCheckpointInfo(demo);
   EXPECT_EQ(info.format, runtime::kCheckpointFormat);
-  EXPECT_EQ(info.meta.step, 2112);  // stage 2 of scripts/train-demo.sh (a --from run)
+  EXPECT_EQ(info.meta.step, 6336);  // stage 2 of scripts/train-demo.sh (a --from run, 33 epochs)
   model::TrajDiff net(info.config);
   runtime::loadCheckpointWeights(demo, *net);
   const auto legacy = tmpPath("demo_v1.ckpt");

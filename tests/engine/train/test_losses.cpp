@@ -68,7 +68,7 @@ TEST(Losses, TotalIsWeightedSumAndGradientsFlow) {
   diffusion::TrajectoryNormalizer norm(cfg.norm);
   train::TrainBatch b;
   b.inputs = {torch::rand({2, 3, cfg.camHeight, cfg.camWidth}), torch::rand({2, 1, cfg.lidarSize, cfg.lidarSize}),
-              torch::randn({2, 8})};
+              torch::randn({2, 8}), torch::Tensor()};
   b.trajectory = torch::randn({2, 8, 3});
   b.heatmap = torch::rand({2, 1, cfg.bevSize, cfg.bevSize});
   b.heatmap[0][0][3][3] = 1.0f;
@@ -109,7 +109,7 @@ TEST(Losses, NoiseDrawsAverageIndependentDrawsAgainstOneEncoding) {
     train::TrainBatch b;
     const int64_t B = 2;
     b.inputs = {torch::rand({B, 3, cfg.camHeight, cfg.camWidth}), torch::rand({B, 1, cfg.lidarSize, cfg.lidarSize}),
-                torch::randn({B, 8})};
+                torch::randn({B, 8}), torch::Tensor()};
     b.trajectory = torch::randn({B, 8, 3}) * 5;
     b.heatmap = torch::rand({B, 1, cfg.bevSize, cfg.bevSize});
     auto gen = at::detail::createCPUGenerator(11);

@@ -35,7 +35,7 @@ TEST(Overfit, TinyPresetMemorisesOneBatch) {
   const int B = 4;
   train::TrainBatch b;
   b.inputs = {torch::rand({B, 3, cfg.camHeight, cfg.camWidth}), torch::rand({B, 1, cfg.lidarSize, cfg.lidarSize}),
-              torch::zeros({B, 8})};
+              torch::zeros({B, 8}), torch::Tensor()};
   b.trajectory = torch::zeros({B, 8, 3});
   b.heatmap = torch::zeros({B, 1, cfg.bevSize, cfg.bevSize});
   // Four distinct drives: straight at 4 and 10 m/s, gentle left and right curves.
