@@ -9,8 +9,8 @@
 # The "TrajDiff (all)" row, the Ego-MLP, the three worlds and the baselines are scripts/train-demo.sh's
 # (DEMO=runs/demo; it is run first and skips what it has done). ROWS picks the ablation rows to train
 # (default all): no-trajbev no-ego-bev no-bev-cross-attn none const-radius-2m const-radius-8m. Each row
-# costs one stage-1 and one stage-2 training: about 70 minutes on 2 AMD EPYC cores, 2.5 hours on the
-# Intel Xeon (docs/results.md). Everything is resumable: run it again and it continues.
+# costs one stage-1 and one stage-2 training (33 epochs since session 15): about 2 hours on 2 AMD EPYC
+# cores (docs/results.md). Everything is resumable: run it again and it continues.
 set -euo pipefail
 OUT="${1:-runs/tables}"
 BUILD="${BUILD:-build}"
