@@ -55,6 +55,18 @@ std::vector<std::string> lines(const std::string& path) {
   return out;
 }
 
+// A short run of the tiny model (no validation) whose last.ckpt later runs start --from.
+std::string trainedSource(const std::string& name, int64_t steps) {
+  auto src = tinyOptions(freshDir(name));
+  src.maxSteps = steps;
+  src.valSplit = "none";
+  {
+    train::Trainer t(src);
+    t.run();
+  }
+  return src.outDir + "/last.ckpt";
+}
+
 void expectSameParameters(torch::nn::Module& a, torch::nn::Module& b) {
   auto pa = a.named_parameters(true), pb = b.named_parameters(true);
   ASSERT_EQ(pa.size(), pb.size());
@@ -308,11 +320,7 @@ TEST(Trainer, AblationsAndEgoMlpBuildTheRightModel) {
 
 // --from: a new run starts from a trained checkpoint's weights (fine-tuning) with a fresh schedule.
 TEST(Trainer, FromCheckpointStartsANewRunFromItsWeights) {
-  auto src = tinyOptions(freshDir("from_source"));
-  src.maxSteps = 3;
-  src.valSplit = "none";
-  { train::Trainer t(src); t.run(); }
-  const std::string ckpt = src.outDir + "/last.ckpt";
+  const std::string ckpt = trainedSource("from_source", 3);
   model::TrajDiff trained(runtime::readCheckpointInfo(ckpt).config);
   runtime::loadCheckpointWeights(ckpt, *trained);
 
@@ -360,11 +368,7 @@ TEST(Trainer, FromCheckpointStartsANewRunFromItsWeights) {
 }
 
 TEST(Trainer, FreezeBackboneKeepsItsWeightsAndBuffersAndTrainsTheRest) {
-  auto src = tinyOptions(freshDir("freeze_source"));
-  src.maxSteps = 2;
-  src.valSplit = "none";
-  { train::Trainer t(src); t.run(); }
-  const std::string ckpt = src.outDir + "/last.ckpt";
+  const std::string ckpt = trainedSource("freeze_source", 2);
   model::TrajDiff trained(runtime::readCheckpointInfo(ckpt).config);
   runtime::loadCheckpointWeights(ckpt, *trained);
 
@@ -412,13 +416,10 @@ TEST(Trainer, FreezeBackboneKeepsItsWeightsAndBuffersAndTrainsTheRest) {
 }
 
 TEST(Trainer, FrozenBackboneFeaturesKeptInMemoryTrainAsRecomputedOnes) {
-  auto src = tinyOptions(freshDir("bevcache_source"));
-  src.maxSteps = 2;
-  src.valSplit = "none";
-  { train::Trainer t(src); t.run(); }
+  const std::string source = trainedSource("bevcache_source", 2);
   auto run = [&](const std::string& name, int64_t cacheBytes) {
     auto o = tinyOptions(freshDir(name));
-    o.fromCheckpoint = src.outDir + "/last.ckpt";
+    o.fromCheckpoint = source;
     o.freezeBackbone = true;
     o.bevCacheBytes = cacheBytes;
     o.epochs = 3;  // every scene seen three times: epochs 2 and 3 read the kept F_bev
