@@ -52,6 +52,9 @@ int cmdInfo(int argc, char** argv) {
     cfg = info.config;
     j["checkpoint"] = {{"step", info.meta.step}, {"dataset_id", info.meta.datasetId},
                        {"version", info.meta.version}};
+    // What chose a best*.ckpt: the validation loss (best.ckpt) or the validation PDMS (best_pdms.ckpt).
+    for (const char* k : {"val_loss", "val_pdms", "val_pdms_scenes"})
+      if (info.meta.extra.is_object() && info.meta.extra.contains(k)) j["checkpoint"][k] = info.meta.extra.at(k);
     haveModel = true;
   } else if (args.has("config")) {
     cfg = model::loadModelConfig(args.get("config"));
@@ -79,6 +82,14 @@ int cmdInfo(int argc, char** argv) {
             << (j["blas"].get<std::string>().empty() ? "" : ", " + j["blas"].get<std::string>())
             << ", inference linear " << j["inference_linear"].get<std::string>() << ", bf16 "
             << j["bf16_gemm"].get<std::string>() << ", CUDA " << (j["cuda_available"].get<bool>() ? "yes" : "no") << ")\n";
+  if (j.contains("checkpoint")) {
+    const auto& c = j["checkpoint"];
+    std::cout << "checkpoint: step " << c["step"].get<int64_t>();
+    if (c.contains("val_loss")) std::cout << ", validation loss " << c["val_loss"].dump();
+    if (c.contains("val_pdms"))
+      std::cout << ", validation PDMS " << c["val_pdms"].dump() << " on " << c.value("val_pdms_scenes", 0) << " scenes";
+    std::cout << "\n";
+  }
   if (haveModel) {
     std::cout << "config " << cfg.name << " (" << cfg.variant << "): " << j["parameters"].get<int64_t>()
               << " parameters (" << std::fixed << std::setprecision(2) << j["parameters"].get<int64_t>() / 1e6

@@ -105,7 +105,8 @@ int cmdTrain(int argc, char** argv) {
            "  Trains with AdamW, linear warm-up then cosine decay, gradient clipping and the paper's loss\n"
            "  weights (200 focal + 10 diffusion; Ego-MLP: L1 on the poses). Writes RUN/train.jsonl,\n"
            "  RUN/config.json, RUN/command.txt, RUN/last.ckpt (+ last.state), RUN/best.ckpt (lowest\n"
-           "  validation loss) and RUN/step_N.ckpt. Ctrl-C or SIGTERM finishes the step, saves last and exits 0.\n"
+           "  validation loss), RUN/best_pdms.ckpt (highest validation PDMS, with --val-pdms) and\n"
+           "  RUN/step_N.ckpt. Ctrl-C or SIGTERM finishes the step, saves last and exits 0.\n"
            "  last (checkpoint + training state) is committed as one unit (RUN/last -> RUN/last-STEP-…/), so a\n"
            "  kill or a full disk at any moment leaves one complete pair that --resume continues from.\n"
            "options:\n"
@@ -290,6 +291,7 @@ int cmdTrain(int argc, char** argv) {
             << s.samplesPerSecond << " samples/s\n"
             << "checkpoint: " << s.lastCheckpoint << "\n";
   if (std::isfinite(s.bestValLoss)) std::cout << "best validation loss: " << s.bestValLoss << "\n";
+  if (std::isfinite(s.bestValPdms)) std::cout << "best validation PDMS: " << s.bestValPdms << "\n";
   return 0;
 }
 

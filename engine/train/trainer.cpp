@@ -129,6 +129,7 @@ struct Trainer::Impl {
   // Progress, all saved in the training state.
   int64_t step = 0, epoch = 0, batchInEpoch = 0;
   double bestVal = std::numeric_limits<double>::infinity();
+  double bestPdms = -std::numeric_limits<double>::infinity();  // highest validation PDMS (best_pdms.ckpt)
   double elapsed = 0.0;  // seconds of training over all runs
   // The last committed save (RUN/last), so an unchanged position is not saved twice.
   struct Saved {
@@ -407,6 +408,7 @@ struct Trainer::Impl {
                         {"epoch", epoch},
                         {"batch_in_epoch", batchInEpoch},
                         {"best_val", std::isfinite(bestVal) ? nlohmann::json(bestVal) : nlohmann::json(nullptr)},
+                        {"best_val_pdms", std::isfinite(bestPdms) ? nlohmann::json(bestPdms) : nlohmann::json(nullptr)},
                         {"elapsed", elapsed},
                         {"seed", opt.seed},
                         {"batch", opt.batchSize},
@@ -466,6 +468,10 @@ struct Trainer::Impl {
       epoch = m.at("epoch").get<int64_t>();
       batchInEpoch = m.at("batch_in_epoch").get<int64_t>();
       bestVal = m.at("best_val").is_null() ? std::numeric_limits<double>::infinity() : m.at("best_val").get<double>();
+      // States written before best_pdms.ckpt existed have no best_val_pdms: the next validation PDMS writes it.
+      bestPdms = m.contains("best_val_pdms") && !m.at("best_val_pdms").is_null()
+                     ? m.at("best_val_pdms").get<double>()
+                     : -std::numeric_limits<double>::infinity();
       elapsed = m.at("elapsed").get<double>();
       if (info.meta.step != step)
         throw InputError(state, "training state is at step " + std::to_string(step) + " but " + ckpt +
@@ -724,6 +730,12 @@ struct Trainer::Impl {
                         {"val_pdms_seconds", secondsSince(t0)}};
     for (auto it = r.begin(); it != r.end(); ++it) j["val_" + it.key()] = it.value();
     appendLog(j);
+    // The validation loss is a poor proxy for plan quality late in training (docs/model.md), so the
+    // highest validation PDMS keeps its own checkpoint beside best.ckpt.
+    if (r.contains("pdms") && r.at("pdms").is_number() && r.at("pdms").get<double>() > bestPdms) {
+      bestPdms = r.at("pdms").get<double>();
+      saveModel(runFile("best_pdms.ckpt"), {{"val_pdms", bestPdms}, {"val_pdms_scenes", r.value("scenes", 0)}});
+    }
     TD_INFO("epoch " << epoch + 1 << ": validation PDMS " << r.value("pdms", 0.0) << " on " << r.value("scenes", 0)
                      << " scenes");
   }
@@ -844,6 +856,7 @@ struct Trainer::Impl {
     s.stepsThisRun = step - startStep;
     s.interrupted = interrupted;
     s.bestValLoss = bestVal;
+    s.bestValPdms = bestPdms;
     s.samplesPerSecond = runTime > 0 ? double(runSamples) / runTime : 0.0;
     s.lastCheckpoint = lastCheckpointPath(opt.outDir);
     return s;

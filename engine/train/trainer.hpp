@@ -90,6 +90,7 @@ struct TrainSummary {
   int epochsDone = 0;
   bool interrupted = false;  // stopped by the stop flag
   double lastLoss = 0.0, bestValLoss = 0.0;
+  double bestValPdms = 0.0;  // -inf when no validation PDMS was scored (no --val-pdms)
   double samplesPerSecond = 0.0;  // this run, training steps only (no validation, no checkpointing)
   std::string lastCheckpoint;
 };

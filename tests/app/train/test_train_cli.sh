@@ -129,6 +129,18 @@ set -e
 grep -q '"val_pdms".*"val_scenes":3' "$W/vp/train.jsonl" || fail "val_pdms did not score 3 scenes"
 grep -q '"val_pdms_oracle"' "$W/vp/train.jsonl" || fail "--val-k 2 did not log the best-of-K PDMS"
 [ ! -e "$W/vp/.val_pdms.ckpt" ] || fail "the temporary validation checkpoint was left behind"
+# RUN/best_pdms.ckpt is the epoch with the highest validation PDMS (the first of equals), and says so.
+best_line=$(grep '"val_pdms"' "$W/vp/train.jsonl" | awk -F'"val_pdms":' '{split($2, a, /[,}]/); print a[1], NR, $0}' |
+  sort -k1,1gr -k2,2n | head -1)
+best_step=$(echo "$best_line" | grep -o '"step":[0-9]*' | cut -d: -f2)
+best_pdms=$(echo "$best_line" | cut -d' ' -f1)
+[ -s "$W/vp/best_pdms.ckpt" ] || fail "--val-pdms did not write best_pdms.ckpt"
+"$TD" info --ckpt "$W/vp/best_pdms.ckpt" --json > "$W/vp-info.json"
+grep -q "\"step\": $best_step," "$W/vp-info.json" || fail "best_pdms.ckpt is not the step of the highest val_pdms ($best_step)"
+grep -q '"val_pdms_scenes": 3' "$W/vp-info.json" || fail "info does not report best_pdms.ckpt's validation scenes"
+"$TD" info --ckpt "$W/vp/best_pdms.ckpt" | grep -q "validation PDMS" || fail "info does not print the validation PDMS"
+[ -n "$best_pdms" ] || fail "no val_pdms value parsed"
+[ ! -e "$W/run/best_pdms.ckpt" ] || fail "a run without --val-pdms wrote best_pdms.ckpt"
 
 # Two ranks (--nproc 2): Ctrl-C to the launcher stops both ranks at the same step, saves and exits 0.
 "$TD" train "${common[@]}" --out "$W/ddp" --epochs 200 --nproc 2 >"$W/out4.txt" 2>&1 &
