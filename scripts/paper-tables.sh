@@ -49,7 +49,8 @@ for row in $ROWS; do
   recipe_stage1 "$DEMO/data" "$OUT/$row/run" --quiet $flags
   recipe_stage2 "$OUT/$row/run/last.ckpt" "$DEMO/ft-data" "$OUT/$row/run-ft" --quiet
   recipe_curve "$OUT/$row/run-ft" > /dev/null
-  ev "$row" --ckpt "$OUT/$row/run-ft/last.ckpt"
+  # K = 10 samples: sample 0 is the single-sample row; best of 10 and the spread beside it.
+  ev "$row" --ckpt "$OUT/$row/run-ft/last.ckpt" --k 10 --select oracle --samples-csv "$OUT/eval/$row-samples.csv"
   ev "$row-stage1" --ckpt "$OUT/$row/run/last.ckpt"
 done
 

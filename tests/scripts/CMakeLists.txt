@@ -18,3 +18,6 @@ target_compile_definitions(test_navsim_import PRIVATE TD_IMPORT_PYTHON="${TD_IMP
 # scripts/pdm_csv_diff.py on hand-written CSVs (ours vs a NAVSIM run_pdm_score CSV).
 add_test(NAME test_pdm_csv_diff COMMAND ${TD_IMPORT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_pdm_csv_diff.py)
 set_tests_properties(test_pdm_csv_diff PROPERTIES LABELS engine TIMEOUT 30)
+# scripts/paper_tables.py on hand-written eval JSONs (single-sample rows from K-sample evaluations).
+add_test(NAME test_paper_tables COMMAND ${TD_IMPORT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_paper_tables.py)
+set_tests_properties(test_paper_tables PROPERTIES LABELS engine TIMEOUT 30)
