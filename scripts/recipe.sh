@@ -32,13 +32,27 @@ recipe_data() {
   done
 }
 
+# recipe_train ARGS: `$TD train ARGS`, its summary on stdout. `train` exits 0 when Ctrl-C or SIGTERM stops
+# it (it saves last first), so a script that went on would evaluate and ship a half-trained run; this
+# returns 3 then instead ("interrupted at step" in the summary), and the script stops until run again.
+recipe_train() {
+  local out rc=0
+  out=$("$TD" train "$@") || rc=$?
+  [ -z "$out" ] || printf '%s\n' "$out"
+  [ "$rc" = 0 ] || return "$rc"
+  if printf '%s\n' "$out" | grep -q '^interrupted at step'; then
+    echo "recipe: training stopped before its last step (Ctrl-C or SIGTERM); run the script again to resume it" >&2
+    return 3
+  fi
+}
+
 # recipe_stage1 DATA RUN [train flags, e.g. --ablation no-trajbev]: 2 ranks (c10d Gloo, one thread each:
 # the fastest launch on 2 cores, docs/results.md), global batch 32, AdamW at the paper's 6e-4 with warm-up
 # and cosine decay over all epochs, the presets' loss (docs/model.md "Losses"), validation loss every
 # epoch on 16 batches and the single-sample PDMS of VAL_PDMS validation scenes.
 recipe_stage1() {
   local data=$1 run=$2; shift 2
-  "$TD" train --config small --data "$data" --out "$run" --nproc "$NPROC" --epochs "$EPOCHS" \
+  recipe_train --config small --data "$data" --out "$run" --nproc "$NPROC" --epochs "$EPOCHS" \
     --batch "$BATCH" --lr "$LR" --warmup "$WARMUP" --workers 1 --val-batches 16 --val-pdms "$VAL_PDMS" \
     --ckpt-every "$CKPT_EVERY" --log-every 20 --seed 0 --resume "$@"
 }
@@ -48,7 +62,7 @@ recipe_stage1() {
 # (config, variant, ablations) is the checkpoint's.
 recipe_stage2() {
   local from=$1 ft=$2 run=$3; shift 3
-  "$TD" train --from "$from" --data "$ft" --train-split train.curated --val-split val.curated \
+  recipe_train --from "$from" --data "$ft" --train-split train.curated --val-split val.curated \
     --out "$run" --nproc "$NPROC" --epochs "$FT_EPOCHS" --batch "$BATCH" --lr "$FT_LR" --warmup "$FT_WARMUP" \
     --workers 1 --val-batches 16 --val-pdms "$VAL_PDMS" --ckpt-every "$CKPT_EVERY" --log-every 20 --seed 0 \
     --resume "$@"

@@ -45,7 +45,7 @@ recipe_data "$OUT/data" "$TEST_DIR" "$OUT/ft-data"
 recipe_stage1 "$OUT/data" "$OUT/run"
 
 # The Ego-MLP baseline (ego status only) on the same data: the shortcut TrajDiff has to beat.
-"$TD" train --config small --variant ego_mlp --data "$OUT/data" --out "$OUT/ego-mlp" --epochs "$EGO_EPOCHS" \
+recipe_train --config small --variant ego_mlp --data "$OUT/data" --out "$OUT/ego-mlp" --epochs "$EGO_EPOCHS" \
   --batch "$BATCH" --lr 1e-3 --warmup 50 --workers 1 --val-batches 16 --seed 0 --quiet --resume > /dev/null
 
 # 2b. Stage 2: `train --from` stage 1's last checkpoint on the stage-2 world's train.curated, validating

@@ -21,3 +21,7 @@ set_tests_properties(test_pdm_csv_diff PROPERTIES LABELS engine TIMEOUT 30)
 # scripts/paper_tables.py on hand-written eval JSONs (single-sample rows from K-sample evaluations).
 add_test(NAME test_paper_tables COMMAND ${TD_IMPORT_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_paper_tables.py)
 set_tests_properties(test_paper_tables PROPERTIES LABELS engine TIMEOUT 30)
+# scripts/recipe.sh's training stages with a stand-in binary: their flags, and an interrupted or failed
+# training stops the recipe.
+add_test(NAME test_recipe COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_recipe.sh)
+set_tests_properties(test_recipe PROPERTIES LABELS engine TIMEOUT 30)
