@@ -32,6 +32,7 @@
 #include "renderers/imgui/imgui_gl3.hpp"
 #include "renderers/views/filmstrip_view.hpp"
 #include "tests/panels/rect_overlap.hpp"
+#include "tests/studio/tiny_world.hpp"
 
 namespace fs = std::filesystem;
 using namespace td;
@@ -45,12 +46,7 @@ class StudioHeadless : public ::testing::Test {
   static void SetUpTestSuite() {
     s_dir = (fs::temp_directory_path() / ("td_studio_panels_" + std::to_string(::getpid()))).string();
     fs::remove_all(s_dir);
-    std::vector<std::string> a = {"gen", "--out", s_dir + "/data", "--logs", "1", "--seed", "5",
-                                  "--config", "tiny", "--duration", "8", "--split-ratios", "1,0,0",
-                                  "--quiet"};
-    std::vector<char*> argv;
-    for (auto& x : a) argv.push_back(x.data());
-    ASSERT_EQ(app::cmdGen(int(argv.size()), argv.data()), 0);
+    generateTinyWorld(s_dir);
   }
   static void TearDownTestSuite() { fs::remove_all(s_dir); }
 
