@@ -141,6 +141,20 @@ grep -q '"val_pdms_scenes": 3' "$W/vp-info.json" || fail "info does not report b
 "$TD" info --ckpt "$W/vp/best_pdms.ckpt" | grep -q "validation PDMS" || fail "info does not print the validation PDMS"
 [ -n "$best_pdms" ] || fail "no val_pdms value parsed"
 [ ! -e "$W/run/best_pdms.ckpt" ] || fail "a run without --val-pdms wrote best_pdms.ckpt"
+# The best validation PDMS survives --resume: one epoch, then a resume to two; the untrained tiny model
+# scores the same both epochs, so best_pdms.ckpt must stay the first epoch's (a forgotten best would let
+# the second epoch overwrite it).
+"$TD" train "${common[@]}" --out "$W/vpr" --epochs 1 --val-pdms 3 >/dev/null
+first=$("$TD" info --ckpt "$W/vpr/best_pdms.ckpt" --json | grep -o '"step": [0-9]*')
+p1=$(grep -o '"val_pdms":[0-9.e-]*' "$W/vpr/train.jsonl" | cut -d: -f2)
+"$TD" train "${common[@]}" --out "$W/vpr" --epochs 2 --val-pdms 3 --resume >/dev/null
+p2=$(grep -o '"val_pdms":[0-9.e-]*' "$W/vpr/train.jsonl" | tail -1 | cut -d: -f2)
+after=$("$TD" info --ckpt "$W/vpr/best_pdms.ckpt" --json | grep -o '"step": [0-9]*')
+if awk "BEGIN { exit !($p2 > $p1) }"; then
+  [ "$after" != "$first" ] || fail "a higher validation PDMS after --resume did not replace best_pdms.ckpt"
+else
+  [ "$after" = "$first" ] || fail "best_pdms.ckpt was overwritten after --resume by a PDMS no higher ($p2 <= $p1)"
+fi
 
 # Two ranks (--nproc 2): Ctrl-C to the launcher stops both ranks at the same step, saves and exits 0.
 "$TD" train "${common[@]}" --out "$W/ddp" --epochs 200 --nproc 2 >"$W/out4.txt" 2>&1 &
